@@ -1,0 +1,1 @@
+"""Experiments reproducing and extending the dissertation's evaluation (SPEC §10)."""

@@ -1,0 +1,1 @@
+"""Planners: configuration space, Dijkstra, OMPL, trajectories, path safety (SPEC §9)."""

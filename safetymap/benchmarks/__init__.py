@@ -1,0 +1,84 @@
+"""``safetymap bench`` (SPEC §12): speed as ratios against references run in the same
+process on the same input.
+
+Each ``bench_*.py`` module in this package defines ``run(ctx: BenchContext) -> None``
+and records results with :meth:`BenchContext.time` (seconds per call) and
+:meth:`BenchContext.ratio` (dimensionless; the key says which way is better, e.g.
+``og_vs_octomap`` is a throughput ratio, higher is better; ``*_overhead`` is a time
+ratio, lower is better). Modules are discovered, so a benchmark is a new file.
+
+Shared inputs (a rendered frame of a library scene, its disparity) are built once per
+run through :meth:`BenchContext.cached`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class BenchContext:
+    """Collects ``times_s`` and ``ratios`` of one ``safetymap bench`` run."""
+
+    quick: bool = False
+    times_s: dict[str, float] = field(default_factory=dict)
+    ratios: dict[str, float] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+    _cache: dict[str, Any] = field(default_factory=dict)
+
+    def time(self, key: str, seconds: float) -> None:
+        self.times_s[key] = float(seconds)
+
+    def ratio(self, key: str, value: float) -> None:
+        self.ratios[key] = float(value)
+
+    def cached(self, key: str, make: Callable[[], Any]) -> Any:
+        """``make()`` once per run, shared between benchmark modules."""
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def repeats(self, full: int) -> int:
+        """Number of timed repeats: ``full``, or fewer with ``--quick``."""
+        return max(1, full // 5) if self.quick else full
+
+
+def median_time(fn: Callable[[], Any], repeats: int = 5, warmup: int = 1) -> float:
+    """Median wall time (s) of ``fn()`` over ``repeats`` calls after ``warmup`` calls."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def discover() -> list[str]:
+    """Names of the benchmark modules (``bench_*``), sorted."""
+    from safetymap import benchmarks
+
+    return sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__)
+                  if m.name.startswith("bench_"))
+
+
+def run_all(select: list[str] | None = None, quick: bool = False,
+            progress: bool = True) -> BenchContext:
+    """Run every (or the selected) benchmark module in this process."""
+    ctx = BenchContext(quick=quick)
+    names = discover()
+    if select:
+        names = [n for n in names if any(s in n for s in select)]
+    from tqdm import tqdm
+
+    for name in tqdm(names, desc="bench", disable=not progress):
+        module = importlib.import_module(f"safetymap.benchmarks.{name}")
+        module.run(ctx)
+    return ctx

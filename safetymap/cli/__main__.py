@@ -1,0 +1,5 @@
+import sys
+
+from safetymap.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``safetymap`` subcommand; each defines ``register(subparsers)``."""

@@ -1,0 +1,1 @@
+"""See the module docstrings; the interface of this step is in ``base``."""

@@ -1,0 +1,1 @@
+"""Scenes: spec, primitives, library, generator, exports and analytic ground truth (SPEC §4, §5)."""

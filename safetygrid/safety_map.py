@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -345,15 +346,23 @@ def load_ros_map(yaml_path: str | os.PathLike) -> tuple[np.ndarray, dict[str, An
     import yaml
 
     yaml_path = Path(yaml_path)
-    info = yaml.safe_load(yaml_path.read_text())
-    raw = (yaml_path.parent / info["image"]).read_bytes()
-    parts = raw.split(maxsplit=4)
-    if parts[0] != b"P5":
-        raise InputError(f"{yaml_path}: image is not a binary PGM")
-    w, h = int(parts[1]), int(parts[2])
-    pix = np.frombuffer(parts[4][: w * h], dtype=np.uint8).reshape(h, w)[::-1]
-    occ = np.full(pix.shape, -1, dtype=np.int8)
-    p = (255 - pix.astype(np.float64)) / 255.0
-    occ[p > info["occupied_thresh"]] = 100
-    occ[p < info["free_thresh"]] = 0
+    try:
+        info = yaml.safe_load(yaml_path.read_text())
+        raw = (yaml_path.parent / info["image"]).read_bytes()
+        # header "P5 <w> <h> <maxval>" then exactly one whitespace byte, then the pixels
+        # (a plain split would also strip leading pixels whose value is a whitespace byte)
+        head = re.match(rb"P5\s+(\d+)\s+(\d+)\s+(\d+)\s", raw)
+        if head is None:
+            raise InputError(f"{yaml_path}: image is not a binary PGM")
+        w, h = int(head.group(1)), int(head.group(2))
+        pix = np.frombuffer(raw[head.end():head.end() + w * h],
+                            dtype=np.uint8).reshape(h, w)[::-1]
+        occ = np.full(pix.shape, -1, dtype=np.int8)
+        p = (255 - pix.astype(np.float64)) / 255.0
+        occ[p > float(info["occupied_thresh"])] = 100
+        occ[p < float(info["free_thresh"])] = 0
+    except InputError:
+        raise
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
+        raise InputError(f"{yaml_path}: cannot read ROS map ({exc})") from None
     return occ, info

@@ -1,0 +1,171 @@
+"""Eq. 4.1-4.6: disparity -> map-frame points and covariances (safetymap.geometry)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from safetygrid import InputError
+from safetymap.geometry import camera_covariances, frame_readings, map_covariances
+from sim.camera import (
+    Intrinsics,
+    camera_to_image,
+    image_to_camera,
+    mount_matrix,
+    points_to_camera,
+    pose_to_matrix,
+)
+
+INTR = Intrinsics.from_fov(45.0, 160, 120, 0.09)
+
+
+def _pose(x=1.0, y=-2.0, z=0.1, roll=0.05, pitch=0.1, yaw=0.7, cam_pitch=-20.0):
+    return pose_to_matrix((x, y, z, roll, pitch, yaw)) @ mount_matrix(1.2, math.radians(cam_pitch))
+
+
+def test_round_trip_disparity_point_pixel_is_exact():
+    rng = np.random.default_rng(0)
+    disp = rng.uniform(0.5, 40.0, size=(INTR.height, INTR.width)).astype(np.float32)
+    T = _pose()
+    fr = frame_readings(disp, INTR, T)
+    assert len(fr.points) == disp.size
+    r, c, d = camera_to_image(points_to_camera(fr.points, T), INTR)
+    np.testing.assert_allclose(r, fr.pixels[:, 0], atol=1e-9)
+    np.testing.assert_allclose(c, fr.pixels[:, 1], atol=1e-9)
+    np.testing.assert_allclose(d, disp[fr.pixels[:, 0], fr.pixels[:, 1]], rtol=1e-12)
+    np.testing.assert_allclose(fr.origin, T[:3, 3])
+
+
+@settings(max_examples=50, deadline=None)
+@given(r=st.integers(0, INTR.height - 1), c=st.integers(0, INTR.width - 1),
+       d=st.floats(0.05, 100.0), yaw=st.floats(-math.pi, math.pi),
+       pitch=st.floats(-0.5, 0.5), roll=st.floats(-0.5, 0.5))
+def test_round_trip_single_pixel_any_pose(r, c, d, yaw, pitch, roll):
+    disp = np.full((INTR.height, INTR.width), np.nan)
+    disp[r, c] = d
+    T = _pose(yaw=yaw, pitch=pitch, roll=roll)
+    fr = frame_readings(disp, INTR, T)
+    assert fr.points.shape == (1, 3)
+    assert tuple(fr.pixels[0]) == (r, c)
+    rr, cc, dd = camera_to_image(points_to_camera(fr.points, T), INTR)
+    assert rr[0] == pytest.approx(r, abs=1e-7)
+    assert cc[0] == pytest.approx(c, abs=1e-7)
+    assert dd[0] == pytest.approx(d, rel=1e-9)
+
+
+def test_invalid_disparities_produce_no_point():
+    disp = np.full((INTR.height, INTR.width), 10.0)
+    disp[0, 0] = 0.0
+    disp[0, 1] = -3.0
+    disp[0, 2] = np.nan
+    disp[0, 3] = np.inf
+    disp[0, 4] = -np.inf
+    fr = frame_readings(disp, INTR, np.eye(4))
+    assert len(fr.points) == disp.size - 5
+    bad = {(0, 0), (0, 1), (0, 2), (0, 3), (0, 4)}
+    assert not bad & {tuple(p) for p in fr.pixels.tolist()}
+    assert np.all(np.isfinite(fr.points))
+
+
+def test_empty_and_all_invalid_images():
+    disp = np.full((INTR.height, INTR.width), np.nan, dtype=np.float32)
+    fr = frame_readings(disp, INTR, np.eye(4), left_rgb=np.zeros((120, 160, 3), np.uint8),
+                        with_covariances=True)
+    assert fr.points.shape == (0, 3)
+    assert fr.covariances.shape == (0, 3, 3)
+    assert fr.colors.shape == (0, 3)
+    assert fr.pixels.shape == (0, 2)
+
+
+def test_range_std_grows_as_sigma_d_z2_over_bf():
+    # Eq. 4.5 along the optical axis: sigma_x = sigma_d x^2 / (b f).
+    xs = np.array([1.0, 2.0, 4.0, 8.0, 16.0])
+    d = INTR.bf / xs
+    r = np.full_like(xs, INTR.cy)
+    c = np.full_like(xs, INTR.cx)
+    cov = camera_covariances(r, c, d, INTR, sigma_r=1.0, sigma_c=1.0, sigma_d=0.5)
+    np.testing.assert_allclose(np.sqrt(cov[:, 0, 0]), 0.5 * xs ** 2 / INTR.bf, rtol=1e-12)
+    # quadrupling with each doubling of range
+    np.testing.assert_allclose(cov[1:, 0, 0] / cov[:-1, 0, 0], 16.0, rtol=1e-12)
+    # lateral std at the image centre: sigma_c b / d = sigma_c x / f
+    np.testing.assert_allclose(np.sqrt(cov[:, 1, 1]), 1.0 * xs / INTR.fx, rtol=1e-12)
+
+
+def test_covariance_matches_numerical_jacobian():
+    rng = np.random.default_rng(1)
+    n = 20
+    r = rng.uniform(0, INTR.height - 1, n)
+    c = rng.uniform(0, INTR.width - 1, n)
+    d = rng.uniform(1, 50, n)
+    sig = np.array([1.0, 0.7, 0.5])
+    cov = camera_covariances(r, c, d, INTR, *sig)
+    h = 1e-6
+    z = np.stack([r, c, d], axis=1)
+    J = np.zeros((n, 3, 3))
+    for k in range(3):
+        zp, zm = z.copy(), z.copy()
+        zp[:, k] += h
+        zm[:, k] -= h
+        J[:, :, k] = (image_to_camera(*zp.T, INTR) - image_to_camera(*zm.T, INTR)) / (2 * h)
+    expect = np.einsum("nik,k,njk->nij", J, sig ** 2, J)
+    np.testing.assert_allclose(cov, expect, rtol=1e-5, atol=1e-14)
+
+
+def test_map_covariance_is_rotated_camera_covariance():
+    T = _pose()
+    disp = np.full((INTR.height, INTR.width), np.nan)
+    disp[60, 80] = 5.0
+    disp[10, 20] = 12.0
+    fr = frame_readings(disp, INTR, T, with_covariances=True)
+    cov_cam = camera_covariances(fr.pixels[:, 0], fr.pixels[:, 1],
+                                 disp[fr.pixels[:, 0], fr.pixels[:, 1]], INTR)
+    R = T[:3, :3]
+    for k in range(2):
+        np.testing.assert_allclose(fr.covariances[k], R @ cov_cam[k] @ R.T, rtol=1e-12)
+        # symmetric positive definite, eigenvalues (and trace) kept by the rotation
+        np.testing.assert_allclose(np.trace(fr.covariances[k]), np.trace(cov_cam[k]))
+        assert np.all(np.linalg.eigvalsh(fr.covariances[k]) > 0)
+    np.testing.assert_allclose(map_covariances(cov_cam, T), fr.covariances)
+
+
+def test_colors_and_max_range():
+    disp = np.full((INTR.height, INTR.width), np.nan)
+    disp[5, 6] = INTR.bf / 2.0   # 2 m on the axis-ish
+    disp[7, 8] = INTR.bf / 20.0  # 20 m
+    rgb = np.zeros((INTR.height, INTR.width, 3), np.uint8)
+    rgb[5, 6] = (10, 20, 30)
+    rgb[7, 8] = (40, 50, 60)
+    fr = frame_readings(disp, INTR, np.eye(4), left_rgb=rgb)
+    assert fr.colors.tolist() == [[10, 20, 30], [40, 50, 60]]
+    near = frame_readings(disp, INTR, np.eye(4), left_rgb=rgb, max_range=10.0)
+    assert near.pixels.tolist() == [[5, 6]]
+    assert near.colors.tolist() == [[10, 20, 30]]
+    grey = frame_readings(disp, INTR, np.eye(4), left_rgb=rgb[..., 0])
+    assert grey.colors.tolist() == [[10, 10, 10], [40, 40, 40]]
+
+
+def test_flags_pass_through():
+    disp = np.full((INTR.height, INTR.width), 3.0)
+    fr = frame_readings(disp, INTR, np.eye(4), stationary=True, index=7)
+    assert fr.stationary is True and fr.index == 7
+    assert fr.covariances is None and fr.colors is None
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"disparity": np.zeros((10, 10))}, "disparity"),
+    ({"disparity": np.zeros(5)}, "disparity"),
+    ({"T_world_camera": np.eye(3)}, "T_world_camera"),
+    ({"T_world_camera": np.full((4, 4), np.nan)}, "T_world_camera"),
+    ({"left_rgb": np.zeros((10, 10, 3), np.uint8)}, "left_rgb"),
+    ({"max_range": -1.0}, "max_range"),
+])
+def test_bad_input_names_the_field(kwargs, field):
+    args = {"disparity": np.ones((INTR.height, INTR.width)), "intr": INTR,
+            "T_world_camera": np.eye(4)}
+    args.update(kwargs)
+    with pytest.raises(InputError, match=field):
+        frame_readings(**args)

@@ -1,0 +1,160 @@
+"""Stereo frames of a drive: rendered pair, exact depth and disparity, pose (SPEC §6)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from safetygrid.errors import InputError
+from sim.camera import Intrinsics, depth_to_disparity
+from sim.robot import YAW_RATE_DEG, DrivePlan, plan_drive
+
+
+@dataclass
+class Frame:
+    """One stereo frame.
+
+    Attributes
+    ----------
+    left, right : (H, W, 3) uint8 ndarray
+        Rectified RGB pair (with the scene's image noise when rendered by :func:`frames`).
+    depth : (H, W) float32 ndarray, metres
+        Left-camera depth along the optical axis (x of Eq. 4.1); ``inf`` where nothing
+        is hit.
+    disparity : (H, W) float32 ndarray, pixels
+        Exact disparity ``b f / depth`` (``d = c_L - c_R``); 0 where nothing is hit.
+    pose : (6,) float64 ndarray
+        Robot pose ``(x, y, z, roll, pitch, yaw)``, metres / radians, world frame.
+    T_world_camera : (4, 4) float64 ndarray
+        Left camera in the world (camera axes x optical, y left, z up).
+    intrinsics : Intrinsics
+    stationary : bool
+        The camera did not move since the previous frame (§5.2 skips such frames).
+    t : float, seconds
+    index : int
+        Frame number in the drive, from 0.
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    depth: np.ndarray
+    disparity: np.ndarray
+    pose: np.ndarray
+    T_world_camera: np.ndarray
+    intrinsics: Intrinsics
+    stationary: bool
+    t: float
+    index: int
+
+
+def frame_rng(seed: int, index: int) -> np.random.Generator:
+    """Generator for the image noise of frame ``index`` of a run with ``seed``: the same
+    ``(seed, index)`` always gives the same noise, whatever frames were drawn before."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
+
+
+def add_image_noise(image: np.ndarray, pixel_sigma: float,
+                    rng: np.random.Generator) -> np.ndarray:
+    """Additive Gaussian image noise.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 ndarray
+    pixel_sigma : float, grey levels
+        Standard deviation (SPEC §4 ``camera.noise.pixel_sigma``); 0 returns the image.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    (H, W, 3) uint8 ndarray
+        ``clip(round(image + N(0, pixel_sigma^2)), 0, 255)``, independent per channel.
+    """
+    if pixel_sigma == 0:
+        return image
+    noise = rng.standard_normal(image.shape, dtype=np.float32)
+    noise *= np.float32(pixel_sigma)
+    noise += image
+    np.rint(noise, out=noise)
+    np.clip(noise, 0, 255, out=noise)
+    return noise.astype(np.uint8)
+
+
+def noise_settings(scene, seed: int | None, pixel_sigma: float | None) -> tuple[int, float]:
+    """Resolve the noise seed (default ``scene.seed``) and sigma (default
+    ``scene.camera.noise.pixel_sigma``, grey levels), checking both."""
+    try:
+        seed = int(scene.seed if seed is None else seed)
+    except (TypeError, ValueError):
+        raise InputError(f"seed: must be an integer >= 0, got {seed!r}") from None
+    if seed < 0:
+        raise InputError(f"seed: must be >= 0, got {seed}")
+    sigma = float(scene.camera.noise.pixel_sigma if pixel_sigma is None else pixel_sigma)
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise InputError(f"camera.noise.pixel_sigma: must be >= 0, got {sigma}")
+    return seed, sigma
+
+
+def frames(scene, frames: int | None = None, seed: int | None = None,
+           width: int | None = None, height: int | None = None, *,
+           renderer=None, pixel_sigma: float | None = None,
+           yaw_rate_deg: float = YAW_RATE_DEG, dwell_frames: int = 0,
+           check_ground: bool = True) -> Iterator[Frame]:
+    """Render the drive through ``scene`` frame by frame.
+
+    Parameters
+    ----------
+    scene : scenes.Scene
+    frames : int, optional
+        At most this many frames (default: the whole drive, see :func:`sim.robot.drive`).
+    seed : int, optional
+        Seed of the image noise (default ``scene.seed``); frame ``k`` uses
+        :func:`frame_rng` ``(seed, k)``, so two runs with one seed are identical.
+    width, height : int, optional
+        Image size in pixels (default the scene camera's; same field of view).
+    renderer : StereoRenderer, optional
+        A renderer of this scene at this size to reuse (one is made otherwise).
+    pixel_sigma : float, optional
+        Image noise in grey levels (default ``scene.camera.noise.pixel_sigma``).
+    yaw_rate_deg, dwell_frames, check_ground
+        Passed to the drive (:func:`sim.robot.drive`).
+
+    Yields
+    ------
+    Frame
+
+    Raises
+    ------
+    RouteError
+        Before the first frame, when the route leaves reachable ground.
+    GLContextError
+        No OpenGL context.
+    """
+    seed, sigma = noise_settings(scene, seed, pixel_sigma)
+    plan = plan_drive(scene, frames=frames, yaw_rate_deg=yaw_rate_deg,
+                      dwell_frames=dwell_frames, check_ground=check_ground)
+    if renderer is None:
+        from sim.render import StereoRenderer
+
+        renderer = StereoRenderer(scene, width, height)
+    intr = renderer.intrinsics
+    if (width is not None and width != intr.width) or (height is not None and height != intr.height):
+        raise InputError(f"renderer: renders {intr.width}x{intr.height}, asked for {width}x{height}")
+    yield from render_plan(plan, renderer, seed=seed, pixel_sigma=sigma)
+
+
+def render_plan(plan: DrivePlan, renderer, *, seed: int, pixel_sigma: float) -> Iterator[Frame]:
+    """Render a precomputed drive (:func:`sim.robot.plan_drive`) with ``renderer``,
+    adding image noise of ``pixel_sigma`` grey levels seeded by ``(seed, index)``."""
+    intr = renderer.intrinsics
+    for k in range(len(plan)):
+        T = plan.T_world_camera[k]
+        left, right, depth = renderer.render(T)
+        rng = frame_rng(seed, k)
+        left = add_image_noise(left, pixel_sigma, rng)
+        right = add_image_noise(right, pixel_sigma, rng)
+        yield Frame(left=left, right=right, depth=depth,
+                    disparity=depth_to_disparity(depth, intr),
+                    pose=plan.poses[k].copy(), T_world_camera=T.copy(), intrinsics=intr,
+                    stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k)

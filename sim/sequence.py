@@ -1,0 +1,273 @@
+"""Recorded frame sequences on disk (SPEC §6).
+
+Layout of a sequence folder::
+
+    meta.json              rig, mount, fps, the scene itself, seed, frame count
+    frame_000000.npz       one per frame: left, right (uint8 H×W×3), depth (float32
+    frame_000001.npz       H×W, metres along the optical axis, inf = no hit), disparity
+    ...                    (float32, pixels, 0 = no hit), pose (6,), T_world_camera
+                           (4×4), stationary (bool), t (s), index (int)
+
+Every file is written atomically (:mod:`safetygrid.io`); ``meta.json`` is written last,
+so a folder with a ``meta.json`` is complete. :func:`load_sequence` gives the frames
+back bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from safetygrid.errors import InputError
+from safetygrid.io import atomic_write, atomic_write_json
+from sim.camera import Intrinsics
+from sim.frame import Frame, noise_settings, render_plan
+from sim.robot import YAW_RATE_DEG, plan_drive
+
+FORMAT = "safetymap-sequence/1"
+META = "meta.json"
+FRAME_PATTERN = "frame_{:06d}.npz"
+_FRAME_RE = re.compile(r"^frame_(\d{6,})\.npz$")
+FRAME_KEYS = ("left", "right", "depth", "disparity", "pose", "T_world_camera",
+              "stationary", "t", "index")
+
+
+class SequenceError(InputError):
+    """A sequence folder cannot be written or read."""
+
+
+def check_writable(out_dir: str | os.PathLike) -> Path:
+    """Create ``out_dir`` if needed and check that files can be written into it.
+
+    Raises
+    ------
+    SequenceError
+        Naming the folder, when it is a file, cannot be created or is not writable.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise SequenceError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write_test_{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise SequenceError(f"--out {out}: output folder is not writable "
+                            f"({exc.strerror or type(exc).__name__})") from None
+    return out
+
+
+def _save_frame(path: Path, frame: Frame, compress: bool) -> None:
+    arrays = {
+        "left": frame.left, "right": frame.right,
+        "depth": np.asarray(frame.depth, dtype=np.float32),
+        "disparity": np.asarray(frame.disparity, dtype=np.float32),
+        "pose": np.asarray(frame.pose, dtype=np.float64),
+        "T_world_camera": np.asarray(frame.T_world_camera, dtype=np.float64),
+        "stationary": np.bool_(frame.stationary),
+        "t": np.float64(frame.t),
+        "index": np.int64(frame.index),
+    }
+    save = np.savez_compressed if compress else np.savez
+    atomic_write(path, lambda f: save(f, **arrays))
+
+
+def sequence_meta(scene, intr: Intrinsics, *, seed: int, pixel_sigma: float, n_frames: int,
+                  yaw_rate_deg: float, dwell_frames: int, stationary: list[int]) -> dict:
+    """The ``meta.json`` object of a sequence."""
+    from scenes import scene_to_dict
+
+    cam = scene.camera
+    pan = None if cam.pan is None else {"amplitude_deg": float(cam.pan.amplitude_deg),
+                                        "period_s": float(cam.pan.period_s)}
+    return {
+        "format": FORMAT,
+        "fx": intr.fx, "fy": intr.fy, "cx": intr.cx, "cy": intr.cy,
+        "baseline": intr.baseline, "width": intr.width, "height": intr.height,
+        "fps": float(cam.fps),
+        "intrinsics": intr.as_dict(),
+        "mount": {"height": float(cam.height), "pitch_deg": float(cam.pitch_deg), "pan": pan},
+        "scene": scene_to_dict(scene),
+        "seed": int(seed),
+        "pixel_sigma": float(pixel_sigma),
+        "frames": int(n_frames),
+        "frame_pattern": FRAME_PATTERN,
+        "drive": {"yaw_rate_deg": float(yaw_rate_deg), "dwell_frames": int(dwell_frames)},
+        "stationary_frames": stationary,
+    }
+
+
+def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
+           seed: int | None = None, width: int | None = None, height: int | None = None, *,
+           pixel_sigma: float | None = None, yaw_rate_deg: float = YAW_RATE_DEG,
+           dwell_frames: int = 0, check_ground: bool = True, compress: bool = True,
+           progress: bool | Callable[[int, int], Any] = False, renderer=None) -> Path:
+    """Render the drive through ``scene`` and write it as a sequence folder.
+
+    Parameters
+    ----------
+    scene : scenes.Scene
+    out_dir : path
+        Created if missing. Older ``frame_*.npz`` files beyond the new frame count are
+        removed so the folder holds exactly one sequence.
+    frames, seed, width, height, pixel_sigma, yaw_rate_deg, dwell_frames, check_ground
+        As for :func:`sim.frame.frames`.
+    compress : bool
+        ``np.savez_compressed`` (default) or plain ``np.savez``.
+    progress : bool or callable
+        ``True`` shows a tqdm bar; a callable is called as ``progress(done, total)``.
+    renderer : StereoRenderer, optional
+        Reuse a renderer of this scene and size.
+
+    Returns
+    -------
+    Path
+        The folder.
+
+    Raises
+    ------
+    SequenceError
+        The output folder is not writable (checked before rendering).
+    RouteError
+        The route leaves reachable ground (checked before rendering).
+    """
+    seed, sigma = noise_settings(scene, seed, pixel_sigma)
+    out = check_writable(out_dir)
+    plan = plan_drive(scene, frames=frames, yaw_rate_deg=yaw_rate_deg,
+                      dwell_frames=dwell_frames, check_ground=check_ground)
+    if renderer is None:
+        from sim.render import StereoRenderer
+
+        renderer = StereoRenderer(scene, width, height)
+    total = len(plan)
+    bar = None
+    if progress is True:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc=f"render {scene.name}", unit="frame")
+    try:
+        for frame in render_plan(plan, renderer, seed=seed, pixel_sigma=sigma):
+            _save_frame(out / FRAME_PATTERN.format(frame.index), frame, compress)
+            if bar is not None:
+                bar.update(1)
+            elif callable(progress):
+                progress(frame.index + 1, total)
+    finally:
+        if bar is not None:
+            bar.close()
+    for p in out.iterdir():
+        m = _FRAME_RE.match(p.name)
+        if m and int(m.group(1)) >= total:
+            p.unlink()
+    meta = sequence_meta(scene, renderer.intrinsics, seed=seed, pixel_sigma=sigma,
+                         n_frames=total, yaw_rate_deg=yaw_rate_deg, dwell_frames=dwell_frames,
+                         stationary=[int(i) for i in np.flatnonzero(plan.stationary)])
+    atomic_write_json(out / META, meta)
+    return out
+
+
+class Sequence:
+    """A recorded sequence: iterable of :class:`~sim.frame.Frame`, ``len()``, indexable.
+
+    Attributes
+    ----------
+    path : Path
+    meta : dict
+        The parsed ``meta.json``.
+    intrinsics : Intrinsics
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        if not self.path.is_dir():
+            raise SequenceError(f"{self.path}: not a sequence folder (no such folder)")
+        meta_path = self.path / META
+        try:
+            self.meta = json.loads(meta_path.read_text())
+        except FileNotFoundError:
+            raise SequenceError(f"{meta_path}: missing (not a recorded sequence)") from None
+        except (OSError, ValueError) as exc:
+            raise SequenceError(f"{meta_path}: unreadable ({exc})") from None
+        if not isinstance(self.meta, dict):
+            raise SequenceError(f"{meta_path}: must hold a JSON object")
+        for key in ("intrinsics", "frames", "scene", "fps"):
+            if key not in self.meta:
+                raise SequenceError(f"{meta_path}: missing key '{key}'")
+        try:
+            self.intrinsics = Intrinsics(**self.meta["intrinsics"])
+            self._n = int(self.meta["frames"])
+        except (TypeError, ValueError) as exc:
+            raise SequenceError(f"{meta_path}: bad 'intrinsics' or 'frames' ({exc})") from None
+        if self._n < 0:
+            raise SequenceError(f"{meta_path}: 'frames' must be >= 0")
+        self._scene = None
+
+    @property
+    def scene(self):
+        """The recorded scene (``scenes.Scene``), parsed from ``meta.json``."""
+        if self._scene is None:
+            from scenes import scene_from_dict
+
+            self._scene = scene_from_dict(self.meta["scene"])
+        return self._scene
+
+    def __len__(self) -> int:
+        return self._n
+
+    def frame_path(self, index: int) -> Path:
+        return self.path / FRAME_PATTERN.format(index)
+
+    def __getitem__(self, index: int) -> Frame:
+        if not isinstance(index, (int, np.integer)):
+            raise TypeError("sequence indices must be integers")
+        i = int(index) + (self._n if index < 0 else 0)
+        if not 0 <= i < self._n:
+            raise IndexError(f"frame {index} out of range (sequence has {self._n})")
+        path = self.frame_path(i)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = [k for k in FRAME_KEYS if k not in z.files]
+                if missing:
+                    raise SequenceError(f"{path}: missing key '{missing[0]}'")
+                d = {k: z[k] for k in FRAME_KEYS}
+        except SequenceError:
+            raise
+        except FileNotFoundError:
+            raise SequenceError(f"{path}: missing frame file") from None
+        except (OSError, ValueError) as exc:
+            raise SequenceError(f"{path}: unreadable ({exc})") from None
+        return Frame(left=d["left"], right=d["right"], depth=d["depth"],
+                     disparity=d["disparity"], pose=d["pose"],
+                     T_world_camera=d["T_world_camera"], intrinsics=self.intrinsics,
+                     stationary=bool(d["stationary"]), t=float(d["t"]), index=int(d["index"]))
+
+    def __iter__(self) -> Iterator[Frame]:
+        for i in range(self._n):
+            yield self[i]
+
+    def __repr__(self) -> str:
+        return f"Sequence({str(self.path)!r}, frames={self._n})"
+
+
+def load_sequence(path: str | os.PathLike) -> Sequence:
+    """Open a sequence folder written by :func:`record`.
+
+    Returns
+    -------
+    Sequence
+        Iterable of :class:`~sim.frame.Frame` (read lazily, one file per frame), with
+        ``.meta``, ``.scene``, ``.intrinsics`` and ``len()``.
+
+    Raises
+    ------
+    SequenceError
+        Naming the folder or file that is missing or malformed.
+    """
+    return Sequence(path)

@@ -28,7 +28,7 @@ from safetymap.evaluation import (
     score_frame,
 )
 
-L, I, N, U, X = LEVEL, INCLINED, NON_GROUND, UNKNOWN, UNEXAMINED
+L, I, N, U, X = LEVEL, INCLINED, NON_GROUND, UNKNOWN, UNEXAMINED  # noqa: E741
 
 
 def _map(rows, origin=(0.0, 0.0), res=1.0):

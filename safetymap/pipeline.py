@@ -1,0 +1,292 @@
+"""The three-step pipeline: stereo -> 3D model -> safety analysis, one map per frame
+(SPEC §2, §7; dissertation §2.3, Fig. 2.5).
+
+A :class:`Pipeline` holds one instance of each step. Per frame (:meth:`Pipeline.process`):
+
+1. stereo on the rectified pair gives a disparity image (or, with
+   ``disparity_source="exact"``, the frame's exact disparity is used instead, to isolate
+   the errors of the 3D model and the analysis);
+2. :func:`safetymap.geometry.frame_readings` triangulates it into map-frame readings
+   (Eq. 4.1-4.4, and Eq. 4.6 covariances when the model wants them);
+3. the scrolling local model is recentred on the robot and the readings inserted;
+4. the analysis turns the model snapshot, the robot pose, a window of the scene's
+   lattice around the robot (half size ``map_half_size``, 5 m: the 10 m x 10 m local
+   model of §5) and the robot's limits into a :class:`~safetygrid.SafetyMap`.
+
+Steps are interchangeable (SPEC §2): any callable ``(left, right, intr) -> disparity``
+can be the stereo step, any object with the :class:`~safetymap.model.base.Model3D`
+methods the model, any :class:`~safetymap.analysis.base.Analysis` the analysis.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+import numpy as np
+
+from safetygrid import GridSpec, InputError, SafetyMap
+from safetymap.analysis.base import RobotLimits
+from safetymap.registry import parse_method, resolve, split_params
+
+#: The method strings of §8.1.2 plus the two other analyses of §6 on CS+OG.
+METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
+                            "cs+og+th", "cs+og+tr")
+
+#: Parameters the pipeline itself takes (they are not routed to the steps).
+PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
+                                    "map_resolution")
+
+STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "total")
+
+__all__ = ["METHODS", "PIPELINE_PARAMS", "Pipeline", "PipelineInputError", "parse_method"]
+
+
+class PipelineInputError(InputError):
+    """A bad pipeline argument (method, parameter, disparity source)."""
+
+
+def _name_of(step: Any, default: str) -> str:
+    name = getattr(step, "name", None)
+    if isinstance(name, str) and name:
+        return name
+    return getattr(step, "__name__", default)
+
+
+class Pipeline:
+    """Stereo, 3D model and safety analysis, run frame by frame.
+
+    Parameters
+    ----------
+    stereo : callable ``(left, right, intr) -> (H, W) float disparity`` or None
+        The stereo step (:class:`~safetymap.stereo.base.StereoMethod`); may be None
+        only with ``disparity_source="exact"``.
+    model : Model3D
+        The 3D model (``insert``, ``occupied``, ``recenter``, ``reset``).
+    analysis : Analysis
+        ``(voxels, pose, grid, limits) -> SafetyMap``.
+    scene : scenes.Scene, optional
+        Gives the lattice (``GridSpec.from_bounds(scene.bounds, map_resolution)``) and
+        the robot limits; without it the lattice is anchored at (0, 0) and the limits
+        are :class:`RobotLimits` defaults.
+    intrinsics : sim.camera.Intrinsics, optional
+        Used when a frame carries none.
+    limits : RobotLimits, optional
+        Overrides the scene's.
+    disparity_source : {"stereo", "exact"}
+        ``"exact"`` uses ``frame.disparity`` (the renderer's exact one) and skips stereo.
+    map_half_size : float, metres
+        Half side of the output map window around the robot (default 5 m, the local
+        model of §5 is 10 m x 10 m).
+    map_resolution : float, metres
+        Cell size of the output map (0.1 m, the voxel size of §5.2).
+    max_range : float or None, metres
+        Readings farther than this from the camera are dropped before the model
+        (``None``: all kept).
+    method : str
+        Stored in every map's ``method`` (default ``"<stereo>+<model>+<analysis>"``).
+    params : dict
+        Stored in every map's ``params``.
+
+    Attributes
+    ----------
+    stage_times : dict of str -> list of float
+        Seconds per processed frame for ``stereo``, ``readings``, ``model``,
+        ``analysis`` and ``total``.
+    last_disparity : (H, W) float32 ndarray or None
+        Disparity of the last processed frame (NaN: no reading).
+
+    Notes
+    -----
+    The model is recentred on the robot *before* the frame's readings go in, so that
+    nothing of the current frame inside the window is scrolled away (§5: "scrolls with
+    the robot"). Stationary frames are passed through with ``stationary=True``; the
+    model decides what to do with them (OG skips them, §5.2).
+    """
+
+    def __init__(self, stereo=None, model=None, analysis=None, *, scene=None,
+                 intrinsics=None, limits: RobotLimits | None = None,
+                 disparity_source: str = "stereo", map_half_size: float = 5.0,
+                 map_resolution: float = 0.1, max_range: float | None = None,
+                 method: str | None = None, params: dict[str, Any] | None = None) -> None:
+        if disparity_source not in ("stereo", "exact"):
+            raise PipelineInputError(
+                f"disparity_source: must be 'stereo' or 'exact', got {disparity_source!r}")
+        if disparity_source == "stereo" and stereo is None:
+            raise PipelineInputError("stereo: a stereo method is needed unless "
+                                     "disparity_source='exact'")
+        if stereo is not None and not callable(stereo):
+            raise PipelineInputError("stereo: must be callable (left, right, intr) -> disparity")
+        for what, obj, needs in (("model", model, ("insert", "occupied", "recenter")),
+                                 ("analysis", analysis, ("__call__",))):
+            if obj is None or not all(callable(getattr(obj, n, None)) for n in needs):
+                raise PipelineInputError(f"{what}: needs {', '.join(needs)}")
+        if not (np.isfinite(map_half_size) and map_half_size > 0):
+            raise PipelineInputError(f"map_half_size: must be > 0, got {map_half_size}")
+        if not (np.isfinite(map_resolution) and map_resolution > 0):
+            raise PipelineInputError(f"map_resolution: must be > 0, got {map_resolution}")
+        if max_range is not None and not (np.isfinite(max_range) and max_range > 0):
+            raise PipelineInputError(f"max_range: must be > 0, got {max_range}")
+        self.stereo = stereo
+        self.model = model
+        self.analysis = analysis
+        self.scene = scene
+        self.intrinsics = intrinsics
+        self.disparity_source = disparity_source
+        self.map_half_size = float(map_half_size)
+        self.map_resolution = float(map_resolution)
+        self.max_range = None if max_range is None else float(max_range)
+        if limits is None:
+            limits = RobotLimits.from_scene(scene) if scene is not None else RobotLimits()
+        self.limits = limits
+        if scene is not None:
+            self.lattice = GridSpec.from_bounds(scene.bounds, self.map_resolution)
+        else:
+            self.lattice = GridSpec((0.0, 0.0), self.map_resolution, (1, 1))
+        self.method = method or "+".join([
+            _name_of(stereo, "exact") if disparity_source == "stereo" else "exact",
+            _name_of(model, "model"), _name_of(analysis, "analysis")])
+        self.params = dict(params or {})
+        if disparity_source != "stereo":
+            self.params.setdefault("disparity_source", disparity_source)
+        self.needs_covariances = bool(getattr(model, "needs_covariances",
+                                              _name_of(model, "") == "da"))
+        self.needs_colors = bool(getattr(model, "needs_colors", self.needs_covariances))
+        self.stage_times: dict[str, list[float]] = {k: [] for k in STAGES}
+        self.last_disparity: np.ndarray | None = None
+        self.last_voxels = None
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_method(cls, method: str, *, scene=None, intrinsics=None,
+                    params: dict[str, Any] | None = None, **kwargs) -> Pipeline:
+        """Build the steps of ``method`` (e.g. ``"cs+og+pf"``) from the registry.
+
+        Parameters
+        ----------
+        method : str
+            ``STEREO+MODEL+ANALYSIS`` (:data:`safetymap.registry.STEREO_METHODS`, ...).
+        scene, intrinsics
+            As for :class:`Pipeline`.
+        params : dict, optional
+            Parameters by name (``{"decr": -1}``); each goes to every step whose
+            constructor accepts it (:func:`safetymap.registry.split_params`); the
+            pipeline's own (:data:`PIPELINE_PARAMS`) are taken out first. A name no
+            step accepts is an :class:`InputError`.
+        **kwargs
+            Further :class:`Pipeline` keywords (``disparity_source``, ``limits``, ...).
+        """
+        s, m, a = parse_method(method)
+        params = dict(params or {})
+        own = {k: params.pop(k) for k in PIPELINE_PARAMS if k in params}
+        own.update(kwargs)
+        classes = {"stereo": resolve("stereo", s), "model": resolve("model", m),
+                   "analysis": resolve("analysis", a)}
+        routed = split_params(classes, params)
+        stereo = None
+        if own.get("disparity_source", "stereo") == "stereo":
+            stereo = classes["stereo"](**routed["stereo"])
+        model = classes["model"](**routed["model"])
+        analysis = classes["analysis"](**routed["analysis"])
+        stored = {**params, **{k: v for k, v in own.items() if k in PIPELINE_PARAMS}}
+        return cls(stereo, model, analysis, scene=scene, intrinsics=intrinsics,
+                   method=f"{s}+{m}+{a}", params=stored, **own)
+
+    # ------------------------------------------------------------------ running
+    def reset(self) -> None:
+        """Forget the model's contents and the recorded stage times."""
+        reset = getattr(self.model, "reset", None)
+        if callable(reset):
+            reset()
+        self.stage_times = {k: [] for k in STAGES}
+        self.last_disparity = None
+        self.last_voxels = None
+
+    def window(self, xy) -> GridSpec:
+        """The output map's grid around robot position ``xy`` (metres, world)."""
+        return self.lattice.window((float(xy[0]), float(xy[1])), self.map_half_size)
+
+    def disparity(self, frame) -> np.ndarray:
+        """The disparity the pipeline uses for ``frame`` ((H, W) float32, NaN = none)."""
+        intr = getattr(frame, "intrinsics", None) or self.intrinsics
+        if self.disparity_source == "exact":
+            d = np.asarray(frame.disparity, dtype=np.float32).copy()
+            d[~(np.isfinite(d) & (d > 0))] = np.nan
+            return d
+        d = self.stereo(frame.left, frame.right, intr)
+        return np.asarray(d, dtype=np.float32)
+
+    def process(self, frame) -> SafetyMap:
+        """Run the three steps on one frame and return its safety map.
+
+        Parameters
+        ----------
+        frame : sim.Frame
+            Needs ``left``, ``right`` (or ``disparity`` with ``disparity_source="exact"``),
+            ``pose`` (6,), ``T_world_camera`` (4, 4), ``intrinsics``, ``stationary``,
+            ``index``.
+
+        Returns
+        -------
+        SafetyMap
+            On the window of the scene lattice around the robot, with ``pose`` the
+            frame's robot pose, ``method`` and ``params`` the pipeline's.
+        """
+        from safetymap.geometry import frame_readings
+
+        intr = getattr(frame, "intrinsics", None) or self.intrinsics
+        if intr is None:
+            raise PipelineInputError("intrinsics: the frame has none and none were given")
+        pose = np.asarray(frame.pose, dtype=np.float64).reshape(6)
+        if not np.all(np.isfinite(pose)):
+            raise PipelineInputError(f"frame {getattr(frame, 'index', '?')}: pose is not finite")
+        t0 = time.perf_counter()
+        disp = self.disparity(frame)
+        t1 = time.perf_counter()
+        readings = frame_readings(
+            disp, intr, frame.T_world_camera,
+            left_rgb=frame.left if self.needs_colors else None,
+            with_covariances=self.needs_covariances,
+            stationary=bool(getattr(frame, "stationary", False)),
+            index=int(getattr(frame, "index", 0)), max_range=self.max_range)
+        t2 = time.perf_counter()
+        self.model.recenter(pose[:2])
+        self.model.insert(readings)
+        voxels = self.model.occupied()
+        t3 = time.perf_counter()
+        smap = self.analysis(voxels, pose, self.window(pose[:2]), self.limits)
+        t4 = time.perf_counter()
+        smap.pose = pose.copy()
+        smap.method = self.method
+        smap.params = dict(self.params)
+        for k, v in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0), strict=True):
+            self.stage_times[k].append(v)
+        self.last_disparity = disp
+        self.last_voxels = voxels
+        return smap
+
+    def run(self, frames: Iterable, progress: bool = True,
+            desc: str | None = None) -> Iterator[tuple[Any, SafetyMap]]:
+        """Process ``frames`` in order, yielding ``(frame, safety_map)`` pairs.
+
+        Parameters
+        ----------
+        frames : iterable of sim.Frame
+            E.g. ``sim.frames(scene)`` or ``sim.load_sequence(folder)``.
+        progress : bool
+            Show a tqdm progress bar (on stderr).
+        desc : str, optional
+            Progress bar label (default the method).
+        """
+        from tqdm import tqdm
+
+        total = len(frames) if hasattr(frames, "__len__") else None
+        for frame in tqdm(frames, total=total, desc=desc or self.method,
+                          disable=not progress, unit="frame"):
+            yield frame, self.process(frame)
+
+    def mean_stage_times(self) -> dict[str, float]:
+        """Mean seconds per frame of each stage (NaN before the first frame)."""
+        return {k: (float(np.mean(v)) if v else float("nan"))
+                for k, v in self.stage_times.items()}

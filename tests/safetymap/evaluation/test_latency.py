@@ -1,0 +1,77 @@
+"""Frame latency (§8.3.2): detection events on hand-made traces and voxel sets."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from safetymap.evaluation.latency import (
+    Board,
+    board_pixels,
+    frame_latency,
+    width_fraction,
+)
+from sim.camera import Intrinsics, camera_to_image, points_to_camera
+
+
+def test_frame_latency_counts_from_first_sight():
+    visible = [False, False, True, True, True, True, True]
+    fractions = [0.0, 0.0, 0.1, 0.3, 0.5, 0.7, 0.85]
+    lat = frame_latency(visible, fractions, thresholds=(0.5, 0.9))
+    assert lat[0.5] == 2          # seen at frame 2, half the width at frame 4
+    assert lat[0.9] is None       # never 90 % (the robot reaches the board first)
+
+
+def test_frame_latency_unseen_board_and_instant_detection():
+    assert frame_latency([False, False], [0.0, 0.0]) == {0.5: None, 0.9: None}
+    assert frame_latency([True], [1.0])[0.9] == 0
+    with pytest.raises(ValueError):
+        frame_latency([True], [0.1, 0.2])
+
+
+def _board():
+    # 1 m wide along world y (yaw 90 deg), 5 cm thick, at x = 3, from the floor to 1 m
+    return Board(center=(3.0, 0.0), yaw=math.pi / 2, width=1.0, thickness=0.05,
+                 z_bottom=0.0, z_top=1.0)
+
+
+def test_width_fraction_by_bins():
+    b = _board()
+    res = 0.1
+    # voxels covering y in [-0.5, 0.0) at height 0.55: 5 of the 10 width bins
+    ys = -0.45 + res * np.arange(5)
+    cen = np.column_stack([np.full(5, 3.0), ys, np.full(5, 0.55)])
+    assert width_fraction(cen, b, res) == pytest.approx(0.5)
+    # floor voxels in front of the board and voxels far behind it do not count
+    floor = np.column_stack([np.full(10, 3.0), -0.45 + res * np.arange(10), np.full(10, 0.05)])
+    behind = np.column_stack([np.full(10, 3.5), -0.45 + res * np.arange(10), np.full(10, 0.5)])
+    assert width_fraction(np.vstack([cen, floor, behind]), b, res) == pytest.approx(0.5)
+    # a stacked column counts once; the whole width gives 1
+    full = np.column_stack([np.full(10, 3.05), -0.45 + res * np.arange(10), np.full(10, 0.95)])
+    assert width_fraction(np.vstack([full, full + [0, 0, -0.3]]), b, res) == pytest.approx(1.0)
+    assert width_fraction(np.zeros((0, 3)), b, res) == 0.0
+
+
+def test_board_pixels_from_exact_depth():
+    intr = Intrinsics.from_fov(60.0, 64, 48, 0.1)
+    # camera at the origin, 0.5 m up, looking along +x (camera axes = world axes)
+    T = np.eye(4)
+    T[2, 3] = 0.5
+    b = _board()
+    # a wall at x = 3 everywhere: disparity bf / 3
+    frame = SimpleNamespace(disparity=np.full((48, 64), intr.bf / 3.0, np.float32),
+                            intrinsics=intr, T_world_camera=T)
+    n = board_pixels(frame, b)
+    # count by hand: pixels whose ray hits x = 3 within |y| <= 0.52, -0.02 <= z <= 1.02
+    corners = np.array([[3.0, 0.52, 1.02], [3.0, -0.52, -0.02]])
+    r, c, _ = camera_to_image(points_to_camera(corners, T), intr)
+    rows = np.arange(48)
+    cols = np.arange(64)
+    want = np.count_nonzero((rows >= r[0]) & (rows <= r[1]))
+    want *= np.count_nonzero((cols >= c[0]) & (cols <= c[1]))
+    assert n == want and n > 0
+    frame.disparity = np.zeros((48, 64), np.float32)  # nothing hit
+    assert board_pixels(frame, b) == 0

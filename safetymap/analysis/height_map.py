@@ -1,0 +1,158 @@
+"""The 2D height map of a 3D grid (dissertation §6.1, "Height Map"; §6.2 "Using Mean
+Height").
+
+Each cell ``c = (u, v)`` of the 2D grid holds the *indexed height* ``w_c``: the z index
+of the highest occupied voxel of the voxel column above it, counting only voxels below
+the robot's height ``w_r`` (higher ones are *overhanging voxels* the robot can drive
+under, e.g. a roof). The *mean height* variant (§6.2) also keeps the mean z of all
+points of the column.
+
+The voxel z index is counted on the model's own lattice: voxel ``w`` spans
+``[origin_z + w * l_v, origin_z + (w + 1) * l_v)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from safetygrid import GridSpec
+from safetymap.model.base import OccupiedVoxels
+
+#: ``top`` value of cells without data.
+NO_DATA = np.iinfo(np.int64).min
+
+
+@dataclass
+class HeightMap:
+    """Per-cell heights of the voxel columns (all arrays ``(ny, nx)``, row = y).
+
+    Attributes
+    ----------
+    grid : GridSpec
+        The 2D grid the map lives on.
+    voxel_size : float, m
+        ``l_v``, the voxel edge.
+    origin_z : float, m
+        z of the voxel lattice's lower corner (voxel index 0 starts here).
+    top : int64 ndarray
+        ``w_c``: index of the highest considered occupied voxel, :data:`NO_DATA` where
+        the column has none.
+    has_data : bool ndarray
+        True where ``top`` is set.
+    top_z : float64 ndarray, m
+        Centre z of the top voxel (NaN: no data).
+    surface_z : float64 ndarray, m
+        Mean z of the points in the top voxel, the best estimate of the column's top
+        surface (the top voxel's centre when it holds no point; NaN: no data).
+    mean_z : float64 ndarray, m
+        ``m`` of §6.2: mean z of all points of the column's considered voxels (NaN:
+        none).
+    mean_index : int64 ndarray
+        ``[m / l_v]``: index of the voxel holding ``mean_z`` (``top`` where no point).
+    n_points : int64 ndarray
+        Number of considered points per column.
+    voxel_cell : (M,) int64 ndarray
+        Flat cell index of each voxel, -1 where the voxel is off the grid, outside
+        ``examined`` or overhanging.
+    point_cell : (K,) int64 ndarray
+        Flat cell index of each point (that of its voxel), -1 likewise.
+    """
+
+    grid: GridSpec
+    voxel_size: float
+    origin_z: float
+    top: np.ndarray
+    has_data: np.ndarray
+    top_z: np.ndarray
+    surface_z: np.ndarray
+    mean_z: np.ndarray
+    mean_index: np.ndarray
+    n_points: np.ndarray
+    voxel_cell: np.ndarray
+    point_cell: np.ndarray
+
+    def z_index(self, z) -> np.ndarray:
+        """Voxel z index containing height ``z`` (m)."""
+        return np.floor((np.asarray(z, dtype=np.float64) - self.origin_z) / self.voxel_size
+                        + 1e-9).astype(np.int64)
+
+
+def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
+               examined: np.ndarray | None = None) -> HeightMap:
+    """Build the height map of §6.1 from an occupied-voxel snapshot.
+
+    Parameters
+    ----------
+    voxels : OccupiedVoxels
+        Occupied voxel centres and their points, metres, map (= world) frame. Must be
+        clean (finite; see :func:`safetymap.analysis.common.clean_voxels`).
+    grid : GridSpec
+        The 2D output grid; a voxel belongs to the cell containing its centre's xy.
+    max_z : float, m
+        World height of the robot's top (ground contact z + robot height). Voxels whose
+        lower face is at or above it are overhanging and ignored.
+    examined : (ny, nx) bool ndarray, optional
+        Cells to consider (the planning radius); voxels of other cells are ignored.
+
+    Returns
+    -------
+    HeightMap
+
+    References
+    ----------
+    Murarka 2009, §6.1 (height map), §6.2 (mean height).
+
+    Notes
+    -----
+    ``top`` is the dissertation's ``w_c(u, v)``; ``max_z / l_v`` is ``w_r``;
+    ``mean_z`` is ``m``. Choice: a voxel counts as below the robot when its lower face
+    is below ``max_z`` (a voxel the robot's body would touch is an obstacle).
+    """
+    res = float(voxels.resolution)
+    oz = float(np.asarray(voxels.origin, dtype=np.float64)[2])
+    ny, nx = grid.shape
+    n_cells = ny * nx
+    centers = np.asarray(voxels.centers, dtype=np.float64).reshape(-1, 3)
+    w = np.rint((centers[:, 2] - oz) / res - 0.5).astype(np.int64)
+    iy, ix = grid.world_to_cell(centers[:, :2])
+    ok = grid.contains_cell(iy, ix) & (centers[:, 2] - 0.5 * res < max_z)
+    cell = np.where(ok, iy * nx + ix, -1)
+    if examined is not None:
+        ok &= np.asarray(examined, dtype=bool).reshape(-1)[np.clip(cell, 0, n_cells - 1)]
+        cell = np.where(ok, cell, -1)
+
+    top = np.full(n_cells, NO_DATA, dtype=np.int64)
+    np.maximum.at(top, cell[ok], w[ok])
+    has = top != NO_DATA
+    top_z = np.full(n_cells, np.nan)
+    top_z[has] = oz + (top[has] + 0.5) * res
+
+    pv = np.asarray(voxels.point_voxel, dtype=np.int64)
+    pts = np.asarray(voxels.points, dtype=np.float64).reshape(-1, 3)
+    pcell = cell[pv] if len(pv) else np.zeros(0, dtype=np.int64)
+    pok = pcell >= 0
+    zc = pts[pok, 2]
+    pc = pcell[pok]
+    n_points = np.bincount(pc, minlength=n_cells).astype(np.int64)
+    sum_z = np.bincount(pc, weights=zc, minlength=n_cells)
+    mean_z = np.full(n_cells, np.nan)
+    np.divide(sum_z, n_points, out=mean_z, where=n_points > 0)
+    in_top = w[pv[pok]] == top[pc]
+    n_top = np.bincount(pc[in_top], minlength=n_cells)
+    s_top = np.bincount(pc[in_top], weights=zc[in_top], minlength=n_cells)
+    surface_z = top_z.copy()
+    np.divide(s_top, n_top, out=surface_z, where=n_top > 0)
+    mean_index = top.copy()
+    havep = n_points > 0
+    mean_index[havep] = np.floor((mean_z[havep] - oz) / res + 1e-9).astype(np.int64)
+    point_cell = np.full(len(pv), -1, dtype=np.int64)
+    point_cell[pok] = pc
+
+    shp = (ny, nx)
+    return HeightMap(grid=grid, voxel_size=res, origin_z=oz, top=top.reshape(shp),
+                     has_data=has.reshape(shp), top_z=top_z.reshape(shp),
+                     surface_z=surface_z.reshape(shp), mean_z=mean_z.reshape(shp),
+                     mean_index=mean_index.reshape(shp), n_points=n_points.reshape(shp),
+                     voxel_cell=cell, point_cell=point_cell)

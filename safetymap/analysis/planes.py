@@ -1,0 +1,391 @@
+"""Plane-based safety map (dissertation §6.3-6.4, Algorithm 2): the method ``pf``.
+
+1. Height map (§6.1) and the traversable segments of Algorithm 1 (§6.2).
+2. A least-squares plane ``z = b1 x + b2 y + b3`` per segment, fitted to the points of
+   the segment's voxel columns (§6.3, Eq. 6.1; :mod:`safetymap.analysis.plane_fit`).
+3. Algorithm 2 (:func:`label_segments`): steep planes NON_GROUND, small and thin
+   segments UNKNOWN, then reachability from the robot's segment: a neighbouring
+   segment is reachable when its plane and the current one agree within ``h_T`` at
+   ``num_T`` or more boundary cells; reachable segments are LEVEL or INCLINED by
+   slope, unreachable ones NON_GROUND.
+4. Drop-off edges (criterion 1) and potential drop-off edges (modified criterion 2)
+   on the boundary cells of safe segments (:mod:`safetymap.analysis.dropoffs`).
+5. Optional island removal (§8.5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from safetygrid import (
+    INCLINED,
+    LEVEL,
+    NON_GROUND,
+    UNEXAMINED,
+    UNKNOWN,
+    GridSpec,
+    Plane,
+    SafetyMap,
+)
+from safetymap.analysis.base import RobotLimits
+from safetymap.analysis.common import (
+    HALF_OFFSETS_4,
+    OFFSETS_8,
+    check_angle,
+    check_bool,
+    check_count,
+    check_pose,
+    check_positive,
+    clean_voxels,
+    examined_mask,
+    jsonable,
+    shifted_pairs,
+)
+from safetymap.analysis.dropoffs import drop_off_flags
+from safetymap.analysis.height_map import height_map
+from safetymap.analysis.islands import remove_islands as _remove_islands
+from safetymap.analysis.plane_fit import PlaneFits, fit_planes
+from safetymap.analysis.segments import traversable_segments
+from safetymap.analysis.traversability import traversability_labels
+from safetymap.model.base import OccupiedVoxels
+
+#: Internal segment status "Safe" of Algorithm 2 (before LEVEL / INCLINED).
+_SAFE = 15
+
+
+@dataclass
+class SegmentStats:
+    """Per-segment cell counts of §6.4: ``size``, ``interior`` (all 8 neighbours in the
+    grid and in the segment) and ``boundary`` (the rest), each ``(S,)`` int64."""
+
+    size: np.ndarray
+    interior: np.ndarray
+    boundary: np.ndarray
+
+
+def segment_stats(seg: np.ndarray, n_segments: int) -> SegmentStats:
+    """Size, interior and boundary cell counts of every segment of ``seg`` ((ny, nx)
+    int, -1 none). A cell next to the grid border is a boundary cell (it has fewer than
+    8 neighbours)."""
+    ny, nx = seg.shape
+    padded = np.pad(seg, 1, constant_values=-2)
+    interior = seg >= 0
+    for dy, dx in OFFSETS_8:
+        interior &= padded[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx] == seg
+    size = np.bincount(seg[seg >= 0], minlength=n_segments).astype(np.int64)
+    inner = np.bincount(seg[interior], minlength=n_segments).astype(np.int64)
+    return SegmentStats(size=size, interior=inner, boundary=size - inner)
+
+
+def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
+                       h_T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``num_RS`` of Algorithm 2 for every pair of neighbouring segments.
+
+    Returns
+    -------
+    a, b : (P,) int64 ndarrays
+        Segment pairs (``a < b``), each once.
+    num : (P,) int64 ndarray
+        Number of boundary cells where the two planes agree within ``h_T``.
+
+    Notes
+    -----
+    Choice (the text leaves "neighbouring boundary cells ``c_RS``" open): the boundary
+    cells of S that have a 4-neighbour in R, and those of R with a 4-neighbour in S;
+    ``num_RS`` is the smaller of the two sides' agreeing counts, so it measures the
+    width of the passage (``num_T`` is the robot's width in cells) and is symmetric.
+    The heights are compared at each cell's centre (steps 14-16).
+    """
+    S = int(len(fits))
+    flat = seg.ravel()
+    a, b = shifted_pairs(seg.shape, HALF_OFFSETS_4)
+    la, lb = flat[a], flat[b]
+    m = (la >= 0) & (lb >= 0) & (la != lb)
+    a, b, la, lb = a[m], b[m], la[m], lb[m]
+    cell = np.concatenate([a, b])
+    own = np.concatenate([la, lb])
+    other = np.concatenate([lb, la])
+    key = np.unique(cell * S + other)
+    cell, other = key // S, key % S
+    own = flat[cell]
+    xy = grid.cell_to_world(cell // grid.nx, cell % grid.nx)
+    h_own = fits.height_at(own, xy[:, 0], xy[:, 1])
+    h_other = fits.height_at(other, xy[:, 0], xy[:, 1])
+    with np.errstate(invalid="ignore"):
+        agree = np.abs(h_own - h_other) < h_T
+    dkey = own * S + other
+    all_keys = np.unique(dkey)
+    good_keys, good_counts = np.unique(dkey[agree], return_counts=True)
+    cnt = np.zeros(len(all_keys), dtype=np.int64)
+    cnt[np.searchsorted(all_keys, good_keys)] = good_counts
+    sa, sb = all_keys // S, all_keys % S
+    rev = np.searchsorted(all_keys, sb * S + sa)
+    rev = np.clip(rev, 0, max(len(all_keys) - 1, 0))
+    has_rev = all_keys[rev] == sb * S + sa if len(all_keys) else np.zeros(0, dtype=bool)
+    num = np.minimum(cnt, np.where(has_rev, cnt[rev], 0))
+    once = sa < sb
+    return sa[once], sb[once], num[once]
+
+
+def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, robot_z: float,
+                   *, theta_max: float, n_small: int = 6, r_thin: float = 0.1,
+                   h_T: float = 0.05, num_T: int = 5,
+                   theta_T: float = np.radians(3.0)) -> tuple[np.ndarray, int]:
+    """Algorithm 2: label segments and their planes for connectivity and safety.
+
+    Parameters
+    ----------
+    seg : (ny, nx) int ndarray
+        Segment ids (Algorithm 1), -1 none.
+    fits : PlaneFits
+        One plane per segment.
+    grid : GridSpec
+    robot_xy : (2,) float, m
+    robot_z : float, m
+        z of the robot's ground contact.
+    theta_max, theta_T : float, rad
+    n_small, num_T : int
+    r_thin, h_T : float (h_T in m)
+
+    Returns
+    -------
+    status : (S,) uint8 ndarray
+        LEVEL, INCLINED, NON_GROUND or UNKNOWN per segment.
+    start : int
+        The segment reachability started from (-1: none found; then every segment
+        that is neither small, thin nor steep is NON_GROUND).
+
+    References
+    ----------
+    Murarka 2009, §6.4, Algorithm 2.
+
+    Notes
+    -----
+    Steps 2-4 in the text's order (a small steep segment ends UNKNOWN); a segment whose
+    plane could not be fitted is UNKNOWN too. Reachability only enters segments still
+    "Unexamined" after steps 2-4. Start segment (step 6; a forward camera never sees
+    the robot's own cell): the segment holding the robot's cell if it is examinable,
+    else the nearest examinable segment whose plane, extended to the robot's xy, is
+    within ``h_T`` of the robot's z. Reachability is solved as connected components of
+    the graph "num_RS >= num_T", which is what the recursive list L_S computes.
+    """
+    S = len(fits)
+    status = np.full(S, UNEXAMINED, dtype=np.uint8)
+    if S == 0:
+        return status, -1
+    stats = segment_stats(seg, S)
+    slope = fits.slope
+    status[fits.ok & (slope > theta_max)] = NON_GROUND                 # step 2
+    status[stats.size < n_small] = UNKNOWN                             # step 3
+    status[stats.interior < r_thin * stats.boundary] = UNKNOWN         # step 4
+    status[~fits.ok] = UNKNOWN
+    valid = status == UNEXAMINED
+
+    # Step 6: the start segment.
+    start = -1
+    iy, ix = grid.world_to_cell(np.asarray(robot_xy, dtype=np.float64))
+    if grid.contains_cell(iy, ix) and seg[int(iy), int(ix)] >= 0 and valid[seg[int(iy), int(ix)]]:
+        start = int(seg[int(iy), int(ix)])
+    else:
+        d = grid.distance_from(robot_xy).ravel()
+        flat = seg.ravel()
+        inseg = flat >= 0
+        dmin = np.full(S, np.inf)
+        np.minimum.at(dmin, flat[inseg], d[inseg])
+        c = np.where(fits.ok[:, None], fits.coeffs, 0.0)
+        under = np.abs(c[:, 0] * robot_xy[0] + c[:, 1] * robot_xy[1] + c[:, 2] - robot_z)
+        cand = valid & (under <= h_T)
+        if cand.any():
+            start = int(np.flatnonzero(cand)[np.argmin(dmin[cand])])
+
+    # Steps 7-26: reachability over the boundary-agreement graph of examinable segments.
+    if start >= 0:
+        a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T)
+        e = (num >= num_T) & valid[a] & valid[b]
+        g = coo_matrix((np.ones(int(e.sum()), dtype=np.int8), (a[e], b[e])), shape=(S, S))
+        _, comp = connected_components(g, directed=False)
+        status[valid & (comp == comp[start])] = _SAFE
+    status[status == UNEXAMINED] = NON_GROUND                          # step 27
+    safe = status == _SAFE                                             # step 28
+    status[safe & (slope > theta_T)] = INCLINED
+    status[safe & ~(slope > theta_T)] = LEVEL
+    return status, start
+
+
+class PlaneAnalysis:
+    """Safety analysis based on 3D planes (§6.3-6.4, Algorithm 2), ``"pf"``.
+
+    Parameters
+    ----------
+    planning_radius : float, m
+        ``R_plan``: cells farther from the robot are UNEXAMINED (default 4 m).
+    w_T : int, voxels
+        ``w_T`` of Algorithm 1 (default 1).
+    theta_max : float, rad, optional
+        ``theta_max``: steeper planes are NON_GROUND; default ``limits.max_slope``
+        (10 deg).
+    n_small : int
+        ``n_small``: segments with fewer cells are UNKNOWN (default 6).
+    r_thin : float
+        ``r_thin``: segments with ``#interior < r_thin * #boundary`` are UNKNOWN (0.1).
+    h_T : float, m, optional
+        ``h_T``: largest traversable height step between planes; default
+        ``limits.max_step`` (0.05 m).
+    num_T : int
+        ``num_T``: boundary cells that must agree for a segment to be reachable (5,
+        the robot's width in cells).
+    theta_T : float, rad, optional
+        ``theta_T``: safe planes steeper than this are INCLINED, flatter LEVEL; default
+        ``limits.level_slope`` (3 deg).
+    mean_height : bool
+        Mean-height variant of Algorithm 1 (§6.2).
+    remove_islands : bool
+        Island removal (§8.5).
+    island_max_cells : int
+        Largest island removed.
+    robust_fit : bool
+        Fit planes by Huber IRLS instead of plain least squares (extension).
+    potential_drop_offs : bool
+        Flag potential drop-off edges (modified criterion 2, §6.4). The dissertation
+        omits them from Chapter 8's maps "to avoid cluttering"; here on by default.
+    potential_radius : float, m
+        How close lower cells must be for criterion 2 (default 1 m).
+
+    References
+    ----------
+    Murarka 2009, §6.3 (Eq. 6.1), §6.4 (Algorithm 2, drop-off criteria), §8.5.
+
+    Notes
+    -----
+    Dissertation symbols map one to one onto the parameter names (``theta_max``,
+    ``n_small``, ``r_thin``, ``h_T``, ``num_T``, ``theta_T``, ``w_T``); ``R_plan`` is
+    ``planning_radius`` in metres. Angles are radians (SPEC §3).
+    """
+
+    name = "pf"
+
+    def __init__(self, *, planning_radius: float = 4.0, w_T: int = 1,
+                 theta_max: float | None = None, n_small: int = 6, r_thin: float = 0.1,
+                 h_T: float | None = None, num_T: int = 5, theta_T: float | None = None,
+                 mean_height: bool = False, remove_islands: bool = False,
+                 island_max_cells: int = 4, robust_fit: bool = False,
+                 potential_drop_offs: bool = True, potential_radius: float = 1.0) -> None:
+        self.planning_radius = check_positive("planning_radius", planning_radius)
+        self.w_T = check_count("w_T", w_T)
+        self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
+        self.n_small = check_count("n_small", n_small)
+        self.r_thin = check_positive("r_thin", r_thin, allow_zero=True)
+        self.h_T = None if h_T is None else check_positive("h_T", h_T)
+        self.num_T = check_count("num_T", num_T, minimum=1)
+        self.theta_T = None if theta_T is None else check_angle("theta_T", theta_T)
+        self.mean_height = check_bool("mean_height", mean_height)
+        self.remove_islands = check_bool("remove_islands", remove_islands)
+        self.island_max_cells = check_count("island_max_cells", island_max_cells, minimum=1)
+        self.robust_fit = check_bool("robust_fit", robust_fit)
+        self.potential_drop_offs = check_bool("potential_drop_offs", potential_drop_offs)
+        self.potential_radius = check_positive("potential_radius", potential_radius, allow_zero=True)
+
+    def resolved(self, limits: RobotLimits) -> dict:
+        """All parameters with the robot-limit defaults filled in (radians, metres)."""
+        return jsonable({
+            "planning_radius": self.planning_radius, "w_T": self.w_T,
+            "theta_max": limits.max_slope if self.theta_max is None else self.theta_max,
+            "n_small": self.n_small, "r_thin": self.r_thin,
+            "h_T": limits.max_step if self.h_T is None else self.h_T,
+            "num_T": self.num_T,
+            "theta_T": limits.level_slope if self.theta_T is None else self.theta_T,
+            "mean_height": self.mean_height, "remove_islands": self.remove_islands,
+            "island_max_cells": self.island_max_cells, "robust_fit": self.robust_fit,
+            "potential_drop_offs": self.potential_drop_offs,
+            "potential_radius": self.potential_radius,
+        })
+
+    def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
+                 limits: RobotLimits | None = None) -> SafetyMap:
+        """Label ``grid`` from ``voxels`` for a robot at ``pose``.
+
+        Parameters
+        ----------
+        voxels : OccupiedVoxels
+            Model snapshot, metres, world frame.
+        pose : (6,) float
+            Robot pose ``(x, y, z, roll, pitch, yaw)``; z is the ground contact.
+        grid : GridSpec
+            Output grid (a window of the scene lattice).
+        limits : RobotLimits, optional
+            Robot height, ``max_step`` (h_T), ``max_slope`` (theta_max),
+            ``level_slope`` (theta_T); defaults :class:`RobotLimits()`.
+
+        Returns
+        -------
+        SafetyMap
+            ``method="pf"``; ``height`` = plane height at the cell centre on segment
+            cells, the measured top surface elsewhere (m, NaN none); ``slope`` = plane
+            slope on segment cells (rad); ``segment`` = segment id (-1 none);
+            ``planes`` = the fitted planes of the LEVEL / INCLINED / NON_GROUND
+            segments (``name="segment_<id>"``).
+        """
+        limits = limits or RobotLimits()
+        p = self.resolved(limits)
+        pose = check_pose(pose)
+        vox = clean_voxels(voxels)
+        examined = examined_mask(grid, pose[:2], self.planning_radius)
+        hm = height_map(vox, grid, max_z=pose[2] + limits.height, examined=examined)
+        w_g = int(hm.z_index(pose[2]))
+        segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
+                                    mean_height=self.mean_height, theta_max=p["theta_max"])
+        labels = traversability_labels(hm, segs, examined)
+        S = segs.n_segments
+        seg = segs.labels
+        flat_seg = seg.ravel()
+        point_seg = np.where(hm.point_cell >= 0, flat_seg[np.maximum(hm.point_cell, 0)], -1)
+        fits = fit_planes(vox.points, point_seg, S, robust=self.robust_fit, reference=pose[:2])
+        status, _ = label_segments(seg, fits, grid, pose[:2], float(pose[2]),
+                                   theta_max=p["theta_max"], n_small=self.n_small,
+                                   r_thin=self.r_thin, h_T=p["h_T"], num_T=self.num_T,
+                                   theta_T=p["theta_T"])
+        inseg = seg >= 0
+        labels[inseg] = status[seg[inseg]]
+
+        X, Y = grid.cell_centers()
+        height = np.where(hm.has_data, hm.surface_z, np.nan)
+        slope = np.full(grid.shape, np.nan)
+        if S:
+            sid = np.maximum(seg, 0)
+            c = fits.coeffs[sid]
+            plane_h = c[..., 0] * X + c[..., 1] * Y + c[..., 2]
+            on_plane = inseg & fits.ok[sid]
+            safe_cells = on_plane & ((labels == LEVEL) | (labels == INCLINED))
+            height[safe_cells] = plane_h[safe_cells]
+            slope[on_plane] = fits.slope[sid][on_plane]
+
+        if self.remove_islands:
+            cleaned = _remove_islands(labels, max_cells=self.island_max_cells)
+            height[cleaned != labels] = np.nan      # re-labelled cells carry no surface
+            hm.surface_z[cleaned != labels] = np.nan
+            labels = cleaned
+        measured = np.where(hm.has_data, hm.surface_z, np.nan)
+        flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
+                               potential=self.potential_drop_offs,
+                               potential_radius=self.potential_radius, theta_max=p["theta_max"])
+        labels = labels | flags
+
+        planes = []
+        if S:
+            cells = np.flatnonzero(inseg)
+            order = cells[np.argsort(flat_seg[cells], kind="stable")]
+            counts = np.bincount(flat_seg[cells], minlength=S)
+            for s, chunk in enumerate(np.split(order, np.cumsum(counts)[:-1])):
+                if not fits.ok[s] or status[s] == UNKNOWN:
+                    continue
+                planes.append(Plane(coeffs=tuple(float(v) for v in fits.coeffs[s]),
+                                    label=int(status[s]),
+                                    cells=np.stack([chunk // grid.nx, chunk % grid.nx], axis=1),
+                                    name=f"segment_{s}"))
+        return SafetyMap(labels=labels, origin=grid.origin, resolution=grid.resolution,
+                         pose=pose, method=self.name, params=p, height=height, slope=slope,
+                         segment=seg.copy(), planes=planes)

@@ -1,0 +1,191 @@
+"""Segmentation of the 3D grid into traversable ground segments (dissertation §6.2,
+Algorithm 1, with the mean-height variant).
+
+A *segment* is a connected set of voxel columns (8-neighbourhood) with the same indexed
+height ``w_c``. Starting from the segment under the robot, a neighbouring segment is
+traversable when some pair of adjacent cells, one in each, differ in height by at most
+``w_T`` voxels; traversability is followed recursively. Algorithm 1 grows segments by a
+flood fill from the robot; the result is the same as this order-free formulation:
+
+1. cells = nodes, 8-neighbours with equal ``w_c`` joined (mean-height variant: also
+   joined when ``|w_n - w_i| <= w_T`` and their mean heights fall in the same voxel,
+   the replacement of step 14 in §6.2) -> connected components = segments;
+2. segments = nodes, joined when two adjacent cells differ by ``<= w_T`` -> the
+   connected component containing the robot's segment = the traversable segments.
+
+Both graphs are solved with :func:`scipy.sparse.csgraph.connected_components`, so
+nothing loops over cells in Python.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from skimage import measure
+
+from safetymap.analysis.common import HALF_OFFSETS_8, shifted_pairs
+from safetymap.analysis.height_map import HeightMap
+
+
+@dataclass
+class Segmentation:
+    """Traversable ground segments found by Algorithm 1.
+
+    Attributes
+    ----------
+    labels : (ny, nx) int64 ndarray
+        Segment id ``0 .. n_segments - 1`` of each cell in a traversable segment, -1
+        elsewhere (no data, or data not reachable within ``w_T``).
+    n_segments : int
+        Number of traversable segments.
+    start_cell : (iy, ix) or None
+        The cell Algorithm 1 started from (None: no ground near the robot; then there
+        are no segments).
+    start_segment : int
+        Segment id of ``start_cell`` (-1 when None).
+    """
+
+    labels: np.ndarray
+    n_segments: int
+    start_cell: tuple[int, int] | None
+    start_segment: int
+
+
+def find_start_cell(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
+                    theta_max: float = math.radians(10.0)) -> tuple[int, int] | None:
+    """The cell Algorithm 1 starts from (its step 2: ``c = (u_r, v_r)``).
+
+    Parameters
+    ----------
+    hm : HeightMap
+    robot_xy : (2,) float, m, world frame
+    w_g : int
+        Indexed height of the ground the robot stands on.
+    w_T : int, voxels
+    theta_max : float, rad
+        Steepest traversable slope.
+
+    Returns
+    -------
+    (iy, ix) or None
+
+    Notes
+    -----
+    Choice (the dissertation assumes the robot's own column has data): the robot's cell
+    when it has data within ``w_T`` of ``w_g``; otherwise the nearest cell with data
+    whose height is within ``w_T + d * tan(theta_max) / l_v`` of ``w_g``, ``d`` its
+    distance from the robot (ground the robot could reach up or down a traversable
+    slope). A forward-looking camera never sees the robot's own cell, so the fallback
+    is the usual case. None when no cell qualifies.
+    """
+    grid = hm.grid
+    iy, ix = grid.world_to_cell(np.asarray(robot_xy, dtype=np.float64))
+    iy, ix = int(iy), int(ix)
+    if grid.contains_cell(iy, ix) and hm.has_data[iy, ix] and abs(int(hm.top[iy, ix]) - w_g) <= w_T:
+        return iy, ix
+    d = grid.distance_from(robot_xy)
+    tol = w_T + d * math.tan(theta_max) / hm.voxel_size
+    dw = np.where(hm.has_data, np.abs(hm.top - w_g), np.inf)
+    cand = hm.has_data & (dw <= tol + 1e-9)
+    if not cand.any():
+        return None
+    flat = np.flatnonzero(cand)
+    best = flat[np.argmin(d.ravel()[flat])]
+    return int(best // grid.nx), int(best % grid.nx)
+
+
+def segment_cells(hm: HeightMap, *, w_T: int = 1, mean_height: bool = False) -> np.ndarray:
+    """Label every cell with data by its equal-height segment (step 1 of the module
+    docstring), -1 where no data.
+
+    Returns
+    -------
+    (ny, nx) int64 ndarray
+        Component ids (not compact: ids index the cells' component, -1 no data).
+    """
+    ny, nx = hm.grid.shape
+    n = ny * nx
+    if not mean_height:
+        # Equal-value 8-connected components (skimage labels runs of equal integers).
+        img = np.where(hm.has_data, hm.top - hm.top[hm.has_data].min(initial=0) + 1, 0)
+        comp = measure.label(img, background=0, connectivity=2).astype(np.int64) - 1
+        return comp
+    top = hm.top.ravel()
+    has = hm.has_data.ravel()
+    a, b = shifted_pairs((ny, nx), HALF_OFFSETS_8)
+    both = has[a] & has[b]
+    a, b = a[both], b[both]
+    dw = np.abs(top[a] - top[b])
+    join = dw == 0
+    mi = hm.mean_index.ravel()
+    join |= (dw <= w_T) & (mi[a] == mi[b])
+    g = coo_matrix((np.ones(int(join.sum()), dtype=np.int8), (a[join], b[join])), shape=(n, n))
+    _, comp = connected_components(g, directed=False)
+    comp = comp.astype(np.int64)
+    comp[~has] = -1
+    return comp.reshape(ny, nx)
+
+
+def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
+                         mean_height: bool = False,
+                         theta_max: float = math.radians(10.0)) -> Segmentation:
+    """Algorithm 1: the traversable ground segments reachable from the robot.
+
+    Parameters
+    ----------
+    hm : HeightMap
+        Height map of §6.1 (cells outside the planning radius already without data).
+    robot_xy : (2,) float, m, world frame
+    w_g : int
+        Indexed height of the robot's ground (``w_g`` of §6).
+    w_T : int, voxels
+        Largest indexed-height difference between adjacent segments that is still
+        traversable (``w_T`` of Algorithm 1, default 1).
+    mean_height : bool
+        Use the mean-height variant of §6.2 (fewer, larger segments).
+    theta_max : float, rad
+        Only used to find the start cell (:func:`find_start_cell`).
+
+    Returns
+    -------
+    Segmentation
+
+    References
+    ----------
+    Murarka 2009, §6.2, Algorithm 1.
+
+    Notes
+    -----
+    ``w_T`` is the dissertation's ``w_T``; ``mean_height`` selects the variant with
+    ``[m / l_v]`` (here: the index of the voxel containing the mean height ``m``).
+    """
+    ny, nx = hm.grid.shape
+    start = find_start_cell(hm, robot_xy, w_g, w_T=w_T, theta_max=theta_max)
+    labels = np.full((ny, nx), -1, dtype=np.int64)
+    if start is None:
+        return Segmentation(labels, 0, None, -1)
+    comp = segment_cells(hm, w_T=w_T, mean_height=mean_height).ravel()
+    ncomp = int(comp.max()) + 1
+    top = hm.top.ravel()
+    a, b = shifted_pairs((ny, nx), HALF_OFFSETS_8)
+    ok = (comp[a] >= 0) & (comp[b] >= 0)
+    a, b = a[ok], b[ok]
+    link = (comp[a] != comp[b]) & (np.abs(top[a] - top[b]) <= w_T)
+    g = coo_matrix((np.ones(int(link.sum()), dtype=np.int8), (comp[a[link]], comp[b[link]])),
+                   shape=(ncomp, ncomp))
+    _, group = connected_components(g, directed=False)
+    start_comp = comp[start[0] * nx + start[1]]
+    reach_comp = np.flatnonzero(group == group[start_comp])
+    in_reach = np.zeros(ncomp, dtype=bool)
+    in_reach[reach_comp] = True
+    cells = np.flatnonzero((comp >= 0) & in_reach[np.maximum(comp, 0)])
+    compact = np.full(ncomp, -1, dtype=np.int64)
+    compact[reach_comp] = np.arange(len(reach_comp))
+    flat = labels.ravel()
+    flat[cells] = compact[comp[cells]]
+    return Segmentation(flat.reshape(ny, nx), len(reach_comp), start,
+                        int(compact[start_comp]))

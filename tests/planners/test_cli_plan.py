@@ -1,0 +1,57 @@
+import json
+
+import numpy as np
+
+from safetygrid import NON_GROUND
+from safetymap.cli import main
+from tests.planners.conftest import make_map
+
+
+def _map(tmp_path):
+    smap = make_map((60, 80))
+    smap.labels[0:45, 38:42] = NON_GROUND
+    return smap.save_npz(tmp_path / "m.npz")
+
+
+def test_plan_writes_json_and_png(tmp_path, capsys):
+    f = _map(tmp_path)
+    out = tmp_path / "out"
+    for planner in ("RRTConnect", "dijkstra"):
+        rc = main(["plan", str(f), "--start", "1", "1", "--goal", "7", "1", "--planner", planner,
+                   "--radius", "0.2", "--seed", "3", "--out", str(out)])
+        assert rc == 0
+        rec = json.loads((out / "path.json").read_text())
+        assert rec["found"] is True and rec["planner"] == planner
+        path = np.array(rec["path"])
+        assert np.allclose(path[0], (1, 1)) and np.allclose(path[-1], (7, 1))
+        assert rec["length"] > 6.0 and path[:, 1].max() > 4.5
+        png = (out / "path.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_plan_bad_inputs_exit_2(tmp_path, capsys):
+    f = _map(tmp_path)
+    assert main(["plan", str(tmp_path / "nope.npz"), "--start", "1", "1", "--goal", "7", "1"]) == 2
+    assert "no such map file" in capsys.readouterr().err
+    assert main(["plan", str(f), "--start", "100", "1", "--goal", "7", "1",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "--start" in err and "outside the map" in err and len(err.strip().splitlines()) == 1
+    assert main(["plan", str(f), "--start", "1", "1", "--goal", "7", "1", "--planner", "Bogus",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "unknown OMPL geometric planner" in capsys.readouterr().err
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    assert main(["plan", str(bad), "--start", "1", "1", "--goal", "7", "1"]) == 2
+
+
+def test_plan_no_path_found(tmp_path):
+    smap = make_map((40, 60))
+    smap.labels[:, 30] = NON_GROUND
+    f = smap.save_npz(tmp_path / "w.npz")
+    out = tmp_path / "o"
+    assert main(["plan", str(f), "--start", "1", "2", "--goal", "5", "2", "--planner", "dijkstra",
+                 "--out", str(out)]) == 0
+    rec = json.loads((out / "path.json").read_text())
+    assert rec["found"] is False and rec["path"] == [] and rec["length"] is None

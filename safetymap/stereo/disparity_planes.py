@@ -1,0 +1,464 @@
+"""Disparity planes for segmentation stereo (dissertation §4.3.1, steps iii-v).
+
+A disparity plane ``P = (a1, a2, a3)`` is ``d = a1 c + a2 r + a3`` (Eq. 4.7) in the
+space of left-image column ``c``, row ``r`` (pixels, pixel centres at integers) and
+disparity ``d`` (pixels, ``d = c_L - c_R``). Planes are stored as ``(K, 3)`` float64
+arrays of ``(a1, a2, a3)``.
+
+This module holds the plane steps of SS/ES, all vectorised over segments:
+
+* :func:`fit_segment_planes` - one plane per large segment by iteratively reweighted
+  least squares (IRLS) on the correlation-stereo disparities (step iii);
+* :func:`horizontal_planes` - the pre-computed horizontal planes of step iv, from the
+  rig's geometry (camera height and pitch, Eq. 4.1);
+* :func:`plane_normals` (Eqs. 4.8, 4.9), :func:`cluster_planes` and
+  :func:`plane_support` (Eqs. 4.10, 4.11), :func:`refine_planes` (step v);
+* :func:`plane_disparity` - the disparity of a plane at pixels.
+
+References
+----------
+A. Murarka, "Building Safety Maps using Vision for Safe Local Mobile Robot
+Navigation", PhD dissertation, UT Austin, 2009, §4.3.1.
+L. Hong and G. Chen, "Segment-based stereo matching using graph cuts", CVPR 2004.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from sim.camera import Intrinsics
+
+
+# --------------------------------------------------------------------- evaluation
+def plane_disparity(planes: np.ndarray, rows, cols) -> np.ndarray:
+    """Disparity (pixels) of planes at pixels, Eq. 4.7.
+
+    Parameters
+    ----------
+    planes : (..., 3) float ndarray
+        ``(a1, a2, a3)``; broadcast against ``rows``/``cols``.
+    rows, cols : array_like, pixels
+
+    Returns
+    -------
+    ndarray of ``a1 * cols + a2 * rows + a3``.
+    """
+    p = np.asarray(planes, dtype=np.float64)
+    return p[..., 0] * np.asarray(cols) + p[..., 1] * np.asarray(rows) + p[..., 2]
+
+
+# --------------------------------------------------------------------- step iii: IRLS
+def fit_segment_planes(
+    segments: np.ndarray,
+    disparity: np.ndarray,
+    *,
+    min_size: int = 100,
+    min_valid: int = 50,
+    iterations: int = 10,
+    tukey_c: float = 4.685,
+    min_scale: float = 0.1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fit a disparity plane to every large segment by robust IRLS (§4.3.1 iii).
+
+    All segments are fitted at once: the weighted normal equations of every segment
+    are accumulated with ``np.bincount`` and solved as a batch of 3x3 systems.
+
+    Parameters
+    ----------
+    segments : (H, W) int ndarray
+        Segment id of each pixel, ``0 .. n-1`` (negative ids are ignored).
+    disparity : (H, W) float ndarray, pixels
+        Correlation-stereo disparities; NaN, inf or ``<= 0`` are invalid.
+    min_size : int
+        Segments with fewer pixels get no plane (the dissertation's 100).
+    min_valid : int
+        Segments with fewer valid disparities get no plane (the dissertation's 50).
+    iterations : int
+        IRLS iterations after the initial least-squares fit.
+    tukey_c : float
+        Tukey biweight constant, in units of the robust residual scale.
+    min_scale : float, pixels
+        Floor of the robust residual scale (exact data would otherwise give 0).
+
+    Returns
+    -------
+    planes : (n, 3) float64 ndarray
+        ``(a1, a2, a3)`` per segment id; NaN rows for segments without a plane.
+    fitted : (n,) bool ndarray
+        Which segments got a plane.
+
+    Notes
+    -----
+    The dissertation cites Hong and Chen's "iterative weighted least squares" without
+    the weights. Chosen here: ordinary least squares first, then Tukey's biweight
+    ``w = (1 - (e / (c s))^2)^2`` for ``|e| < c s`` (0 otherwise), with the per-segment
+    scale ``s = max(1.4826 * MAD(e), min_scale)`` re-estimated every iteration. With
+    exact inliers the outliers get weight 0 once ``c s`` falls below their residuals,
+    so the plane is recovered exactly under a large fraction of gross outliers. A
+    segment whose system becomes singular (all valid pixels on a line) keeps its
+    previous solution; one that is singular from the start gets no plane.
+    """
+    seg = np.asarray(segments)
+    disp = np.asarray(disparity, dtype=np.float64)
+    if seg.shape != disp.shape:
+        raise ValueError(f"segments {seg.shape} and disparity {disp.shape} differ in shape")
+    n = int(seg.max()) + 1 if seg.size else 0
+    planes = np.full((max(n, 0), 3), np.nan)
+    if n <= 0:
+        return planes, np.zeros(0, dtype=bool)
+    flat = seg.ravel().astype(np.int64)
+    size = np.bincount(flat[flat >= 0], minlength=n)
+    dflat = disp.ravel()
+    valid = (flat >= 0) & np.isfinite(dflat) & (dflat > 0)
+    idx = np.flatnonzero(valid)
+    s = flat[idx]
+    nvalid = np.bincount(s, minlength=n)
+    ok = (size >= min_size) & (nvalid >= min_valid)
+    keep = ok[s]
+    idx, s = idx[keep], s[keep]
+    if idx.size == 0:
+        return planes, np.zeros(n, dtype=bool)
+    order = np.argsort(s, kind="stable")
+    idx, s = idx[order], s[order]
+    w = seg.shape[1]
+    r = (idx // w).astype(np.float64)
+    c = (idx % w).astype(np.float64)
+    d = dflat[idx]
+    starts = np.concatenate([[0], np.cumsum(np.bincount(s, minlength=n))]).astype(np.int64)
+    out = _irls_kernel(c, r, d, starts, int(max(0, iterations)), float(tukey_c),
+                       float(min_scale))
+    fitted = ok & np.all(np.isfinite(out), axis=1)
+    planes[fitted] = out[fitted]
+    return planes, fitted
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve3(A, b):  # pragma: no cover - numba
+    """Solve a symmetric 3x3 system by Cramer's rule; NaNs when (near) singular."""
+    a, bb, c = A[0, 0], A[0, 1], A[0, 2]
+    d, e, f = A[1, 1], A[1, 2], A[2, 2]
+    c00 = d * f - e * e
+    c01 = c * e - bb * f
+    c02 = bb * e - c * d
+    det = a * c00 + bb * c01 + c * c02
+    x = np.full(3, np.nan)
+    scale = (abs(a) + abs(d) + abs(f)) ** 3
+    if not (abs(det) > 1e-12 * scale) or scale == 0.0:
+        return x
+    c11 = a * f - c * c
+    c12 = bb * c - a * e
+    c22 = a * d - bb * bb
+    x[0] = (c00 * b[0] + c01 * b[1] + c02 * b[2]) / det
+    x[1] = (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det
+    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    return x
+
+
+@numba.njit(cache=True, nogil=True)
+def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no cover
+    n = starts.shape[0] - 1
+    out = np.full((n, 3), np.nan)
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    for s in range(n):
+        i0, i1 = starts[s], starts[s + 1]
+        m = i1 - i0
+        if m < 3:
+            continue
+        cm = 0.0
+        rm = 0.0
+        for i in range(i0, i1):
+            cm += c[i]
+            rm += r[i]
+        cm /= m
+        rm /= m
+        wt = np.ones(m)
+        res = np.empty(m)
+        sol = np.full(3, np.nan)
+        for it in range(iterations + 1):
+            A[:, :] = 0.0
+            b[:] = 0.0
+            for k in range(m):
+                i = i0 + k
+                x0 = c[i] - cm
+                x1 = r[i] - rm
+                ww = wt[k]
+                A[0, 0] += ww * x0 * x0
+                A[0, 1] += ww * x0 * x1
+                A[0, 2] += ww * x0
+                A[1, 1] += ww * x1 * x1
+                A[1, 2] += ww * x1
+                A[2, 2] += ww
+                b[0] += ww * x0 * d[i]
+                b[1] += ww * x1 * d[i]
+                b[2] += ww * d[i]
+            A[1, 0] = A[0, 1]
+            A[2, 0] = A[0, 2]
+            A[2, 1] = A[1, 2]
+            x = _solve3(A, b)
+            if np.isnan(x[0]):
+                break  # keep the previous solution (NaN on the first pass: no plane)
+            sol = x
+            if it == iterations:
+                break
+            for k in range(m):
+                i = i0 + k
+                res[k] = abs(d[i] - (sol[0] * (c[i] - cm) + sol[1] * (r[i] - rm) + sol[2]))
+            sc = 1.4826 * np.median(res)
+            if sc < min_scale:
+                sc = min_scale
+            lim = tukey_c * sc
+            for k in range(m):
+                u = res[k] / lim
+                wt[k] = (1.0 - u * u) ** 2 if u < 1.0 else 0.0
+        if not np.isnan(sol[0]):
+            out[s, 0] = sol[0]
+            out[s, 1] = sol[1]
+            out[s, 2] = sol[2] - sol[0] * cm - sol[1] * rm
+    return out
+
+
+# --------------------------------------------------------------------- step iv
+def horizontal_planes(
+    intr: Intrinsics,
+    *,
+    camera_height: float = 1.2,
+    camera_pitch: float = math.radians(-20.0),
+    heights=None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal world planes as disparity planes (§4.3.1 iv).
+
+    A plane ``z_r = H`` in the robot frame (z up, origin at the ground contact, the
+    camera ``camera_height`` above it, optical axis pitched by ``camera_pitch``, no roll)
+    maps through Eq. 4.1 to ``d = a2 r + a3`` with
+
+    ``a1 = 0``, ``a2 = -cos(p) b fx / (fy (H - h))``,
+    ``a3 = b fx (sin(p) + cos(p) cy / fy) / (H - h)``,
+
+    where ``p`` is the pitch, ``h`` the camera height and ``b`` the baseline.
+
+    Parameters
+    ----------
+    intr : Intrinsics
+        Rig intrinsics (``fx, fy, cy, baseline``).
+    camera_height : float, metres
+        Optical centre above the robot's ground contact (library scenes: 1.2 m).
+    camera_pitch : float, radians
+        Elevation of the optical axis, negative looks down (library scenes: -20 deg).
+    heights : array_like of float, metres, optional
+        Plane heights in the robot frame (0 = the ground the robot stands on). Default:
+        -2 m to 2 m every 0.1 m, the dissertation's example. Heights within 1 mm of the
+        camera height (planes through the optical centre, seen edge-on) are dropped.
+
+    Returns
+    -------
+    planes : (K, 3) float64 ndarray
+        ``(a1, a2, a3)`` of each kept height.
+    kept_heights : (K,) float64 ndarray, metres
+
+    Notes
+    -----
+    The dissertation says "horizontal planes between -2 and 2 meters that are 0.1 meters
+    apart"; heights are taken relative to the robot's ground contact, so the ground
+    (0 m), curbs, steps and drop-offs below it are in the set.
+    """
+    if heights is None:
+        heights = np.round(np.arange(-20, 21) * 0.1, 10)
+    H = np.asarray(heights, dtype=np.float64).ravel()
+    dh = H - float(camera_height)
+    keep = np.isfinite(dh) & (np.abs(dh) > 1e-3)
+    H, dh = H[keep], dh[keep]
+    cp, sp = math.cos(camera_pitch), math.sin(camera_pitch)
+    bfx = intr.baseline * intr.fx
+    planes = np.zeros((H.size, 3))
+    planes[:, 1] = -cp * bfx / (intr.fy * dh)
+    planes[:, 2] = bfx * (sp + cp * intr.cy / intr.fy) / dh
+    return planes, H
+
+
+# --------------------------------------------------------------------- step v
+def plane_normals(planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normal (Eq. 4.8) and distance to the origin (Eq. 4.9) of disparity planes.
+
+    Parameters
+    ----------
+    planes : (K, 3) float ndarray, ``(a1, a2, a3)``
+
+    Returns
+    -------
+    normals : (K, 3) float64 ndarray
+        ``(a1, a2, -1) / sqrt(a1^2 + a2^2 + 1)``.
+    dist : (K,) float64 ndarray, pixels
+        ``a3 / sqrt(a1^2 + a2^2 + 1)``.
+    """
+    p = np.asarray(planes, dtype=np.float64).reshape(-1, 3)
+    norm = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2 + 1.0)
+    normals = np.stack([p[:, 0], p[:, 1], -np.ones(len(p))], -1) / norm[:, None]
+    return normals, p[:, 2] / norm
+
+
+def cluster_planes(planes: np.ndarray, *, angle_deg: float = 0.25,
+                   distance: float = 0.5) -> np.ndarray:
+    """Group similar disparity planes (§4.3.1 v).
+
+    Two planes are similar when the angle between their normals (Eq. 4.8) is below
+    ``angle_deg`` and their distances to the origin (Eq. 4.9) differ by less than
+    ``distance`` pixels. Clusters are the connected components of the "similar" graph
+    (single linkage), so the result does not depend on the order of the planes.
+
+    Parameters
+    ----------
+    planes : (K, 3) float ndarray
+    angle_deg : float, degrees
+        The dissertation's 0.25 deg.
+    distance : float, pixels
+        The dissertation's 0.5 px.
+
+    Returns
+    -------
+    (K,) int ndarray: cluster id of each plane, ``0 .. n_clusters-1``.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    p = np.asarray(planes, dtype=np.float64).reshape(-1, 3)
+    k = len(p)
+    if k == 0:
+        return np.zeros(0, dtype=np.int64)
+    normals, dist = plane_normals(p)
+    cos_tol = math.cos(math.radians(angle_deg))
+    rows, cols = [], []
+    block = 2048
+    for i0 in range(0, k, block):  # blocks of rows bound the memory at k*block
+        dots = normals[i0:i0 + block] @ normals.T
+        close = (dots >= cos_tol) & (np.abs(dist[i0:i0 + block, None] - dist[None, :]) < distance)
+        ii, jj = np.nonzero(close)
+        rows.append(ii + i0)
+        cols.append(jj)
+    ii = np.concatenate(rows)
+    jj = np.concatenate(cols)
+    graph = coo_matrix((np.ones(ii.size, dtype=np.int8), (ii, jj)), shape=(k, k)).tocsr()
+    _, labels = connected_components(graph, directed=False)
+    return labels.astype(np.int64)
+
+
+def grey_sum(image: np.ndarray) -> np.ndarray:
+    """``(H, W, C)`` float32 image of the colour channels (a grey image gets ``C = 1``)."""
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[..., None]
+    return np.ascontiguousarray(img, dtype=np.float32)
+
+
+@numba.njit(cache=True, nogil=True)
+def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover - numba
+    h, w, nch = left.shape
+    k = planes.shape[0]
+    out = np.zeros(k, dtype=np.int64)
+    for p in range(k):
+        a1, a2, a3 = planes[p, 0], planes[p, 1], planes[p, 2]
+        cnt = 0
+        for r in range(0, h, stride):
+            for c in range(0, w, stride):
+                d = a1 * c + a2 * r + a3
+                if not (d >= 0.0):
+                    continue
+                x = c - d
+                if x < 0.0 or x > w - 1:
+                    continue
+                x0 = int(x)
+                if x0 >= w - 1:
+                    x0 = w - 2
+                t = x - x0
+                diff = 0.0
+                for ch in range(nch):
+                    v = (1.0 - t) * right[r, x0, ch] + t * right[r, x0 + 1, ch]
+                    diff += abs(left[r, c, ch] - v)
+                if diff < threshold:
+                    cnt += 1
+        out[p] = cnt
+    return out
+
+
+def plane_support(planes: np.ndarray, left: np.ndarray, right: np.ndarray, *,
+                  threshold: float = 20.0, stride: int = 2) -> np.ndarray:
+    """Support of disparity planes in a stereo pair, Eqs. 4.10-4.11.
+
+    ``s_P`` counts the pixels whose intensity difference
+    ``|I_L(r, c) - I_R(r, c - d_P(r, c))|`` (summed over the colour channels, the right
+    image linearly interpolated between columns) is below ``threshold``. Pixels whose
+    correspondence falls outside the right image, or where ``d_P < 0``, do not count.
+
+    Parameters
+    ----------
+    planes : (K, 3) float ndarray
+    left, right : (H, W, 3) or (H, W) ndarrays
+        Rectified images (grey levels 0-255).
+    threshold : float, grey levels summed over channels
+        The dissertation's ``T`` (value not given there).
+    stride : int, pixels
+        Evaluate on every ``stride``-th row and column (1 = every pixel, as in the
+        dissertation; 2 is 4x faster and only ranks planes within a cluster).
+
+    Returns
+    -------
+    (K,) int64 ndarray: support per plane (in evaluated pixels).
+    """
+    p = np.ascontiguousarray(np.asarray(planes, dtype=np.float64).reshape(-1, 3))
+    if len(p) == 0:
+        return np.zeros(0, dtype=np.int64)
+    return _support_kernel(p, grey_sum(left), grey_sum(right), float(threshold),
+                           max(1, int(stride)))
+
+
+def refine_planes(planes: np.ndarray, left: np.ndarray, right: np.ndarray, *,
+                  angle_deg: float = 0.25, distance: float = 0.5,
+                  support_threshold: float = 20.0, support_stride: int = 2
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Cluster candidate planes and keep the best-supported plane of each cluster
+    (§4.3.1 v).
+
+    Parameters
+    ----------
+    planes : (K, 3) float ndarray
+        All candidates (fitted and horizontal); rows with NaN are ignored.
+    left, right : images, see :func:`plane_support`
+    angle_deg, distance : see :func:`cluster_planes`
+    support_threshold, support_stride : see :func:`plane_support`
+
+    Returns
+    -------
+    candidates : (M, 3) float64 ndarray
+        One plane per cluster.
+    rep : (K,) int64 ndarray
+        Index into ``candidates`` of each input plane's cluster (-1 for NaN rows).
+
+    Notes
+    -----
+    Support is only computed for clusters with more than one member (a singleton is
+    its own best plane), which keeps this step cheap.
+    """
+    p = np.asarray(planes, dtype=np.float64).reshape(-1, 3)
+    good = np.all(np.isfinite(p), axis=1)
+    rep = np.full(len(p), -1, dtype=np.int64)
+    gi = np.flatnonzero(good)
+    if gi.size == 0:
+        return np.zeros((0, 3)), rep
+    lab = cluster_planes(p[gi], angle_deg=angle_deg, distance=distance)
+    n_cl = int(lab.max()) + 1
+    counts = np.bincount(lab, minlength=n_cl)
+    multi = counts[lab] > 1
+    support = np.zeros(gi.size, dtype=np.float64)
+    if multi.any():
+        support[multi] = plane_support(p[gi[multi]], left, right,
+                                       threshold=support_threshold, stride=support_stride)
+    # best member per cluster: highest support, ties to the lowest index
+    order = np.lexsort((np.arange(gi.size), -support, lab))
+    first = np.concatenate([[True], lab[order][1:] != lab[order][:-1]])
+    best = order[first]  # one per cluster, sorted by cluster id
+    candidates = p[gi[best]]
+    rep[gi] = lab
+    return candidates, rep

@@ -1,0 +1,512 @@
+"""Segment-level energy of segmentation stereo and its alpha-expansion minimisation
+(dissertation §4.3.1 vi, Eqs. 4.12-4.14).
+
+The graph is over image SEGMENTS, not pixels. A labelling ``f`` assigns a candidate
+disparity plane to every segment; its energy (Eq. 4.13) is
+
+``E(f) = sum_S C(S, f(S)) + sum_{S,S'} lam * L_{S,S'} * [f(S) != f(S')]``
+
+with ``C`` the matching cost of Eq. 4.12 and ``L`` the common boundary length.
+
+Candidate planes are sparse per segment: segment ``S`` may only take the planes listed
+for it in a CSR structure ``(indptr, labels, costs)`` - row ``S`` is
+``labels[indptr[S]:indptr[S+1]]`` with their costs ``C(S, P)``. A plane not listed for
+``S`` has infinite cost there (see :class:`SparseCosts`).
+
+References
+----------
+Dissertation §4.3.1 (vi). Y. Boykov, O. Veksler, R. Zabih, "Fast approximate energy
+minimization via graph cuts", PAMI 2001 (alpha-expansion). V. Kolmogorov, R. Zabih,
+"What energy functions can be minimized via graph cuts?", PAMI 2004 (the binary
+construction). Max-flow: PyMaxflow (Boykov-Kolmogorov algorithm).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import maxflow
+import numba
+import numpy as np
+
+
+# --------------------------------------------------------------------- adjacency
+@dataclass(frozen=True)
+class SegmentGraph:
+    """Neighbouring segment pairs and their boundary lengths.
+
+    Attributes
+    ----------
+    i, j : (E,) int64 ndarrays
+        Segment ids of each unordered neighbouring pair, ``i < j``.
+    length : (E,) float64 ndarray, pixels
+        ``L_{S,S'}``: see :func:`segment_adjacency`.
+    n : int
+        Number of segments.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    length: np.ndarray
+    n: int
+
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR ``(indptr, nbr)`` of each segment's neighbours (both directions)."""
+        a = np.concatenate([self.i, self.j])
+        b = np.concatenate([self.j, self.i])
+        order = np.argsort(a, kind="stable")
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=self.n))])
+        return indptr.astype(np.int64), b[order]
+
+
+def segment_adjacency(segments: np.ndarray) -> SegmentGraph:
+    """Neighbouring segments and their common boundary length (Eq. 4.13's ``L``).
+
+    Parameters
+    ----------
+    segments : (H, W) int ndarray
+        Segment id per pixel, ``0 .. n-1``.
+
+    Returns
+    -------
+    SegmentGraph
+
+    Notes
+    -----
+    The dissertation: "the number of boundary pixels of segment S that are adjacent to
+    S' assuming an eight pixel neighbourhood". That count is not symmetric, so here
+    ``L_{S,S'}`` is the mean of the two counts (boundary pixels of S with an
+    8-neighbour in S', and of S' with an 8-neighbour in S).
+    """
+    seg = np.asarray(segments, dtype=np.int64)
+    h, w = seg.shape
+    n = int(seg.max()) + 1 if seg.size else 0
+    if n <= 1 or h == 0 or w == 0:
+        e = np.zeros(0, dtype=np.int64)
+        return SegmentGraph(e, e, np.zeros(0), max(n, 0))
+    s_from, s_to = _boundary_pairs(np.ascontiguousarray(seg))
+    if s_from.size == 0:
+        e = np.zeros(0, dtype=np.int64)
+        return SegmentGraph(e, e, np.zeros(0), n)
+    lo, hi = np.minimum(s_from, s_to), np.maximum(s_from, s_to)
+    # count(a->b) + count(b->a) per unordered pair, halved below
+    key = lo * n + hi
+    if n * n <= 8_000_000:
+        cnt = np.bincount(key, minlength=n * n)
+        uk = np.flatnonzero(cnt)
+        length = cnt[uk].astype(np.float64) / 2.0
+    else:
+        uk, c = np.unique(key, return_counts=True)
+        length = c.astype(np.float64) / 2.0
+    return SegmentGraph(uk // n, uk % n, length, n)
+
+
+@numba.njit(cache=True, nogil=True)
+def _boundary_pairs(seg):  # pragma: no cover - numba
+    """``(S, S')`` once per boundary pixel of ``S`` and distinct 8-neighbour segment
+    ``S' != S``."""
+    h, w = seg.shape
+    cap = h * w
+    src = np.empty(cap, dtype=np.int64)
+    dst = np.empty(cap, dtype=np.int64)
+    seen = np.empty(8, dtype=np.int64)
+    q = 0
+    for r in range(h):
+        for c in range(w):
+            s = seg[r, c]
+            ns = 0
+            for dr in range(-1, 2):
+                r2 = r + dr
+                if r2 < 0 or r2 >= h:
+                    continue
+                for dc in range(-1, 2):
+                    c2 = c + dc
+                    if c2 < 0 or c2 >= w or (dr == 0 and dc == 0):
+                        continue
+                    t = seg[r2, c2]
+                    if t == s:
+                        continue
+                    dup = False
+                    for u in range(ns):
+                        if seen[u] == t:
+                            dup = True
+                            break
+                    if dup:
+                        continue
+                    seen[ns] = t
+                    ns += 1
+                    if q == cap:  # grow (rare: many small segments)
+                        cap2 = cap * 2
+                        s2 = np.empty(cap2, dtype=np.int64)
+                        d2 = np.empty(cap2, dtype=np.int64)
+                        s2[:q] = src[:q]
+                        d2[:q] = dst[:q]
+                        src, dst, cap = s2, d2, cap2
+                    src[q] = s
+                    dst[q] = t
+                    q += 1
+    return src[:q], dst[:q]
+
+
+# --------------------------------------------------------------------- data term
+@dataclass
+class SparseCosts:
+    """Per-segment candidate planes and their matching costs (CSR).
+
+    Attributes
+    ----------
+    indptr : (n+1,) int64 ndarray
+    labels : (nnz,) int64 ndarray
+        Candidate plane index (into the candidate plane array) of each entry; sorted
+        and unique within a row.
+    costs : (nnz,) float64 ndarray
+        ``C(S, P)`` of each entry.
+    """
+
+    indptr: np.ndarray
+    labels: np.ndarray
+    costs: np.ndarray
+    _rows: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def n(self) -> int:
+        return len(self.indptr) - 1
+
+    @property
+    def rows(self) -> np.ndarray:
+        """Segment id of each entry."""
+        if self._rows is None:
+            self._rows = np.repeat(np.arange(self.n), np.diff(self.indptr))
+        return self._rows
+
+    def cost_of(self, labelling: np.ndarray) -> np.ndarray:
+        """``C(S, f(S))`` per segment (``inf`` where ``f(S)`` is not a candidate)."""
+        f = np.asarray(labelling, dtype=np.int64)
+        out = np.full(self.n, np.inf)
+        hit = self.labels == f[self.rows]
+        out[self.rows[hit]] = self.costs[hit]
+        return out
+
+    def argmin(self) -> np.ndarray:
+        """Eq. 4.14: the cheapest candidate of each segment (-1 for an empty row)."""
+        out = np.full(self.n, -1, dtype=np.int64)
+        if self.costs.size == 0:
+            return out
+        order = np.lexsort((self.costs, self.rows))
+        first = np.concatenate([[True], self.rows[order][1:] != self.rows[order][:-1]])
+        out[self.rows[order[first]]] = self.labels[order[first]]
+        return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _cost_kernel(seg, left, right, planes, indptr, labels, trunc):  # pragma: no cover
+    h, w, nch = left.shape
+    out = np.zeros(labels.shape[0], dtype=np.float64)
+    for r in range(h):
+        for c in range(w):
+            s = seg[r, c]
+            if s < 0:
+                continue
+            for k in range(indptr[s], indptr[s + 1]):
+                p = labels[k]
+                d = planes[p, 0] * c + planes[p, 1] * r + planes[p, 2]
+                x = c - d
+                if not (d >= 0.0) or x < 0.0 or x > w - 1:
+                    out[k] += trunc
+                    continue
+                x0 = int(x)
+                if x0 >= w - 1:
+                    x0 = w - 2
+                t = x - x0
+                diff = 0.0
+                for ch in range(nch):
+                    v = (1.0 - t) * right[r, x0, ch] + t * right[r, x0 + 1, ch]
+                    diff += abs(left[r, c, ch] - v)
+                out[k] += diff if diff < trunc else trunc
+    return out
+
+
+def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
+                   planes: np.ndarray, indptr: np.ndarray, labels: np.ndarray, *,
+                   truncation: float = np.inf) -> SparseCosts:
+    """Matching cost ``C(S, P)`` of Eq. 4.12 for each listed (segment, plane) pair.
+
+    ``C(S, P) = sum_{(r,c) in S} min(|I_L(r,c) - I_R(r, c - d_P(r,c))|, truncation)``,
+    the absolute difference summed over the colour channels, the right image linearly
+    interpolated between columns.
+
+    Parameters
+    ----------
+    segments : (H, W) int ndarray
+        Segment id per pixel (negative: ignored).
+    left, right : (H, W, 3) or (H, W) ndarrays, grey levels
+    planes : (M, 3) float ndarray
+        Candidate planes ``(a1, a2, a3)``.
+    indptr, labels : CSR int arrays
+        Row ``S`` lists the candidate plane indices of segment ``S``.
+    truncation : float, grey levels summed over channels
+        Per-pixel cost cap; also the cost of a pixel whose correspondence lies outside
+        the right image or whose plane disparity is negative. ``inf`` reproduces Eq.
+        4.12 literally except at such pixels, which then cost 765 (3 x 255).
+
+    Returns
+    -------
+    SparseCosts
+    """
+    left_f = _as3(left)
+    right_f = _as3(right)
+    trunc = float(truncation) if np.isfinite(truncation) else 255.0 * left_f.shape[2]
+    seg = np.ascontiguousarray(segments, dtype=np.int64)
+    ip = np.ascontiguousarray(indptr, dtype=np.int64)
+    lab = np.ascontiguousarray(labels, dtype=np.int64)
+    pl = np.ascontiguousarray(np.asarray(planes, dtype=np.float64).reshape(-1, 3))
+    costs = _cost_kernel(seg, left_f, right_f, pl, ip, lab, trunc)
+    return SparseCosts(ip, lab, costs)
+
+
+def _as3(img: np.ndarray) -> np.ndarray:
+    a = np.asarray(img)
+    if a.ndim == 2:
+        a = a[..., None]
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+# --------------------------------------------------------------------- energy
+def energy(labelling: np.ndarray, costs: SparseCosts, graph: SegmentGraph,
+           smoothness: float = 30.0) -> float:
+    """Eq. 4.13 of a labelling (``inf`` if a segment has a non-candidate plane)."""
+    f = np.asarray(labelling, dtype=np.int64)
+    data = costs.cost_of(f).sum()
+    smooth = smoothness * graph.length[f[graph.i] != f[graph.j]].sum()
+    return float(data + smooth)
+
+
+@dataclass
+class ExpansionResult:
+    """Result of :func:`alpha_expansion`.
+
+    Attributes
+    ----------
+    labelling : (n,) int64 ndarray
+        Plane index per segment.
+    energy : float
+        Eq. 4.13 of ``labelling``.
+    history : list of float
+        Energy before the first move, then after every expansion move tried (a move
+        that would not lower the energy is rejected, so the list never increases).
+    sweeps : int
+        Sweeps over all labels performed.
+    """
+
+    labelling: np.ndarray
+    energy: float
+    history: list[float]
+    sweeps: int
+
+
+def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: float = 30.0,
+                    init: np.ndarray | None = None, max_sweeps: int = 5) -> ExpansionResult:
+    """Minimise Eq. 4.13 over segment -> plane labellings by alpha-expansion.
+
+    Parameters
+    ----------
+    costs : SparseCosts
+        Data term; segment ``S`` may only take its listed planes.
+    graph : SegmentGraph
+        Neighbour pairs and boundary lengths ``L``.
+    smoothness : float
+        The constant of proportionality ``lam`` of ``lam * L`` (the dissertation's 30).
+    init : (n,) int ndarray, optional
+        Starting labelling; default Eq. 4.14 (``costs.argmin()``).
+    max_sweeps : int
+        Maximum cycles over the labels; stops earlier when no label is "dirty" (see
+        Notes), i.e. at a local minimum with respect to every expansion move.
+
+    Returns
+    -------
+    ExpansionResult
+
+    Notes
+    -----
+    The Potts term ``lam L [f != f']`` is a metric, so each expansion move is an exact
+    binary graph cut (Kolmogorov-Zabih construction). Only segments that list ``alpha``
+    and do not already have it enter the move's graph; their neighbours outside the move
+    contribute unary terms. Each move's result is accepted only if its exact energy
+    change is negative, so the energy never rises (guarding against round-off). A
+    label is re-tried only when a segment listing it, or a neighbour of one, changed
+    label since its last move (otherwise the move provably changes nothing), which
+    makes later sweeps cheap.
+    """
+    n = costs.n
+    f = costs.argmin() if init is None else np.asarray(init, dtype=np.int64).copy()
+    if n == 0:
+        return ExpansionResult(f, 0.0, [0.0], 0)
+    lam = float(smoothness)
+    gi, gj, gw = graph.i, graph.j, lam * graph.length
+    rows, labs, cst = costs.rows, costs.labels, costs.costs
+    # entries grouped by label: for each alpha, the segments that list it and C(S, alpha)
+    order = np.argsort(labs, kind="stable")
+    labs_sorted = labs[order]
+    uniq, start = np.unique(labs_sorted, return_index=True)
+    stop = np.concatenate([start[1:], [labs_sorted.size]])
+    # incident edges of every segment (CSR), for the ragged gathers below
+    ends = np.concatenate([gi, gj])
+    eids = np.concatenate([np.arange(gi.size), np.arange(gi.size)])
+    eorder = np.argsort(ends, kind="stable")
+    eids = eids[eorder]
+    eptr = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=n))]).astype(np.int64)
+    # CSR of labels listed per segment (rows of ``costs``) for the dirty bookkeeping
+    nb_ptr, nb = graph.neighbours()
+    cur_cost = costs.cost_of(f)
+    e = float(cur_cost.sum() + gw[f[gi] != f[gj]].sum())
+    history = [e]
+    local = np.full(n, -1, dtype=np.int64)
+    dirty = np.ones(int(labs.max()) + 1 if labs.size else 1, dtype=np.bool_)
+    sweeps = 0
+    for _ in range(max(1, int(max_sweeps))):
+        if not dirty[uniq].any():
+            break
+        sweeps += 1
+        for a_idx in range(uniq.size):
+            alpha = int(uniq[a_idx])
+            if not dirty[alpha]:
+                continue
+            dirty[alpha] = False
+            ent = order[start[a_idx]:stop[a_idx]]
+            segs = rows[ent]
+            move = f[segs] != alpha
+            if not move.any():
+                history.append(e)
+                continue
+            segs = segs[move]
+            c_alpha = cst[ent][move]
+            m = segs.size
+            e0, e1, pi, pj, edge, inc = _move_terms(alpha, segs, c_alpha, f, cur_cost, eptr,
+                                                    eids, gi, gj, gw, local)
+            g = maxflow.Graph[float](m, max(1, pi.size))
+            nodes = g.add_nodes(m)
+            if pi.size:
+                g.add_edges(nodes[pi], nodes[pj], edge, np.zeros_like(edge))
+            # x=1 <=> sink side: the cost of the sink side goes on the source edge
+            base = np.minimum(e0, e1)
+            g.add_grid_tedges(nodes, e1 - base, e0 - base)
+            g.maxflow()
+            x = g.get_grid_segments(nodes).astype(np.bool_)
+            if not x.any():
+                history.append(e)
+                continue
+            chg = segs[x]
+            d_e = _move_delta(alpha, chg, c_alpha[x], f, cur_cost, inc, gi, gj, gw)
+            if d_e < -1e-12 * max(1.0, abs(e)):
+                f[chg] = alpha
+                cur_cost[chg] = c_alpha[x]
+                e = e + d_e
+                _mark_dirty(chg, nb_ptr, nb, costs.indptr, labs, dirty)
+            history.append(e)
+    # recompute exactly (the running value accumulates round-off)
+    e = float(cur_cost.sum() + gw[f[gi] != f[gj]].sum())
+    return ExpansionResult(f, e, history, sweeps)
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_terms(alpha, segs, c_alpha, f, cur_cost, eptr, eids, gi, gj, gw, local):  # pragma: no cover
+    """Unary and pairwise terms of one expansion move (see :func:`alpha_expansion`)."""
+    m = segs.shape[0]
+    for k in range(m):
+        local[segs[k]] = k
+    e0 = np.empty(m)
+    e1 = np.empty(m)
+    big = 1.0
+    for k in range(m):
+        e1[k] = c_alpha[k]
+        big += abs(c_alpha[k])
+        c0 = cur_cost[segs[k]]
+        e0[k] = c0
+        if np.isfinite(c0):
+            big += abs(c0)
+    # incident edges, each once (an edge with both ends in the move is seen twice)
+    tot = 0
+    for k in range(m):
+        s = segs[k]
+        tot += eptr[s + 1] - eptr[s]
+    inc = np.empty(tot, dtype=np.int64)
+    pi = np.empty(tot, dtype=np.int64)
+    pj = np.empty(tot, dtype=np.int64)
+    edge = np.empty(tot)
+    ninc = 0
+    npair = 0
+    for k in range(m):
+        s = segs[k]
+        for q in range(eptr[s], eptr[s + 1]):
+            ed = eids[q]
+            a = gi[ed]
+            b = gj[ed]
+            la = local[a]
+            lb = local[b]
+            if la >= 0 and lb >= 0:
+                if s != a:
+                    continue  # count a pair inside the move once (from its i end)
+                w = gw[ed]
+                A = w if f[a] != f[b] else 0.0   # E(0,0); E(0,1)=E(1,0)=w; E(1,1)=0
+                # E = A + (C-A) x_i + (D-C) x_j + (B+C-A-D)(1-x_i) x_j, B=C=w, D=0
+                e1[la] += w - A
+                e1[lb] -= w
+                pi[npair] = la
+                pj[npair] = lb
+                edge[npair] = 2.0 * w - A
+                big += w
+                npair += 1
+            else:
+                w = gw[ed]
+                o = b if s == a else a
+                if f[s] != f[o]:
+                    e0[k] += w
+                if f[o] != alpha:
+                    e1[k] += w
+            inc[ninc] = ed
+            ninc += 1
+    for k in range(m):
+        if not np.isfinite(e0[k]):
+            e0[k] = big
+        local[segs[k]] = -1
+    return e0, e1, pi[:npair], pj[:npair], edge[:npair], inc[:ninc]
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_delta(alpha, chg, c_new, f, cur_cost, inc, gi, gj, gw):  # pragma: no cover
+    """Exact energy change of switching segments ``chg`` to ``alpha``."""
+    d = 0.0
+    for k in range(chg.shape[0]):
+        d += c_new[k] - cur_cost[chg[k]]
+    old = np.empty(chg.shape[0], dtype=np.int64)
+    for k in range(chg.shape[0]):
+        old[k] = f[chg[k]]
+    before = 0.0
+    for q in range(inc.shape[0]):
+        ed = inc[q]
+        if f[gi[ed]] != f[gj[ed]]:
+            before += gw[ed]
+    for k in range(chg.shape[0]):
+        f[chg[k]] = alpha
+    after = 0.0
+    for q in range(inc.shape[0]):
+        ed = inc[q]
+        if f[gi[ed]] != f[gj[ed]]:
+            after += gw[ed]
+    for k in range(chg.shape[0]):
+        f[chg[k]] = old[k]
+    return d + after - before
+
+
+@numba.njit(cache=True, nogil=True)
+def _mark_dirty(chg, nb_ptr, nb, indptr, labs, dirty):  # pragma: no cover
+    """Labels whose move could now give a different result: those listed by a changed
+    segment or by a neighbour of one."""
+    for k in range(chg.shape[0]):
+        s = chg[k]
+        for q in range(indptr[s], indptr[s + 1]):
+            dirty[labs[q]] = True
+        for t in range(nb_ptr[s], nb_ptr[s + 1]):
+            o = nb[t]
+            for q in range(indptr[o], indptr[o + 1]):
+                dirty[labs[q]] = True

@@ -1,0 +1,658 @@
+"""SS: colour-segmentation stereo (dissertation §4.3.1).
+
+Steps (Fig. 4.3): (i) colour-segment the left image (Felzenszwalb-Huttenlocher, or mean
+shift as an option); (ii) correlation-stereo disparities (CS, §4.2); (iii) fit a
+disparity plane to every large segment by IRLS; (iv) add horizontal planes computed
+from the rig's geometry; (v) cluster similar planes and keep the best-supported one of
+each cluster; (vi) choose one plane per segment by minimising the energy of Eq. 4.13
+with alpha-expansion graph cuts, starting from Eq. 4.14; the output disparity of a
+pixel is its segment's plane.
+
+Steps (ii)-(vi) are :func:`segment_stereo`, shared with ES
+(:mod:`safetymap.stereo.edge_segmentation`), which only replaces step (i).
+
+References
+----------
+A. Murarka, dissertation (2009), §4.3.1, Eqs. 4.7-4.14.
+P. Felzenszwalb, D. Huttenlocher, "Efficient graph-based image segmentation", IJCV 2004.
+D. Comaniciu, P. Meer, "Mean shift: a robust approach toward feature space analysis",
+PAMI 2002. L. Hong, G. Chen, "Segment-based stereo matching using graph cuts", CVPR 2004.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from scipy import sparse
+
+from safetygrid.errors import InputError
+from safetymap.stereo.disparity_planes import (
+    fit_segment_planes,
+    horizontal_planes,
+    plane_disparity,
+    refine_planes,
+)
+from safetymap.stereo.graph_cuts import (
+    ExpansionResult,
+    alpha_expansion,
+    matching_costs,
+    segment_adjacency,
+)
+from sim.camera import Intrinsics
+
+
+class SegmentationStereoError(InputError):
+    """Bad input or parameter for SS/ES (the message names it)."""
+
+
+# --------------------------------------------------------------------- step (i)
+def felzenszwalb_segments(image: np.ndarray, *, sigma: float = 0.5, k: float = 20.0,
+                          min_size: int = 100, implementation: str = "numba") -> np.ndarray:
+    """Felzenszwalb-Huttenlocher graph segmentation of an image (§4.3.1 i).
+
+    Parameters
+    ----------
+    image : (H, W, 3) or (H, W) uint8 ndarray
+        Grey levels 0-255.
+    sigma : float, pixels
+        Gaussian pre-smoothing (the dissertation's sigma = 0.5).
+    k : float, grey levels
+        The paper's threshold constant ``k`` (``tau(C) = k / |C|``; dissertation: 20).
+    min_size : int, pixels
+        Smaller components are merged into a neighbour (dissertation: 100).
+    implementation : {"numba", "skimage"}
+        ``"skimage"`` calls :func:`skimage.segmentation.felzenszwalb`; ``"numba"`` (the
+        default, about 5x faster at 640x480) is the same algorithm re-implemented here.
+
+    Returns
+    -------
+    (H, W) int64 ndarray: segment ids ``0 .. n-1``.
+
+    Notes
+    -----
+    scikit-image converts the image to floats in [0, 1] and divides its ``scale`` by
+    255, so ``scale = k`` on a uint8 image is the paper's ``k`` on 0-255 intensities
+    (checked: two flat 50-pixel halves differing by ``v`` merge at ``scale = 500`` iff
+    ``v <= 500 / 50``). Both implementations build one graph over the 8-neighbourhood
+    with Euclidean RGB distances as edge weights (the authors' code instead segments
+    each channel and intersects the results). The numba version smooths with
+    ``cv2.GaussianBlur`` (reflected border, kernel radius ``ceil(4 sigma)``), sorts the
+    edges by weight quantised to 1/64 grey level (radix sort), then runs the same
+    union-find merge (``w <= min(Int(C1) + k/|C1|, Int(C2) + k/|C2|)``) and the same
+    ``min_size`` pass as scikit-image; the two differ only in how near-equal weights
+    are ordered.
+    """
+    img = _as_uint8(image, "left")
+    if implementation == "skimage":
+        from skimage.segmentation import felzenszwalb
+
+        seg = felzenszwalb(img, scale=float(k), sigma=float(sigma), min_size=int(min_size),
+                           channel_axis=-1 if img.ndim == 3 else None)
+        return _relabel(seg)
+    if implementation != "numba":
+        raise SegmentationStereoError(f"implementation: unknown {implementation!r}")
+    import cv2
+
+    f = img.astype(np.float32)
+    if f.ndim == 2:
+        f = f[..., None]
+    if sigma > 0:
+        rad = int(math.ceil(4.0 * sigma))
+        f = cv2.GaussianBlur(f, (2 * rad + 1, 2 * rad + 1), float(sigma),
+                             borderType=cv2.BORDER_REFLECT)
+        if f.ndim == 2:
+            f = f[..., None]
+    h, w = f.shape[:2]
+    a, b, wt = _felz_edges(np.ascontiguousarray(f))
+    a, b, wt = _counting_sort(a, b, wt, 64.0)
+    lab = _felz_merge(a, b, wt, h * w, float(k), int(min_size))
+    return _relabel(lab.reshape(h, w))
+
+
+@numba.njit(cache=True, nogil=True)
+def _counting_sort(a, b, wt, per_level):  # pragma: no cover - numba
+    """Edges sorted by weight quantised to ``1/per_level`` (stable counting sort)."""
+    m = wt.shape[0]
+    nb = 65536
+    key = np.empty(m, dtype=np.int64)
+    cnt = np.zeros(nb + 1, dtype=np.int64)
+    for q in range(m):
+        kq = int(wt[q] * per_level + 0.5)
+        if kq > nb - 1:
+            kq = nb - 1
+        key[q] = kq
+        cnt[kq + 1] += 1
+    for i in range(nb):
+        cnt[i + 1] += cnt[i]
+    a2 = np.empty_like(a)
+    b2 = np.empty_like(b)
+    w2 = np.empty_like(wt)
+    for q in range(m):
+        pos = cnt[key[q]]
+        cnt[key[q]] += 1
+        a2[pos] = a[q]
+        b2[pos] = b[q]
+        w2[pos] = wt[q]
+    return a2, b2, w2
+
+
+@numba.njit(cache=True, nogil=True)
+def _felz_edges(f):  # pragma: no cover - numba
+    h, w, nch = f.shape
+    m = h * (w - 1) + (h - 1) * w + 2 * (h - 1) * (w - 1)
+    a = np.empty(m, dtype=np.int32)
+    b = np.empty(m, dtype=np.int32)
+    wt = np.empty(m, dtype=np.float32)
+    q = 0
+    for r in range(h):
+        for c in range(w):
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (-1, 1)):
+                r2 = r + dr
+                c2 = c + dc
+                if r2 < 0 or r2 >= h or c2 >= w:
+                    continue
+                s = 0.0
+                for ch in range(nch):
+                    d = f[r, c, ch] - f[r2, c2, ch]
+                    s += d * d
+                a[q] = r * w + c
+                b[q] = r2 * w + c2
+                wt[q] = math.sqrt(s)
+                q += 1
+    return a[:q], b[:q], wt[:q]
+
+
+@numba.njit(cache=True, nogil=True)
+def _find(parent, x):  # pragma: no cover - numba
+    root = x
+    while parent[root] != root:
+        root = parent[root]
+    while parent[x] != root:
+        nxt = parent[x]
+        parent[x] = root
+        x = nxt
+    return root
+
+
+@numba.njit(cache=True, nogil=True)
+def _felz_merge(a, b, wt, n, k, min_size):  # pragma: no cover - numba
+    parent = np.arange(n).astype(np.int32)
+    size = np.ones(n, dtype=np.int32)
+    thr = np.full(n, k)          # Int(C) + k / |C|
+    for q in range(a.shape[0]):
+        x = _find(parent, a[q])
+        y = _find(parent, b[q])
+        if x == y:
+            continue
+        if wt[q] <= thr[x] and wt[q] <= thr[y]:
+            if size[x] < size[y]:
+                x, y = y, x
+            parent[y] = x
+            size[x] += size[y]
+            thr[x] = wt[q] + k / size[x]
+    for q in range(a.shape[0]):
+        x = _find(parent, a[q])
+        y = _find(parent, b[q])
+        if x != y and (size[x] < min_size or size[y] < min_size):
+            if size[x] < size[y]:
+                x, y = y, x
+            parent[y] = x
+            size[x] += size[y]
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        out[i] = _find(parent, i)
+    return out
+
+
+def mean_shift_segments(image: np.ndarray, *, spatial_radius: float = 8.0,
+                        colour_radius: float = 6.0, min_size: int = 80,
+                        merge_distance: float = 3.0) -> np.ndarray:
+    """Mean-shift segmentation (Comaniciu-Meer), the option of §4.3.1 i.
+
+    Parameters
+    ----------
+    image : (H, W, 3) or (H, W) uint8 ndarray
+    spatial_radius : float, pixels
+        Mean-shift spatial bandwidth (dissertation: SpatialBandwidth = 8).
+    colour_radius : float, grey levels
+        Mean-shift range bandwidth (dissertation: RangeBandwidth = 6).
+    min_size : int, pixels
+        Regions smaller than this are merged into the neighbour they share the longest
+        boundary with (dissertation: MinimumRegionArea = 80).
+    merge_distance : float, grey levels
+        Neighbouring filtered pixels closer than this in colour (Euclidean) belong to
+        the same region.
+
+    Returns
+    -------
+    (H, W) int64 ndarray: segment ids ``0 .. n-1``.
+
+    Notes
+    -----
+    Filtering is OpenCV's ``pyrMeanShiftFiltering`` (no pyramid); regions are the
+    4-connected components of the filtered image under ``merge_distance``; the small-
+    region merge is repeated (at most 10 rounds) until no region is below ``min_size``.
+    """
+    import cv2
+    from scipy.sparse.csgraph import connected_components
+
+    img = _as_uint8(image, "left")
+    rgb = img if img.ndim == 3 else np.repeat(img[..., None], 3, axis=2)
+    filt = cv2.pyrMeanShiftFiltering(np.ascontiguousarray(rgb), float(spatial_radius),
+                                     float(colour_radius), maxLevel=0).astype(np.float32)
+    h, w = filt.shape[:2]
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols = [], []
+    for a, b in ((filt[:, :-1], filt[:, 1:]), (filt[:-1, :], filt[1:, :])):
+        close = np.sqrt(((a - b) ** 2).sum(-1)) < merge_distance
+        ia = idx[:, :-1] if a.shape[1] == w - 1 else idx[:-1, :]
+        ib = idx[:, 1:] if a.shape[1] == w - 1 else idx[1:, :]
+        rows.append(ia[close])
+        cols.append(ib[close])
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    g = sparse.coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(h * w, h * w))
+    _, lab = connected_components(g, directed=False)
+    seg = _relabel(lab.reshape(h, w))
+    return merge_small_segments(seg, min_size)
+
+
+def merge_small_segments(segments: np.ndarray, min_size: int, rounds: int = 10) -> np.ndarray:
+    """Merge segments smaller than ``min_size`` pixels into the neighbour with the
+    longest common boundary (vectorised per round; ``rounds`` rounds at most)."""
+    seg = _relabel(segments)
+    for _ in range(rounds):
+        n = int(seg.max()) + 1
+        size = np.bincount(seg.ravel(), minlength=n)
+        small = size < min_size
+        if not small.any() or n <= 1:
+            break
+        g = segment_adjacency(seg)
+        a = np.concatenate([g.i, g.j])
+        b = np.concatenate([g.j, g.i])
+        L = np.concatenate([g.length, g.length])
+        sel = small[a]
+        a, b, L = a[sel], b[sel], L[sel]
+        if a.size == 0:
+            break
+        # prefer large neighbours, then the longest boundary
+        order = np.lexsort((-L, small[b], a))
+        first = np.concatenate([[True], a[order][1:] != a[order][:-1]])
+        target = np.arange(n)
+        target[a[order][first]] = b[order][first]
+        # resolve chains (small -> small -> ...) by pointer jumping
+        for _ in range(8):
+            target = target[target]
+        seg = _relabel(target[seg])
+    return seg
+
+
+def _relabel(seg: np.ndarray) -> np.ndarray:
+    """Ids ``0 .. n-1`` in order of first value (consecutive, order-preserving)."""
+    seg = np.asarray(seg)
+    flat = seg.ravel().astype(np.int64)
+    if flat.size == 0:
+        return flat.reshape(seg.shape)
+    lo, hi = int(flat.min()), int(flat.max())
+    if hi - lo <= 4 * flat.size + 1024:
+        present = np.zeros(hi - lo + 1, dtype=np.int64)
+        present[flat - lo] = 1
+        return (np.cumsum(present) - 1)[flat - lo].reshape(seg.shape)
+    _, inv = np.unique(flat, return_inverse=True)
+    return inv.reshape(seg.shape).astype(np.int64)
+
+
+def _as_uint8(image, name: str) -> np.ndarray:
+    img = np.asarray(image)
+    if img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] not in (1, 3)):
+        raise SegmentationStereoError(f"{name}: expected an (H, W) or (H, W, 3) image, "
+                                      f"got shape {img.shape}")
+    if img.size == 0:
+        raise SegmentationStereoError(f"{name}: empty image")
+    if img.ndim == 3 and img.shape[2] == 1:
+        img = img[..., 0]
+    if img.dtype != np.uint8:
+        f = np.nan_to_num(img.astype(np.float64), nan=0.0, posinf=255.0, neginf=0.0)
+        img = np.clip(np.rint(f), 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(img)
+
+
+# --------------------------------------------------------------------- steps (ii)-(vi)
+@dataclass
+class SegmentStereoResult:
+    """Everything :func:`segment_stereo` computed (for figures and tests).
+
+    Attributes
+    ----------
+    disparity : (H, W) float32 ndarray, pixels, NaN invalid
+        Final disparity (Fig. 4.3 f).
+    segments : (H, W) int64 ndarray
+    fitted_planes : (n, 3) ndarray
+        IRLS plane per segment (NaN rows: no plane; Fig. 4.3 d).
+    candidates : (M, 3) ndarray
+        Candidate planes after clustering.
+    labelling : (n,) int64 ndarray
+        Candidate index per segment after energy minimisation (-1: none).
+    initial_labelling : (n,) int64 ndarray
+        Eq. 4.14 (Fig. 4.3 e).
+    expansion : ExpansionResult
+    """
+
+    disparity: np.ndarray
+    segments: np.ndarray
+    fitted_planes: np.ndarray
+    candidates: np.ndarray
+    labelling: np.ndarray
+    initial_labelling: np.ndarray
+    expansion: ExpansionResult | None
+    info: dict = field(default_factory=dict)
+
+
+def segment_stereo(
+    left: np.ndarray,
+    right: np.ndarray,
+    segments: np.ndarray,
+    base_disparity: np.ndarray,
+    intr: Intrinsics | None,
+    *,
+    min_size: int = 100,
+    min_valid: int = 50,
+    irls_iterations: int = 10,
+    horizontal: bool = True,
+    camera_height: float = 1.2,
+    camera_pitch: float = math.radians(-20.0),
+    horizontal_heights=None,
+    cluster_angle_deg: float = 0.25,
+    cluster_distance: float = 0.5,
+    support_threshold: float = 20.0,
+    support_stride: int = 8,
+    neighbour_rings: int = 2,
+    cost_truncation: float = 90.0,
+    smoothness: float = 30.0,
+    max_sweeps: int = 3,
+    max_disparity: float | None = None,
+) -> SegmentStereoResult:
+    """Steps (ii)-(vi) of §4.3.1 on a given segmentation and base disparity.
+
+    Parameters
+    ----------
+    left, right : (H, W, 3) or (H, W) uint8 ndarrays
+        Rectified pair.
+    segments : (H, W) int ndarray
+        Segment id per pixel (``0 .. n-1``).
+    base_disparity : (H, W) float ndarray, pixels
+        Correlation-stereo disparity (NaN invalid).
+    intr : Intrinsics or None
+        Needed for the horizontal planes (``None`` disables them).
+    min_size, min_valid : int
+        Segments get an IRLS plane only with ``>= min_size`` pixels and ``>= min_valid``
+        valid disparities (dissertation: 100, 50).
+    irls_iterations : int
+        See :func:`~safetymap.stereo.disparity_planes.fit_segment_planes`.
+    horizontal : bool
+        Add the horizontal planes of step (iv).
+    camera_height : float, metres
+    camera_pitch : float, radians (negative looks down)
+    horizontal_heights : array_like, metres, optional
+        See :func:`~safetymap.stereo.disparity_planes.horizontal_planes` (default -2 m to
+        2 m every 0.1 m, robot frame).
+    cluster_angle_deg, cluster_distance : float
+        Cluster tolerances (dissertation: 0.25 deg, 0.5 px).
+    support_threshold : float, grey levels (sum over channels)
+        ``T`` of Eq. 4.11.
+    support_stride : int
+        Pixel stride for Eq. 4.11 (1 = all pixels).
+    neighbour_rings : int
+        Candidate restriction (see Notes).
+    cost_truncation : float, grey levels (sum over channels)
+        Per-pixel cap of the matching cost (see
+        :func:`~safetymap.stereo.graph_cuts.matching_costs`); ``inf`` = Eq. 4.12 as
+        written.
+    smoothness : float
+        Constant multiplying the boundary length in Eq. 4.13 (dissertation: 30).
+    max_sweeps : int
+        Alpha-expansion cycles.
+    max_disparity : float, pixels, optional
+        Largest plausible disparity; default ``1.25 * max(base) + 2`` (``W/4`` if the
+        base has no valid disparity). Output disparities outside ``(0, max_disparity]``
+        are NaN.
+
+    Returns
+    -------
+    SegmentStereoResult
+
+    Notes
+    -----
+    Candidate restriction (a choice of this implementation, for speed): segment ``S``
+    may take (a) the cluster representatives of the IRLS planes of the segments within
+    ``neighbour_rings`` steps of ``S`` in the segment adjacency graph (including
+    ``S``), and (b) every horizontal-plane representative whose disparity lies in
+    ``(0, max_disparity]`` over ``S``'s rows. The dissertation evaluates every
+    candidate for every segment; a plane far from every neighbour's plane is rarely
+    chosen, and this keeps the data term at a few tens of planes per segment. Pixels of
+    a segment whose final plane gives a disparity outside ``(0, max_disparity]`` are
+    NaN.
+    """
+    seg = np.asarray(segments, dtype=np.int64)
+    h, w = seg.shape
+    base = np.asarray(base_disparity, dtype=np.float64)
+    if base.shape != (h, w):
+        raise SegmentationStereoError(
+            f"base_disparity: shape {base.shape} differs from the image's {(h, w)}")
+    base = np.where(np.isfinite(base) & (base > 0), base, np.nan)
+    n = int(seg.max()) + 1
+    if max_disparity is None:
+        finite = base[np.isfinite(base)]
+        max_disparity = 1.25 * float(finite.max()) + 2.0 if finite.size else w / 4.0
+    max_disparity = float(min(max_disparity, w - 1))
+
+    # (iii) IRLS planes
+    fitted, has_plane = fit_segment_planes(seg, base, min_size=min_size,
+                                           min_valid=min_valid, iterations=irls_iterations)
+    # (iv) horizontal planes
+    if horizontal and intr is not None:
+        hplanes, _ = horizontal_planes(intr, camera_height=camera_height,
+                                       camera_pitch=camera_pitch, heights=horizontal_heights)
+    else:
+        hplanes = np.zeros((0, 3))
+    fit_ids = np.flatnonzero(has_plane)
+    allp = np.concatenate([fitted[fit_ids], hplanes], axis=0)
+    # (v) clusters
+    cand, rep = refine_planes(allp, left, right, angle_deg=cluster_angle_deg,
+                              distance=cluster_distance, support_threshold=support_threshold,
+                              support_stride=support_stride)
+    graph = segment_adjacency(seg)
+    indptr, labels = _candidate_lists(seg, graph, fit_ids, rep[:fit_ids.size],
+                                      hplanes, rep[fit_ids.size:], neighbour_rings,
+                                      max_disparity)
+    info = {"segments": n, "fitted_planes": int(fit_ids.size),
+            "horizontal_planes": int(len(hplanes)), "candidates": int(len(cand)),
+            "candidates_per_segment": float(labels.size / max(n, 1)),
+            "max_disparity": max_disparity}
+    if cand.shape[0] == 0 or labels.size == 0:
+        nan = np.full((h, w), np.nan, dtype=np.float32)
+        none = np.full(n, -1, dtype=np.int64)
+        return SegmentStereoResult(nan, seg, fitted, cand, none, none, None, info)
+    # (vi) energy and alpha-expansion
+    costs = matching_costs(seg, left, right, cand, indptr, labels, truncation=cost_truncation)
+    f0 = costs.argmin()
+    res = alpha_expansion(costs, graph, smoothness=smoothness, init=f0, max_sweeps=max_sweeps)
+    f = res.labelling
+    disp = _render(seg, cand, f, max_disparity)
+    info["energy_initial"] = res.history[0]
+    info["energy_final"] = res.energy
+    return SegmentStereoResult(disp, seg, fitted, cand, f, f0, res, info)
+
+
+def _render(seg: np.ndarray, planes: np.ndarray, f: np.ndarray, dmax: float) -> np.ndarray:
+    h, w = seg.shape
+    P = np.full((len(f), 3), np.nan)
+    okf = f >= 0
+    P[okf] = planes[f[okf]]
+    rr, cc = np.mgrid[0:h, 0:w]
+    d = plane_disparity(P[seg], rr, cc)
+    d = np.where((d > 0) & (d <= dmax), d, np.nan)
+    return d.astype(np.float32)
+
+
+def _candidate_lists(seg, graph, fit_ids, fit_rep, hplanes, h_rep, rings, dmax):
+    """CSR candidate lists, see :func:`segment_stereo` Notes."""
+    n = graph.n if graph.n else int(seg.max()) + 1
+    pairs_s, pairs_l = [], []
+    if fit_ids.size:
+        A = sparse.coo_matrix((np.ones(graph.i.size * 2, dtype=np.int32),
+                               (np.concatenate([graph.i, graph.j]),
+                                np.concatenate([graph.j, graph.i]))), shape=(n, n)).tocsr()
+        A = A + sparse.identity(n, dtype=np.int32, format="csr")
+        R = sparse.identity(n, dtype=np.int32, format="csr")
+        for _ in range(max(0, int(rings))):
+            R = (R @ A).tocsr()
+            R.data[:] = 1
+        rep_of = np.full(n, -1, dtype=np.int64)
+        rep_of[fit_ids] = fit_rep
+        Rc = R.tocoo()
+        sel = rep_of[Rc.col] >= 0
+        pairs_s.append(Rc.row[sel].astype(np.int64))
+        pairs_l.append(rep_of[Rc.col[sel]])
+    if len(hplanes):
+        h, w = seg.shape
+        rows = np.arange(h)
+        rmin = np.full(n, h, dtype=np.int64)
+        rmax = np.full(n, -1, dtype=np.int64)
+        rr = np.broadcast_to(rows[:, None], seg.shape).ravel()
+        np.minimum.at(rmin, seg.ravel(), rr)
+        np.maximum.at(rmax, seg.ravel(), rr)
+        d_lo = hplanes[None, :, 1] * rmin[:, None] + hplanes[None, :, 2]
+        d_hi = hplanes[None, :, 1] * rmax[:, None] + hplanes[None, :, 2]
+        ok = (np.minimum(d_lo, d_hi) > 0) & (np.maximum(d_lo, d_hi) <= dmax)
+        ss, hh = np.nonzero(ok)
+        pairs_s.append(ss.astype(np.int64))
+        pairs_l.append(np.asarray(h_rep)[hh])
+    if not pairs_s:
+        return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    s = np.concatenate(pairs_s)
+    lab = np.concatenate(pairs_l)
+    m = int(lab.max()) + 1 if lab.size else 1
+    key = np.unique(s * m + lab)
+    s, lab = key // m, key % m
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(s, minlength=n))]).astype(np.int64)
+    return indptr, lab.astype(np.int64)
+
+
+def _check_pair(left, right) -> tuple[np.ndarray, np.ndarray]:
+    lf = _as_uint8(left, "left")
+    rt = _as_uint8(right, "right")
+    if lf.shape != rt.shape:
+        raise SegmentationStereoError(f"right: shape {rt.shape} differs from left {lf.shape}")
+    if lf.shape[0] < 8 or lf.shape[1] < 16:
+        raise SegmentationStereoError(f"left: image {lf.shape[1]}x{lf.shape[0]} too small")
+    return lf, rt
+
+
+# --------------------------------------------------------------------- the method
+class SegmentationStereo:
+    """SS, the colour-segmentation stereo method of §4.3.1 (``name = "ss"``).
+
+    ``ss(left, right, intr)`` returns an ``(H, W)`` float32 disparity image (pixels,
+    ``d = c_L - c_R``, NaN invalid), implementing
+    :class:`safetymap.stereo.base.StereoMethod`.
+
+    Parameters
+    ----------
+    base_stereo : StereoMethod, optional
+        Correlation stereo for step (ii); default
+        :class:`safetymap.stereo.correlation.CorrelationStereo` ``()``.
+    segmentation : {"felzenszwalb", "mean_shift"}
+        Step (i) algorithm.
+    sigma, k, segment_min_size : float, float, int
+        Felzenszwalb parameters (dissertation: 0.5, 20, 100).
+    camera_height : float, metres
+        Camera above the robot's ground contact, for the horizontal planes (library
+        scenes: 1.2 m).
+    camera_pitch : float, radians
+        Optical-axis elevation, negative looks down (library scenes: -20 deg).
+    **kwargs
+        Any keyword of :func:`segment_stereo` (``min_size``, ``min_valid``,
+        ``smoothness``, ``cost_truncation``, ``neighbour_rings``, ...).
+
+    Notes
+    -----
+    ``k`` is the dissertation's "K=20", ``segment_min_size`` its "min=100",
+    ``smoothness`` its 30, ``cluster_angle_deg``/``cluster_distance`` its 0.25 deg /
+    0.5 px; ``min_size``/``min_valid`` the 100 px / 50 valid disparities of step (iii).
+    """
+
+    name = "ss"
+
+    def __init__(self, *, base_stereo=None, segmentation: str = "felzenszwalb",
+                 sigma: float = 0.5, k: float = 20.0, segment_min_size: int = 100,
+                 camera_height: float = 1.2, camera_pitch: float = math.radians(-20.0),
+                 min_size: int = 100, min_valid: int = 50, irls_iterations: int = 10,
+                 horizontal: bool = True, cluster_angle_deg: float = 0.25,
+                 cluster_distance: float = 0.5, support_threshold: float = 20.0,
+                 support_stride: int = 8, neighbour_rings: int = 2,
+                 cost_truncation: float = 90.0, smoothness: float = 30.0,
+                 max_sweeps: int = 3, max_disparity: float | None = None) -> None:
+        if segmentation not in ("felzenszwalb", "mean_shift"):
+            raise SegmentationStereoError(
+                f"segmentation: unknown {segmentation!r} (felzenszwalb, mean_shift)")
+        for key, val in (("sigma", sigma), ("k", k), ("smoothness", smoothness),
+                         ("support_threshold", support_threshold),
+                         ("cost_truncation", cost_truncation)):
+            if not (isinstance(val, (int, float)) and val >= 0 and not math.isnan(val)):
+                raise SegmentationStereoError(f"{key}: must be a number >= 0, got {val!r}")
+        if not math.isfinite(camera_height) or not math.isfinite(camera_pitch):
+            raise SegmentationStereoError("camera_height/camera_pitch: must be finite")
+        if int(segment_min_size) < 1 or int(min_size) < 3 or int(min_valid) < 3:
+            raise SegmentationStereoError("segment_min_size/min_size/min_valid: too small")
+        if base_stereo is None:
+            from safetymap.stereo.correlation import CorrelationStereo
+
+            base_stereo = CorrelationStereo()
+        self.base_stereo = base_stereo
+        self.segmentation = segmentation
+        self.sigma = float(sigma)
+        self.k = float(k)
+        self.segment_min_size = int(segment_min_size)
+        self.params = dict(
+            min_size=int(min_size), min_valid=int(min_valid),
+            irls_iterations=int(irls_iterations), horizontal=bool(horizontal),
+            camera_height=float(camera_height), camera_pitch=float(camera_pitch),
+            cluster_angle_deg=float(cluster_angle_deg), cluster_distance=float(cluster_distance),
+            support_threshold=float(support_threshold), support_stride=int(support_stride),
+            neighbour_rings=int(neighbour_rings), cost_truncation=float(cost_truncation),
+            smoothness=float(smoothness), max_sweeps=int(max_sweeps),
+            max_disparity=None if max_disparity is None else float(max_disparity))
+        if self.params["max_disparity"] is None:
+            nd = getattr(base_stereo, "num_disparities", None)
+            md = getattr(base_stereo, "min_disparity", 0) or 0
+            if nd is not None:
+                self.params["max_disparity"] = float(nd + md)
+        self.last: SegmentStereoResult | None = None
+
+    def segment(self, left: np.ndarray) -> np.ndarray:
+        """Step (i): segment ids of the left image."""
+        if self.segmentation == "mean_shift":
+            return mean_shift_segments(left, min_size=self.segment_min_size)
+        return felzenszwalb_segments(left, sigma=self.sigma, k=self.k,
+                                     min_size=self.segment_min_size)
+
+    def run(self, left: np.ndarray, right: np.ndarray, intr: Intrinsics | None
+            ) -> SegmentStereoResult:
+        """All steps, returning the intermediate results too."""
+        lf, rt = _check_pair(left, right)
+        seg = self.segment(lf)
+        base = np.asarray(self.base_stereo(lf, rt, intr), dtype=np.float64)
+        return segment_stereo(lf, rt, seg, base, intr, **self.params)
+
+    def __call__(self, left: np.ndarray, right: np.ndarray, intr: Intrinsics | None
+                 ) -> np.ndarray:
+        res = self.run(left, right, intr)
+        self.last = res
+        return res.disparity
+
+    def __repr__(self) -> str:
+        return f"SegmentationStereo(segmentation={self.segmentation!r}, k={self.k})"

@@ -65,8 +65,8 @@ def board_from_scene(scene, name: str = "board") -> Board:
     A box's ``size = (sx, sy, sz)`` is along its own x / y (rotated by ``yaw_deg``); the
     board's width is the longer horizontal side.
     """
-    boxes = [o for o in scene.objects if getattr(o, "type", type(o).__name__.lower()) == "box"
-             or type(o).__name__.lower() == "box"]
+    boxes = [o for o in scene.objects
+             if getattr(o, "TYPE", getattr(o, "type", type(o).__name__.lower())) == "box"]
     named = [o for o in boxes if getattr(o, "name", "") == name]
     pick = named[0] if named else (boxes[0] if len(boxes) == 1 else None)
     if pick is None:

@@ -75,3 +75,16 @@ def test_board_pixels_from_exact_depth():
     assert n == want and n > 0
     frame.disparity = np.zeros((48, 64), np.float32)  # nothing hit
     assert board_pixels(frame, b) == 0
+
+
+def test_board_from_the_library_scene():
+    from scenes import library
+
+    from safetymap.evaluation.latency import board_from_scene
+
+    b = board_from_scene(library.latency_board(3.0, "plain"))
+    # front face 3 m ahead, 1.2 m wide across the robot's heading, 1 m tall
+    assert b.center[0] - b.thickness / 2 == pytest.approx(3.0)
+    assert b.width == pytest.approx(1.2) and b.thickness == pytest.approx(0.05)
+    assert (b.z_bottom, b.z_top) == pytest.approx((0.0, 1.0))
+    assert abs(math.cos(b.yaw)) < 1e-9  # width along world y

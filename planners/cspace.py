@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -150,6 +151,67 @@ def segment_cells(grid: GridSpec, a: np.ndarray, b: np.ndarray) -> tuple[np.ndar
     valid = np.concatenate([np.ones((len(a), 1), bool), valid_mid, np.ones((len(a), 1), bool)], axis=1)
     pts = a[:, None, :] + tt[:, :, None] * d[:, None, :]
     return pts, valid
+
+
+@numba.njit(cache=True, nogil=True)
+def segment_free_kernel(free, x0, y0, res, ax, ay, bx, by):  # pragma: no cover (jitted)
+    """Exact grid traversal (Amanatides & Woo) of one segment over a ``free`` grid.
+
+    True when every cell the segment ``(ax, ay) -> (bx, by)`` (world metres) passes
+    through is inside the grid and free, plus the cells containing both end points. A
+    segment passing exactly through a cell corner steps diagonally (the cells it only
+    touches at that corner point are not required free; with floating-point noise either
+    choice may happen, as in :func:`segment_cells`).
+    """
+    ny, nx = free.shape
+    fx = (ax - x0) / res
+    fy = (ay - y0) / res
+    gx = (bx - x0) / res
+    gy = (by - y0) / res
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    ex = int(math.floor(gx))
+    ey = int(math.floor(gy))
+    dx = gx - fx
+    dy = gy - fy
+    sx = 1 if dx > 0 else -1
+    sy = 1 if dy > 0 else -1
+    inf = 1e300
+    if dx != 0.0:
+        tmx = ((ix + (1 if dx > 0 else 0)) - fx) / dx
+        tdx = 1.0 / abs(dx)
+    else:
+        tmx = inf
+        tdx = inf
+    if dy != 0.0:
+        tmy = ((iy + (1 if dy > 0 else 0)) - fy) / dy
+        tdy = 1.0 / abs(dy)
+    else:
+        tmy = inf
+        tdy = inf
+    n = abs(ex - ix) + abs(ey - iy) + 2   # safety cap on the number of steps
+    for _ in range(n):
+        if ix < 0 or iy < 0 or ix >= nx or iy >= ny or not free[iy, ix]:
+            return False
+        if ix == ex and iy == ey:
+            return True
+        if min(tmx, tmy) >= 1.0 - 1e-9:   # the segment ends in this cell (or on its edge)
+            break
+        if tmx < tmy:
+            ix += sx
+            tmx += tdx
+        elif tmy < tmx:
+            iy += sy
+            tmy += tdy
+        else:
+            ix += sx
+            iy += sy
+            tmx += tdx
+            tmy += tdy
+    # the end point's own cell (it may only touch the traversed cells at a boundary)
+    if ex < 0 or ey < 0 or ex >= nx or ey >= ny:
+        return False
+    return bool(free[ey, ex])
 
 
 class ConfigurationSpace:
@@ -293,6 +355,15 @@ class ConfigurationSpace:
         t = np.linspace(0.0, 1.0, n + 1)
         pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
         return np.all(self.is_free(pts), axis=1) & finite
+
+    def segment_free(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """Scalar exact check of one motion (compiled :func:`segment_free_kernel`; what the
+        OMPL motion validator calls). Non-finite end points are not free."""
+        if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(bx) and math.isfinite(by)):
+            return False
+        x0, y0 = self.grid.origin
+        return bool(segment_free_kernel(self.free, x0, y0, self.grid.resolution,
+                                        float(ax), float(ay), float(bx), float(by)))
 
     def cell_index(self, xy, name: str = "point") -> tuple[int, int]:
         """``(iy, ix)`` of the cell containing ``xy``; :class:`PlannerInputError` when it is

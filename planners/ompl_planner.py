@@ -9,9 +9,10 @@ Validity checking
 * States: a grid lookup in :attr:`ConfigurationSpace.free` (one Python call per state,
   as OMPL calls the checker once per state; it does no numpy work).
 * Motions: a custom :class:`ompl.base.MotionValidator` subclass that looks up every grid
-  cell a straight motion passes through (exact cell traversal,
-  :func:`planners.cspace.segment_cells`; stricter than any sampling step, so it meets
-  the "<= half a cell" requirement) in one vectorised numpy call. The
+  cell a straight motion passes through (exact cell traversal, stricter than any
+  sampling step, so it meets the "<= half a cell" requirement) in one compiled call
+  (:func:`planners.cspace.segment_free_kernel`, numba; a numpy version of the same
+  traversal, :func:`planners.cspace.segment_cells`, checks many segments at once). The
   bindings allow subclassing ``MotionValidator`` and overriding
   ``checkMotion(s1, s2)`` (verified with OMPL 2.0.1: RRT, RRTConnect, PRM, KPIECE1,
   BKPIECE1, LBKPIECE1, RRTstar, BITstar, FMT, BFMT, AORRTC, InformedRRTstar,
@@ -74,17 +75,21 @@ def available_planners() -> list[str]:
 def _make_motion_validator(si, cspace: ConfigurationSpace, step: float):
     import ompl.base as ob
 
+    seg_free = cspace.segment_free
+
     class GridMotionValidator(ob.MotionValidator):
-        """Checks a straight motion's interpolated points in one numpy call."""
+        """Checks a straight motion's grid cells in one compiled call."""
 
         def __init__(self, si_):
             super().__init__(si_)
             self.calls = 0
 
         def checkMotion(self, s1, s2):  # noqa: N802 (OMPL's name)
+            self.calls += 1
+            if step is None:
+                return seg_free(s1[0], s1[1], s2[0], s2[1])
             a = np.array([[s1[0], s1[1]]])
             b = np.array([[s2[0], s2[1]]])
-            self.calls += 1
             return bool(cspace.segments_free(a, b, step)[0])
 
     return GridMotionValidator(si)

@@ -117,3 +117,34 @@ def test_segment_cells_exact_traversal(c):
         lo = np.array([cx * 0.1, cy * 0.1])
         q = np.clip(dense, lo, lo + 0.1)
         assert np.min(np.hypot(*(q - dense).T)) < 1e-3
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**31 - 1),
+       st.lists(st.floats(-0.3, 3.3, allow_nan=False), min_size=4, max_size=4))
+def test_compiled_traversal_matches_vectorised(seed, c):
+    from safetygrid import NON_GROUND
+    from tests.planners.conftest import make_map
+
+    rng = np.random.default_rng(seed)
+    smap = make_map((30, 30))
+    smap.labels[rng.random((30, 30)) < 0.03] = NON_GROUND
+    cs = ConfigurationSpace(smap, 0.0, 0.0, border_unsafe=False)
+    # generic positions (exact lattice-corner crossings are decided by rounding noise in
+    # both implementations, see test_traversal_through_corners)
+    c = np.asarray(c) + [0.00123, 0.00457, 0.00789, 0.00321]
+    a = np.array([[c[0], c[1]]])
+    b = np.array([[c[2], c[3]]])
+    assert cs.segment_free(*c) == bool(cs.segments_free(a, b)[0])
+    assert not cs.segment_free(float("nan"), 1.0, 1.0, 1.0)
+
+
+def test_traversal_through_corners():
+    from tests.planners.conftest import make_map
+
+    cs = ConfigurationSpace(make_map((30, 30)), 0.0, 0.0, border_unsafe=False)
+    for seg in [(1.0, 0.0, 0.0, 1.0), (0.0, 0.0, 2.9, 2.9), (0.0, 0.05, 2.99, 0.05),
+                (0.05, 2.99, 0.05, 0.0), (1.0, 1.0, 1.0, 1.0)]:
+        assert cs.segment_free(*seg)
+        assert cs.segments_free(np.array([seg[:2]]), np.array([seg[2:]]))[0]
+    assert not cs.segment_free(1.0, 1.0, 3.5, 1.0)           # leaves the map

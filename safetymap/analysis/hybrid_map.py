@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from safetygrid import INCLINED, LEVEL, SafetyMap
+from safetygrid import INCLINED, LEVEL, UNEXAMINED, SafetyMap
 from safetygrid.io import atomic_write
 from safetymap.model.base import OccupiedVoxels
 
@@ -63,7 +63,8 @@ def voxel_boxes_mesh(centers: np.ndarray, size: float, rgba=VOXEL_RGBA):
     return mesh
 
 
-def hybrid_mesh(safety_map: SafetyMap, voxels: OccupiedVoxels):
+def hybrid_mesh(safety_map: SafetyMap, voxels: OccupiedVoxels, *,
+                include_unexamined: bool = False):
     """Build the hybrid 3D map of a plane-based safety map.
 
     Parameters
@@ -73,6 +74,10 @@ def hybrid_mesh(safety_map: SafetyMap, voxels: OccupiedVoxels):
         only LEVEL and INCLINED planes are drawn as planes.
     voxels : OccupiedVoxels
         The model snapshot the map was built from (metres, world frame).
+    include_unexamined : bool
+        Also draw voxels over UNEXAMINED cells (beyond the planning radius) and off
+        the map's grid; by default the model is truncated to the examined region, as
+        in Fig. 6.1.
 
     Returns
     -------
@@ -118,15 +123,21 @@ def hybrid_mesh(safety_map: SafetyMap, voxels: OccupiedVoxels):
             c = coeffs[np.maximum(k, 0)]
             hz = c[:, 0] * centers[:, 0] + c[:, 1] * centers[:, 1] + c[:, 2]
             is_ground = (k >= 0) & (np.abs(centers[:, 2] - hz) <= res)
-        rest = centers[~is_ground]
+        keep = ~is_ground
+        if not include_unexamined:
+            examined = np.zeros(len(centers), dtype=bool)
+            examined[on] = safety_map.base[iy[on], ix[on]] != UNEXAMINED
+            keep &= examined
+        rest = centers[keep]
         if len(rest):
             scene.add_geometry(voxel_boxes_mesh(rest, res), geom_name="voxels")
     return scene
 
 
-def export_glb(safety_map: SafetyMap, voxels: OccupiedVoxels, path: str | os.PathLike) -> Path:
+def export_glb(safety_map: SafetyMap, voxels: OccupiedVoxels, path: str | os.PathLike, *,
+               include_unexamined: bool = False) -> Path:
     """Write :func:`hybrid_mesh` of ``safety_map`` and ``voxels`` as a binary glTF
-    (``.glb``) file at ``path`` (atomically). Returns the path."""
-    scene = hybrid_mesh(safety_map, voxels)
+    (``.glb``) file at ``path`` (atomically; folders created). Returns the path."""
+    scene = hybrid_mesh(safety_map, voxels, include_unexamined=include_unexamined)
     data = scene.export(file_type="glb")
     return atomic_write(path, lambda f: f.write(data))

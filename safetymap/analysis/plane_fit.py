@@ -117,8 +117,8 @@ def fit_planes(points: np.ndarray, groups: np.ndarray, n_groups: int, *,
     iterations : int
         IRLS iterations when ``robust``.
     reference : (2,) float, m, optional
-        xy the sums are accumulated around (numerical conditioning); default the
-        points' mean. The returned coefficients are in world coordinates regardless.
+        xy the sums are accumulated around (numerical conditioning; z is taken
+        around the points' mean z); default the points' mean xy. The returned coefficients are in world coordinates regardless.
 
     Returns
     -------
@@ -144,7 +144,8 @@ def fit_planes(points: np.ndarray, groups: np.ndarray, n_groups: int, *,
     if reference is None:
         reference = pts[:, :2].mean(axis=0) if len(pts) else np.zeros(2)
     rx, ry = float(reference[0]), float(reference[1])
-    x, y, z = pts[:, 0] - rx, pts[:, 1] - ry, pts[:, 2]
+    rz = float(pts[:, 2].mean()) if len(pts) else 0.0
+    x, y, z = pts[:, 0] - rx, pts[:, 1] - ry, pts[:, 2] - rz
     w = np.ones(len(g))
     M = _moments(x, y, z, g, n, w)
     counts = np.rint(M[0]).astype(np.int64)
@@ -164,7 +165,7 @@ def fit_planes(points: np.ndarray, groups: np.ndarray, n_groups: int, *,
     rms = np.full(n, np.nan)
     rms[ok] = np.sqrt(sse[ok] / counts[ok])
     # back to world coordinates: z = b1 (x - rx) + b2 (y - ry) + b3
-    coeffs[:, 2] = coeffs[:, 2] - coeffs[:, 0] * rx - coeffs[:, 1] * ry
+    coeffs[:, 2] = coeffs[:, 2] + rz - coeffs[:, 0] * rx - coeffs[:, 1] * ry
     return PlaneFits(coeffs=coeffs, ok=ok, n_points=counts, rms=rms)
 
 

@@ -96,8 +96,11 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     -----
     Choice (the text leaves "neighbouring boundary cells ``c_RS``" open): the boundary
     cells of S that have a 4-neighbour in R, and those of R with a 4-neighbour in S;
-    ``num_RS`` is the smaller of the two sides' agreeing counts, so it measures the
-    width of the passage (``num_T`` is the robot's width in cells) and is symmetric.
+    ``num_RS`` is the larger of the two sides' agreeing counts. Each side's count is
+    about the width of the passage in cells (``num_T`` is the robot's width in cells),
+    the result is symmetric, and taking the larger side tolerates a plane that is
+    biased along its own edge (a floor segment that also holds the foot of a ramp
+    disagrees with the ramp's plane on the ramp's side of the boundary).
     The heights are compared at each cell's centre (steps 14-16).
     """
     S = int(len(fits))
@@ -126,7 +129,7 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     rev = np.searchsorted(all_keys, sb * S + sa)
     rev = np.clip(rev, 0, max(len(all_keys) - 1, 0))
     has_rev = all_keys[rev] == sb * S + sa if len(all_keys) else np.zeros(0, dtype=bool)
-    num = np.minimum(cnt, np.where(has_rev, cnt[rev], 0))
+    num = np.maximum(cnt, np.where(has_rev, cnt[rev], 0))
     once = sa < sb
     return sa[once], sb[once], num[once]
 

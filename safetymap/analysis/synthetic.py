@@ -182,3 +182,39 @@ def slope_coeffs(angle: float, *, direction: float = 0.0, z0: float = 0.0) -> tu
     towards azimuth ``direction`` (rad)."""
     t = math.tan(angle)
     return (t * math.cos(direction), t * math.sin(direction), z0)
+
+
+def column_voxels(top: np.ndarray, grid, *, resolution: float | None = None,
+                  origin_z: float = DEFAULT_ORIGIN[2]) -> OccupiedVoxels:
+    """One occupied voxel per cell at a given z index: the voxel snapshot whose height
+    map (§6.1) is ``top``.
+
+    Parameters
+    ----------
+    top : (ny, nx) float ndarray
+        Indexed height ``w_c`` per cell of ``grid``; NaN = no voxel in that column.
+    grid : GridSpec
+        The 2D grid (voxel xy lattice = the grid's).
+    resolution : float, m, optional
+        Voxel edge, default ``grid.resolution``.
+    origin_z : float, m
+        z of voxel index 0's lower face.
+
+    Returns
+    -------
+    OccupiedVoxels
+        Voxel centres at the cell centres and ``origin_z + (w + 0.5) * resolution``;
+        four points per voxel at the voxel's mid-height.
+    """
+    top = np.asarray(top, dtype=np.float64)
+    res = float(grid.resolution if resolution is None else resolution)
+    iy, ix = np.nonzero(np.isfinite(top))
+    xy = grid.cell_to_world(iy, ix)
+    z = origin_z + (top[iy, ix] + 0.5) * res
+    centers = np.column_stack([xy, z])
+    offs = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], dtype=np.float64) * 0.25 * res
+    pts = (centers[:, None, :2] + offs[None]).reshape(-1, 2)
+    points = np.column_stack([pts, np.repeat(z, 4)])
+    origin = np.array([grid.origin[0], grid.origin[1], origin_z])
+    return OccupiedVoxels(centers=centers, resolution=res, points=points,
+                          point_voxel=np.repeat(np.arange(len(centers)), 4), origin=origin)

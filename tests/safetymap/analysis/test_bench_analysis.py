@@ -1,0 +1,15 @@
+"""The analysis benchmark module records its keys (no timing asserted here)."""
+
+from safetymap.benchmarks import BenchContext, discover
+
+
+def test_bench_analysis_records_times():
+    assert "bench_analysis" in discover()
+    from safetymap.benchmarks import bench_analysis
+
+    ctx = BenchContext(quick=True)
+    bench_analysis.run(ctx)
+    for key in ("analysis_th", "analysis_tr", "analysis_pf"):
+        assert ctx.times_s[key] > 0
+    assert ctx.ratios["analysis_pf_vs_th"] > 0
+    assert ctx.info["analysis_input"]["points"] > 40000

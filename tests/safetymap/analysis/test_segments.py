@@ -1,0 +1,97 @@
+"""Algorithm 1 (§6.2) on hand-built height maps."""
+
+import math
+
+import numpy as np
+
+from safetygrid import LEVEL, NON_GROUND, UNKNOWN, GridSpec
+from safetymap.analysis.base import RobotLimits
+from safetymap.analysis.height_map import height_map
+from safetymap.analysis.segments import find_start_cell, segment_cells, traversable_segments
+from safetymap.analysis.synthetic import column_voxels
+from safetymap.analysis.traversability import TraversabilityAnalysis
+
+N = np.nan
+GRID = GridSpec((0.0, 0.0), 0.1, (5, 10))
+
+
+def hmap(top):
+    return height_map(column_voxels(np.asarray(top, dtype=float), GRID), GRID)
+
+
+def test_steps_of_one_voxel_reachable_two_not():
+    # columns:        0  1  2  3  4  5  6  7  8  9
+    row = np.array([0, 0, 0, 1, 1, 2, 2, 4, 4, 0], dtype=float)
+    top = np.tile(row, (5, 1))
+    hm = hmap(top)
+    seg = traversable_segments(hm, (0.05, 0.25), 0, w_T=1)
+    assert seg.start_cell == (2, 0)
+    # segments: w=0 (cols 0-2), w=1 (3-4), w=2 (5-6); w=4 (7-8) is 2 voxels up; col 9 is
+    # at the robot's height but only adjacent to the w=4 wall: not reachable
+    assert seg.n_segments == 3
+    assert np.all(seg.labels[:, :7] >= 0)
+    assert np.all(seg.labels[:, 7:] == -1)
+    assert len(np.unique(seg.labels[:, :3])) == 1 and len(np.unique(seg.labels[:, 5:7])) == 1
+    assert seg.labels[0, 0] == seg.start_segment
+    # w_T = 2: the wall top becomes reachable, and through it column 9 is not (4 -> 0)
+    seg2 = traversable_segments(hm, (0.05, 0.25), 0, w_T=2)
+    assert np.all(seg2.labels[:, :9] >= 0) and np.all(seg2.labels[:, 9] == -1)
+
+
+def test_railing_gap_algorithm_1():
+    """A wall (w=9) between the robot's level (w=0) and a region one voxel lower
+    (w=-1): reachable only through a gap in the wall."""
+    top = np.zeros((5, 10))
+    top[:, 5:] = -1
+    top[:, 4] = 9
+    closed = traversable_segments(hmap(top), (0.05, 0.25), 0)
+    assert np.all(closed.labels[:, 5:] == -1)
+    top[2, 4] = -1                      # one-cell gap between two posts
+    gap = traversable_segments(hmap(top), (0.05, 0.25), 0)
+    assert np.all(gap.labels[:, 5:] >= 0)
+    assert gap.labels[0, 4] == -1 and gap.labels[2, 4] >= 0
+
+
+def test_diagonal_neighbours_connect():
+    top = np.full((5, 10), N)
+    top[0, 0] = 0
+    top[1, 1] = 0
+    top[2, 2] = 1
+    seg = traversable_segments(hmap(top), (0.05, 0.05), 0)
+    assert seg.n_segments == 2
+    assert seg.labels[1, 1] == seg.labels[0, 0] and seg.labels[2, 2] >= 0
+
+
+def test_start_cell_fallback():
+    top = np.full((5, 10), N)
+    top[:, 6:] = 0
+    hm = hmap(top)
+    # robot's own cell has no data: nearest cell at a compatible height
+    assert find_start_cell(hm, (0.05, 0.25), 0) == (2, 6)
+    # nothing within w_T (+ slope allowance) of the robot's ground: no start
+    top[:, 6:] = 5
+    assert find_start_cell(hmap(top), (0.05, 0.25), 0, theta_max=math.radians(10)) is None
+    seg = traversable_segments(hmap(top), (0.05, 0.25), 0)
+    assert seg.n_segments == 0 and seg.start_cell is None and np.all(seg.labels == -1)
+
+
+def test_mean_height_merges_equal_mean_columns():
+    top = np.zeros((5, 10))
+    top[2, 3] = 1
+    hm = hmap(top)
+    hm.mean_index[2, 3] = 0          # its points' mean lies in the lower voxel
+    plain = segment_cells(hm, mean_height=False)
+    mean = segment_cells(hm, mean_height=True)
+    assert len(np.unique(plain)) == 2
+    assert len(np.unique(mean)) == 1
+
+
+def test_traversability_map_labels():
+    top = np.tile(np.array([0, 0, 0, 1, 1, 2, 2, 4, 4, N], dtype=float), (5, 1))
+    tr = TraversabilityAnalysis(planning_radius=10.0)(column_voxels(top, GRID),
+                                                      np.array([0.05, 0.25, 0, 0, 0, 0]),
+                                                      GRID, RobotLimits())
+    assert np.all(tr.labels[:, :7] == LEVEL)
+    assert np.all(tr.labels[:, 7:9] == NON_GROUND)
+    assert np.all(tr.labels[:, 9] == UNKNOWN)
+    assert tr.segment[0, 0] >= 0 and tr.segment[0, 8] == -1

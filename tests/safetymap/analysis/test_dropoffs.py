@@ -4,7 +4,15 @@ import math
 
 import numpy as np
 
-from safetygrid import DROP_OFF, INCLINED, LEVEL, NON_GROUND, POTENTIAL_DROP_OFF, UNEXAMINED, UNKNOWN
+from safetygrid import (
+    DROP_OFF,
+    INCLINED,
+    LEVEL,
+    NON_GROUND,
+    POTENTIAL_DROP_OFF,
+    UNEXAMINED,
+    UNKNOWN,
+)
 from safetymap.analysis.dropoffs import drop_off_flags
 
 

@@ -1,0 +1,206 @@
+"""The motion-and-occlusion drop-off detector over an image stream (Chapter 7).
+
+:class:`MotionDropoffDetector` keeps the last ``N`` moving frames; for every new frame
+it finds line segments (LSD), keeps near-horizontal ones below the horizon within
+20 m, runs Algorithm 3 (with Algorithm 4) against the frame ``N`` frames earlier,
+projects the occluding edges onto the robot's ground plane (Eqs. 7.2-7.3) and votes
+them into a :class:`~.motion_grid.MotionGrid`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from safetygrid import GridSpec, InputError
+from safetymap.motion_dropoffs.ground_projection import ground_points
+from safetymap.motion_dropoffs.motion_grid import MotionGrid
+from safetymap.motion_dropoffs.occluding_edges import OcclusionResult, detect_occluding_edges
+from safetymap.motion_dropoffs.segments import detect_segments, filter_segments, to_gray
+from sim.camera import Intrinsics, pose_to_matrix
+
+__all__ = ["FrameResult", "MotionDropoffDetector", "MotionDropoffInputError", "edge_ground_points"]
+
+
+class MotionDropoffInputError(InputError):
+    """Bad parameters or frames given to the motion drop-off detector."""
+
+
+@dataclass
+class FrameResult:
+    """Algorithm 3's output for one frame and where its occluding edges project.
+
+    Attributes
+    ----------
+    index : int, frame counter (moving frames only)
+    occlusion : OcclusionResult
+    ground : (M, 3) ndarray, metres, map frame: points sampled along the occluding
+        edges, projected onto the ground (those that meet it within ``max_range``)
+    cells_voted : int
+    """
+
+    index: int
+    occlusion: OcclusionResult
+    ground: np.ndarray
+    cells_voted: int
+
+
+def edge_ground_points(segs: np.ndarray, intr: Intrinsics, T_world_camera, T_world_robot,
+                       step: float = 0.5, max_range: float = 20.0) -> np.ndarray:
+    """World points every ``step`` pixels along image segments, projected to the
+    robot's ground plane (Eqs. 7.2-7.3); points beyond ``max_range`` (m, from the
+    camera) or above the horizon are dropped. Returns ``(M, 3)`` metres, map frame."""
+    segs = np.asarray(segs, dtype=np.float64).reshape(-1, 4)
+    if len(segs) == 0:
+        return np.zeros((0, 3))
+    L = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1])
+    n = np.maximum(2, np.ceil(L / step).astype(np.int64) + 1)
+    k = np.repeat(np.arange(len(segs)), n)
+    start = np.cumsum(n) - n
+    w = (np.arange(n.sum()) - np.repeat(start, n)) / np.repeat(n - 1, n)
+    c = segs[k, 0] + w * (segs[k, 2] - segs[k, 0])
+    r = segs[k, 1] + w * (segs[k, 3] - segs[k, 1])
+    pts, ok = ground_points(r, c, intr, T_world_camera, T_world_robot)
+    Twc = np.asarray(T_world_camera, dtype=np.float64)
+    ok &= np.linalg.norm(pts - Twc[:3, 3], axis=1) <= max_range
+    return pts[ok]
+
+
+class MotionDropoffDetector:
+    """Motion-and-occlusion drop-off detection (Chapter 7) on a stream of frames.
+
+    Parameters
+    ----------
+    grid : GridSpec
+        Motion grid lattice (the scene's, SPEC §3), e.g.
+        ``GridSpec.from_bounds(scene.bounds, 0.1)``.
+    intr : Intrinsics
+        Left camera intrinsics.
+    frame_gap : int, default 5
+        ``N``: frames between the two images of Algorithm 3.
+    min_votes : int, default 6
+        Motion-grid votes that make a cell a drop-off edge.
+    max_angle_deg : float, default 30
+        Largest image slope of a considered edge.
+    max_range : float, metres, default 20
+        Edges must meet the ground within this range (below the horizon).
+    delta_t : float, pixels at 480 rows, default 3.0
+        ``delta_T`` of Algorithm 3.
+    js_threshold : float, nats, default 0.1
+        ``T`` of Algorithm 4.
+    min_length, search_across, search_along, hist_band, feature_band, feature_gap,
+    bin_width, min_distance, lk_window : float, pixels at 480 rows
+        Segment, search-region, histogram-band and feature settings (see
+        :func:`~.occluding_edges.detect_occluding_edges`); all pixel sizes given here
+        are for a 480-row image and are scaled by ``intr.height / 480``.
+    max_features : int, default 2000
+        Corner features per image pair (scaled by the image area ratio).
+
+    Notes
+    -----
+    Stationary frames are skipped (no motion, no parallax). Symbols: ``N`` =
+    ``frame_gap``, ``delta_T`` = ``delta_t``, ``T`` = ``js_threshold``; "a cell is a
+    drop-off after 6 votes" = ``min_votes``.
+
+    References
+    ----------
+    Murarka (2009), Chapter 7, Algorithms 3 and 4, Eqs. 7.1-7.3.
+    """
+
+    def __init__(self, grid: GridSpec, intr: Intrinsics, *, frame_gap: int = 5,
+                 min_votes: int = 6, max_angle_deg: float = 30.0, max_range: float = 20.0,
+                 delta_t: float = 3.0, js_threshold: float = 0.1, min_length: float = 40.0,
+                 search_across: float = 40.0, search_along: float = 40.0,
+                 hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
+                 bin_width: float = 2.0, lk_window: int = 15,
+                 min_distance: float = 4.0, max_features: int = 2000) -> None:
+        for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
+            if int(v) != v or int(v) < 1:
+                raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")
+        for name, v in (("delta_t", delta_t), ("js_threshold", js_threshold),
+                        ("max_range", max_range), ("min_length", min_length),
+                        ("feature_band", feature_band), ("hist_band", hist_band),
+                        ("bin_width", bin_width)):
+            if not (math.isfinite(float(v)) and float(v) > 0):
+                raise MotionDropoffInputError(f"motion.{name}: must be > 0, got {v!r}")
+        if not 0 <= float(max_angle_deg) <= 90:
+            raise MotionDropoffInputError(f"motion.max_angle_deg: must be in [0, 90], got {max_angle_deg!r}")
+        self.intr = intr
+        self.frame_gap = int(frame_gap)
+        self.max_angle_deg = float(max_angle_deg)
+        self.max_range = float(max_range)
+        self.min_length_px = float(min_length)
+        s = intr.height / 480.0
+        self.scale = s
+        self.params = dict(delta_t=delta_t * s, js_threshold=float(js_threshold),
+                           search_across=search_across * s, search_along=search_along * s,
+                           hist_band=max(3.0, hist_band * s), hist_gap=max(1.0, 2.0 * s),
+                           feature_band=feature_band * s, feature_gap=max(2.0, feature_gap * s),
+                           bin_width=bin_width * s, min_distance=max(2.0, min_distance * s),
+                           max_features=max(100, int(max_features * s * s)),
+                           lk_window=max(5, int(round(lk_window * s)) | 1))
+        self.motion_grid = MotionGrid(grid, min_votes=min_votes)
+        self._history: deque = deque(maxlen=self.frame_gap)
+        self._count = 0
+
+    def reset(self) -> None:
+        self.motion_grid.reset()
+        self._history.clear()
+        self._count = 0
+
+    def _segments(self, gray, T_world_camera, T_world_robot) -> np.ndarray:
+        T_rc = np.linalg.inv(T_world_robot) @ T_world_camera
+        segs = detect_segments(gray, min_length=self.min_length_px * self.scale)
+        return filter_segments(segs, self.intr, T_rc, self.max_angle_deg, self.max_range)
+
+    def update(self, image, T_world_camera, pose, stationary: bool = False) -> FrameResult | None:
+        """Process one frame.
+
+        Parameters
+        ----------
+        image : (H, W, 3) uint8 RGB or (H, W) grey ndarray (left camera)
+        T_world_camera : (4, 4) ndarray, left camera pose (map frame)
+        pose : (6,) robot pose ``(x, y, z, roll, pitch, yaw)`` (m, rad)
+        stationary : bool
+            Stationary frames are skipped.
+
+        Returns
+        -------
+        FrameResult, or None while fewer than ``N`` earlier moving frames exist (or for
+        a stationary frame).
+        """
+        if stationary:
+            return None
+        gray = to_gray(image)
+        if gray.shape != (self.intr.height, self.intr.width):
+            raise MotionDropoffInputError(
+                f"image: expected {self.intr.height}x{self.intr.width}, got {gray.shape[0]}x{gray.shape[1]}")
+        Twc = np.asarray(T_world_camera, dtype=np.float64)
+        if Twc.shape != (4, 4) or not np.all(np.isfinite(Twc)):
+            raise MotionDropoffInputError("T_world_camera: expected a finite 4x4 matrix")
+        pose = np.asarray(pose, dtype=np.float64).reshape(-1)
+        if pose.shape != (6,) or not np.all(np.isfinite(pose)):
+            raise MotionDropoffInputError("pose: expected 6 finite numbers (x, y, z, roll, pitch, yaw)")
+        Twr = pose_to_matrix(pose)
+        segs = self._segments(gray, Twc, Twr)
+        result = None
+        if len(self._history) == self.frame_gap:
+            gray2, segs2 = self._history[0]
+            occ = detect_occluding_edges(gray, gray2, segs, segs2, **self.params)
+            ground = edge_ground_points(occ.occluding_segments, self.intr, Twc, Twr,
+                                        max_range=self.max_range)
+            voted = self.motion_grid.vote(ground)
+            result = FrameResult(self._count, occ, ground, voted)
+        self._history.append((gray, segs))
+        self._count += 1
+        return result
+
+    def process(self, frames) -> MotionGrid:
+        """Run over ``sim`` frames (objects with ``left``, ``T_world_camera``, ``pose``,
+        ``stationary``); returns the motion grid."""
+        for f in frames:
+            self.update(f.left, f.T_world_camera, f.pose, bool(getattr(f, "stationary", False)))
+        return self.motion_grid

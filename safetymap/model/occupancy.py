@@ -1,0 +1,472 @@
+"""3D occupancy grid, OG (dissertation §5.2): a dense log-odds voxel grid updated by
+casting each stereo reading as a ray from the camera, plus a per-voxel point list.
+
+Sensor model (§5.2, after Konolige 1997)
+----------------------------------------
+For each reading ``p_j`` a ray is walked exactly (Amanatides-Woo,
+:mod:`safetymap.model.raycast`) from the camera centre to ``p_j``:
+
+* the voxel containing ``p_j`` gets ``incr1`` (default 10);
+* the voxel just before it on the ray and the one just after it get ``incr2`` (4);
+* every other voxel between the camera and ``p_j`` gets ``decr`` (-1; swept over
+  -1, -3, -5 in Chapter 8).
+
+Log-odds start at 0 (p = 0.5, unknown); a voxel is occupied when its log-odds exceed
+``threshold`` (``occ_t = 100``). Only the first reading (in pixel order) that falls in a
+voxel is used per frame ("one reading per voxel per frame"), and frames flagged
+``stationary`` are skipped (``skip_stationary``). Each voxel keeps a list of at most
+``max_points`` readings, ordered by their distance from the camera when they were seen,
+the farthest dropped first (the "point database").
+
+Choices where the dissertation is silent (all parameters)
+---------------------------------------------------------
+* Updates inside one frame are summed; a voxel crossed by many rays of a frame gets
+  ``decr`` once per ray (Konolige's per-reading update; OctoMap instead updates each
+  voxel once per scan). The sum is then saturated to ``log_odds_limits`` (default
+  ±30000, wide enough never to act as a clamp in practice; pass e.g. (-200, 200) for
+  OctoMap-style clamping). Because updates are summed before saturation the result
+  does not depend on the order of the rays.
+* Readings outside the grid, farther than ``max_range`` from the camera, or with
+  NaN/inf coordinates are ignored altogether (they change nothing, not even the free
+  voxels along their ray). The camera may be outside the grid (fixed model): rays
+  are walked from where they enter it.
+* Lattice: horizontally, voxel edges lie on ``anchor + k * resolution`` (use the
+  scene's ``bounds[:2]`` so that the voxel columns coincide with the 2D map cells of
+  ``GridSpec.from_bounds``); vertically, voxel *centres* lie on multiples of
+  ``resolution`` (Eq. 5.12 rounds), so a floor at z = 0 sits in the middle of a layer
+  rather than on a voxel boundary. The vertical extent is fixed in the world frame:
+  ``[z_min, z_min + size[2])`` with ``z_min`` defaulting to
+  ``-size[2]/2 - resolution/2`` (-1.55 m to +1.45 m for the 3 m default, i.e. 1.5 m
+  either side of a floor at height 0; pass ``z_min = floor - 1.55`` for other floors).
+* Local model (§5 intro): with ``scroll=True`` :meth:`recenter` moves the grid by
+  whole voxels so that it is centred on the robot, keeping every overlapping voxel
+  (log-odds and points) unchanged; with ``scroll=False`` the grid stays where it was
+  first placed (``center``, the first :meth:`recenter`, or the first frame's camera
+  position). Nothing scrolls vertically.
+
+References
+----------
+Murarka, A. (2009), §5 and §5.2. Konolige, K. (1997). Improved occupancy grids for map
+building. Autonomous Robots 4(4). Amanatides, J. and Woo, A. (1987).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from safetygrid.errors import InputError
+from safetygrid.grid import GridSpec
+from safetymap.model.base import FrameReadings, OccupiedVoxels
+from safetymap.model.raycast import _walk
+
+__all__ = ["OccupancyGrid", "OccupancyInputError"]
+
+
+class OccupancyInputError(InputError):
+    """Bad occupancy-grid parameters or query arguments."""
+
+
+# ---------------------------------------------------------------------- kernel
+@nb.njit(cache=True, nogil=True)
+def _insert_frame(points, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
+                  frame_id, incr1, incr2, decr, max_range2, pts, dist, cnt, buf):
+    """Cast every first-in-its-voxel reading; returns the number of rays cast.
+
+    ``log_odds`` (V,) int32, ``stamp`` (V,) int32, ``pts`` (V, K, 3) float32,
+    ``dist`` (V, K) float32, ``cnt`` (V,) int32 are flat views over the voxels
+    (linear index ``(i * n1 + j) * n2 + k``); ``buf`` is scratch for one walk.
+    """
+    K = pts.shape[1]
+    rays = 0
+    for j in range(points.shape[0]):
+        p0 = points[j, 0]
+        p1 = points[j, 1]
+        p2 = points[j, 2]
+        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+            continue
+        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
+        if r2 > max_range2:
+            continue
+        f0 = math.floor((p0 - g0) / res)
+        f1 = math.floor((p1 - g1) / res)
+        f2 = math.floor((p2 - g2) / res)
+        if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
+            continue
+        lin = (int(f0) * n1 + int(f1)) * n2 + int(f2)
+        if stamp[lin] == frame_id:
+            continue  # one reading per voxel per frame: the first one
+        stamp[lin] = frame_id
+        count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
+                             True, buf)
+        if k_end < 0:
+            continue  # cannot happen for an in-grid end point; defensive
+        rays += 1
+        for k in range(count):
+            v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
+            if k == k_end:
+                log_odds[v] += incr1
+            elif k == k_end - 1 or k == k_end + 1:
+                log_odds[v] += incr2
+            else:
+                log_odds[v] += decr
+        # point database: sorted by distance from the camera, nearest kept
+        dj = math.sqrt(r2)
+        c = cnt[lin]
+        if c < K:
+            pos = c
+            cnt[lin] = c + 1
+        elif dj < dist[lin, K - 1]:
+            pos = K - 1
+        else:
+            continue
+        while pos > 0 and dist[lin, pos - 1] > dj:
+            dist[lin, pos] = dist[lin, pos - 1]
+            pts[lin, pos, 0] = pts[lin, pos - 1, 0]
+            pts[lin, pos, 1] = pts[lin, pos - 1, 1]
+            pts[lin, pos, 2] = pts[lin, pos - 1, 2]
+            pos -= 1
+        dist[lin, pos] = dj
+        pts[lin, pos, 0] = p0
+        pts[lin, pos, 1] = p1
+        pts[lin, pos, 2] = p2
+    return rays
+
+
+def _shift_axis(a: np.ndarray, axis: int, s: int, fill) -> None:
+    """In place: ``a_new[i] = a_old[i + s]`` along ``axis``; uncovered entries ``fill``."""
+    if s == 0:
+        return
+    n = a.shape[axis]
+    idx = [slice(None)] * a.ndim
+    src = list(idx)
+    if s > 0:
+        idx[axis] = slice(0, n - s)
+        src[axis] = slice(s, n)
+        a[tuple(idx)] = a[tuple(src)]
+        idx[axis] = slice(n - s, n)
+    else:
+        idx[axis] = slice(-s, n)
+        src[axis] = slice(0, n + s)
+        a[tuple(idx)] = a[tuple(src)]
+        idx[axis] = slice(0, -s)
+    a[tuple(idx)] = fill
+
+
+def _int_param(name: str, value) -> int:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise OccupancyInputError(f"{name}: must be an integer, got {value!r}") from None
+    if not (math.isfinite(v) and v.is_integer()) or isinstance(value, bool):
+        raise OccupancyInputError(f"{name}: must be an integer, got {value!r}")
+    return int(v)
+
+
+def _xy_param(name: str, value) -> tuple[float, float]:
+    a = np.asarray(value, dtype=np.float64).ravel()
+    if a.size < 2 or not np.all(np.isfinite(a[:2])):
+        raise OccupancyInputError(f"{name}: expected finite (x, y), got {value!r}")
+    return float(a[0]), float(a[1])
+
+
+# ---------------------------------------------------------------------- model
+class OccupancyGrid:
+    """OG: the 3D occupancy grid of §5.2 with its point database, as a local model.
+
+    Parameters
+    ----------
+    resolution : float, metres
+        Voxel edge ``l_v`` (0.1 m).
+    size : (3,) floats, metres
+        Extent along x, y, z (10 m x 10 m x 3 m, SPEC §7); rounded to whole voxels.
+    z_min : float or None, metres
+        World height of the grid's bottom face; ``None``: ``-size[2]/2 - resolution/2``.
+    incr1, incr2, decr : int
+        Log-odds increments of the end voxel, its two ray neighbours, and the voxels
+        between the camera and the reading.
+    threshold : float
+        A voxel is occupied when its log-odds exceed this (``occ_t``).
+    max_points : int
+        Length of each voxel's point list (nearest readings kept).
+    scroll : bool
+        Scrolling local model (True) or a fixed one for a place (False).
+    skip_stationary : bool
+        Ignore frames whose readings are flagged ``stationary``.
+    max_range : float or None, metres
+        Ignore readings farther than this from the camera.
+    anchor : (2,) floats, metres
+        A corner of the horizontal voxel lattice (e.g. the scene's ``bounds[:2]``).
+    center : (2,) floats or None, metres
+        Initial centre of the grid; ``None``: the first :meth:`recenter` or the first
+        inserted frame's camera position.
+    log_odds_limits : (2,) ints
+        Saturation bounds of the stored log-odds (int32).
+
+    Notes
+    -----
+    Dissertation symbols: ``incr1``, ``incr2``, ``decr`` are §5.2's ``incr_1``,
+    ``incr_2``, ``decr``; ``threshold`` is ``occ_t``; ``resolution`` is ``l_v``.
+    """
+
+    name = "og"
+
+    def __init__(self, *, resolution: float = 0.1, size=(10.0, 10.0, 3.0),
+                 z_min: float | None = None, incr1: int = 10, incr2: int = 4,
+                 decr: int = -1, threshold: float = 100, max_points: int = 8,
+                 scroll: bool = True, skip_stationary: bool = True,
+                 max_range: float | None = None, anchor=(0.0, 0.0), center=None,
+                 log_odds_limits=(-30000, 30000)) -> None:
+        res = float(resolution)
+        if not (math.isfinite(res) and res > 0):
+            raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
+        sz = np.asarray(size, dtype=np.float64).ravel()
+        if sz.shape != (3,) or not np.all(np.isfinite(sz)) or np.any(sz <= 0):
+            raise OccupancyInputError(f"size: expected three lengths > 0, got {size!r}")
+        shape = tuple(max(1, int(round(s / res))) for s in sz)
+        if np.prod(shape) > 50_000_000:
+            raise OccupancyInputError(f"size: {shape} voxels is too many (> 5e7)")
+        self.resolution = res
+        self.shape: tuple[int, int, int] = shape
+        if z_min is None:
+            z_min = -shape[2] * res / 2.0 - res / 2.0
+        if not math.isfinite(float(z_min)):
+            raise OccupancyInputError(f"z_min: must be finite, got {z_min!r}")
+        self.z_min = float(z_min)
+        self.incr1 = _int_param("incr1", incr1)
+        self.incr2 = _int_param("incr2", incr2)
+        self.decr = _int_param("decr", decr)
+        try:
+            self.threshold = float(threshold)
+        except (TypeError, ValueError):
+            raise OccupancyInputError(f"threshold: must be a number, got {threshold!r}") from None
+        if not math.isfinite(self.threshold):
+            raise OccupancyInputError(f"threshold: must be finite, got {threshold!r}")
+        self.max_points = _int_param("max_points", max_points)
+        if not 1 <= self.max_points <= 1024:
+            raise OccupancyInputError(f"max_points: must be in [1, 1024], got {max_points!r}")
+        self.scroll = bool(scroll)
+        self.skip_stationary = bool(skip_stationary)
+        if max_range is not None:
+            max_range = float(max_range)
+            if not (max_range > 0):
+                raise OccupancyInputError(f"max_range: must be > 0, got {max_range!r}")
+        self.max_range = max_range
+        self.anchor = _xy_param("anchor", anchor)
+        lim = [_int_param("log_odds_limits", v) for v in np.ravel(log_odds_limits)]
+        if len(lim) != 2 or not (-2**31 < lim[0] < lim[1] < 2**31 - 1):
+            raise OccupancyInputError(f"log_odds_limits: expected (low, high) int32 with "
+                                      f"low < high, got {log_odds_limits!r}")
+        self.log_odds_limits = (lim[0], lim[1])
+
+        n0, n1, n2 = shape
+        self._log_odds = np.zeros(shape, dtype=np.int32)
+        self._stamp = np.zeros(shape, dtype=np.int32)
+        self._pts = np.zeros(shape + (self.max_points, 3), dtype=np.float32)
+        self._dist = np.zeros(shape + (self.max_points,), dtype=np.float32)
+        self._cnt = np.zeros(shape, dtype=np.int32)
+        self._buf = np.empty((n0 + n1 + n2 + 8, 3), dtype=np.int64)
+        self._frame_id = 0
+        self.frames_inserted = 0
+        self.rays_cast = 0
+        self._origin = np.array([0.0, 0.0, self.z_min])
+        self._placed = False
+        if center is not None:
+            self._place(_xy_param("center", center))
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def origin(self) -> np.ndarray:
+        """World position (m) of voxel ``(0, 0, 0)``'s minimum corner, ``(3,)``."""
+        return self._origin.copy()
+
+    @property
+    def center(self) -> np.ndarray:
+        """World ``(x, y)`` (m) of the grid's horizontal centre."""
+        return self._origin[:2] + 0.5 * np.array(self.shape[:2]) * self.resolution
+
+    @property
+    def log_odds(self) -> np.ndarray:
+        """Read-only view of the log-odds, ``(nx, ny, nz)`` int32, indexed
+        ``[u, v, w]`` along world x, y, z."""
+        v = self._log_odds.view()
+        v.flags.writeable = False
+        return v
+
+    def _snapped_origin(self, xy) -> np.ndarray:
+        res = self.resolution
+        half = 0.5 * np.array(self.shape[:2]) * res
+        anc = np.array(self.anchor)
+        k = np.round((np.asarray(xy[:2], dtype=np.float64) - half - anc) / res)
+        return np.array([anc[0] + k[0] * res, anc[1] + k[1] * res, self.z_min])
+
+    def _place(self, xy) -> None:
+        self._origin = self._snapped_origin(xy)
+        self._placed = True
+
+    def voxel_index(self, points) -> np.ndarray:
+        """Voxel indices ``(N, 3)`` int64 of world points (m); may be outside the grid
+        (and meaningless for non-finite points)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        with np.errstate(invalid="ignore"):
+            idx = np.floor((p - self._origin) / self.resolution)
+        idx = np.where(np.isfinite(idx), idx, -1)
+        return idx.astype(np.int64)
+
+    def voxel_centers(self, idx) -> np.ndarray:
+        """World centres ``(N, 3)`` (m) of voxel indices ``(N, 3)``."""
+        return self._origin + (np.asarray(idx, dtype=np.float64) + 0.5) * self.resolution
+
+    # ------------------------------------------------------------------ Model3D
+    def insert(self, readings: FrameReadings) -> None:
+        """Add one frame's readings (§5.2 update). Stationary frames are skipped when
+        ``skip_stationary``; invalid or out-of-grid readings are ignored."""
+        if self.skip_stationary and readings.stationary:
+            return
+        pts = np.asarray(readings.points, dtype=np.float64)
+        if pts.size == 0:
+            pts = pts.reshape(0, 3)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise OccupancyInputError(f"readings.points: expected shape (N, 3), got {pts.shape}")
+        o = np.asarray(readings.origin, dtype=np.float64).ravel()
+        if o.shape != (3,) or not np.all(np.isfinite(o)):
+            raise OccupancyInputError(f"readings.origin: expected a finite (3,), got "
+                                      f"{readings.origin!r}")
+        if not self._placed:
+            self._place(o[:2])
+        pts = np.ascontiguousarray(pts)
+        self._frame_id += 1
+        if self._frame_id >= 2**31 - 1:  # stamp wrap-around (after 2e9 frames)
+            self._stamp[...] = 0
+            self._frame_id = 1
+        n0, n1, n2 = self.shape
+        V = n0 * n1 * n2
+        max_r2 = np.inf if self.max_range is None else self.max_range ** 2
+        g = self._origin
+        rays = _insert_frame(
+            pts, o[0], o[1], o[2], g[0], g[1], g[2], self.resolution, n0, n1, n2,
+            self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
+            np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
+            self._pts.reshape(V, self.max_points, 3), self._dist.reshape(V, self.max_points),
+            self._cnt.reshape(V), self._buf)
+        lo, hi = self.log_odds_limits
+        np.clip(self._log_odds, lo, hi, out=self._log_odds)
+        self.frames_inserted += 1
+        self.rays_cast += int(rays)
+
+    def occupied_mask(self) -> np.ndarray:
+        """``(nx, ny, nz)`` bool: log-odds above ``threshold``."""
+        return self._log_odds > self.threshold
+
+    def free_mask(self, free_threshold: float = 0.0) -> np.ndarray:
+        """``(nx, ny, nz)`` bool: log-odds below ``free_threshold`` (seen through)."""
+        return self._log_odds < free_threshold
+
+    def occupied(self) -> OccupiedVoxels:
+        """Snapshot: centres of the occupied voxels (ordered by linear index
+        ``[u, v, w]``) and their stored points (nearest first within each voxel)."""
+        flat = np.flatnonzero(self._log_odds.ravel() > self.threshold)
+        idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
+        centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
+        K = self.max_points
+        cnt = self._cnt.ravel()[flat]
+        pts = self._pts.reshape(-1, K, 3)[flat]
+        mask = np.arange(K)[None, :] < cnt[:, None]
+        points = pts[mask].astype(np.float64)
+        point_voxel = np.repeat(np.arange(len(flat), dtype=np.int64), cnt)
+        return OccupiedVoxels(centers=centers, resolution=self.resolution, points=points,
+                              point_voxel=point_voxel, origin=self._origin.copy())
+
+    def recenter(self, xy) -> None:
+        """Centre a scrolling grid on world ``xy`` (m) by whole-voxel shifts, keeping
+        every voxel that stays inside unchanged; a fixed grid (``scroll=False``) only
+        takes its first placement from here."""
+        xy = _xy_param("xy", xy)
+        if not self._placed:
+            self._place(xy)
+            return
+        if not self.scroll:
+            return
+        new = self._snapped_origin(xy)
+        s = np.round((new[:2] - self._origin[:2]) / self.resolution).astype(int)
+        if s[0] == 0 and s[1] == 0:
+            return
+        if abs(s[0]) >= self.shape[0] or abs(s[1]) >= self.shape[1]:
+            self._clear()
+        else:
+            for axis in (0, 1):
+                _shift_axis(self._log_odds, axis, int(s[axis]), 0)
+                _shift_axis(self._cnt, axis, int(s[axis]), 0)
+                _shift_axis(self._pts, axis, int(s[axis]), 0.0)
+                _shift_axis(self._dist, axis, int(s[axis]), 0.0)
+        self._origin = new
+
+    def _clear(self) -> None:
+        self._log_odds[...] = 0
+        self._cnt[...] = 0
+        self._pts[...] = 0.0
+        self._dist[...] = 0.0
+
+    def reset(self) -> None:
+        """Forget all log-odds and points (the placement is kept)."""
+        self._clear()
+        self.frames_inserted = 0
+        self.rays_cast = 0
+
+    # ------------------------------------------------------------------ queries
+    def column_points(self, xy, occupied_only: bool = True) -> np.ndarray:
+        """Stored points ``(K, 3)`` (m) of the voxel column containing world ``xy``,
+        bottom voxel first, nearest reading first within a voxel; only occupied
+        voxels unless ``occupied_only=False``. Empty outside the grid."""
+        x, y = _xy_param("xy", xy)
+        u = math.floor((x - self._origin[0]) / self.resolution)
+        v = math.floor((y - self._origin[1]) / self.resolution)
+        if not (0 <= u < self.shape[0] and 0 <= v < self.shape[1]):
+            return np.zeros((0, 3))
+        cnt = self._cnt[u, v].copy()
+        if occupied_only:
+            cnt[self._log_odds[u, v] <= self.threshold] = 0
+        mask = np.arange(self.max_points)[None, :] < cnt[:, None]
+        return self._pts[u, v][mask].astype(np.float64)
+
+    def height_map(self, grid: GridSpec, z_max: float | None = None,
+                   z_min: float | None = None) -> np.ndarray:
+        """§6.1's height map on a 2D grid: per cell, the world height (m) of the centre
+        of the highest occupied voxel whose centre lies in the cell.
+
+        Parameters
+        ----------
+        grid : GridSpec
+            Target 2D lattice (any window; cells outside the model stay NaN).
+        z_max, z_min : float or None, metres
+            Only voxels with centres in ``[z_min, z_max]`` count (``z_max`` = ground
+            + robot height drops the overhanging voxels of §6.1).
+
+        Returns
+        -------
+        (ny, nx) float64 ndarray, metres, NaN where no occupied voxel.
+        """
+        if not isinstance(grid, GridSpec):
+            raise OccupancyInputError(f"grid: expected a GridSpec, got {type(grid).__name__}")
+        out = np.full(grid.shape, -np.inf)
+        idx = np.argwhere(self._log_odds > self.threshold)
+        if len(idx):
+            c = self.voxel_centers(idx)
+            keep = np.ones(len(c), dtype=bool)
+            if z_max is not None:
+                keep &= c[:, 2] <= z_max
+            if z_min is not None:
+                keep &= c[:, 2] >= z_min
+            c = c[keep]
+            iy, ix = grid.world_to_cell(c[:, :2])
+            ins = grid.contains_cell(iy, ix)
+            np.maximum.at(out, (iy[ins], ix[ins]), c[ins, 2])
+        out[np.isneginf(out)] = np.nan
+        return out
+
+    def __repr__(self) -> str:
+        return (f"OccupancyGrid(resolution={self.resolution}, shape={self.shape}, "
+                f"incr1={self.incr1}, incr2={self.incr2}, decr={self.decr}, "
+                f"threshold={self.threshold}, scroll={self.scroll})")

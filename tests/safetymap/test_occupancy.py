@@ -1,0 +1,311 @@
+"""OG, the 3D occupancy grid of §5.2: sensor model, one reading per voxel per frame,
+point database, invalid input, scrolling, queries, and a rendered library scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from safetygrid import GridSpec, InputError
+from safetymap.model.base import FrameReadings, Model3D
+from safetymap.model.occupancy import OccupancyGrid
+from safetymap.registry import resolve
+
+
+def _line_grid(**kw):
+    """1 m voxels in a 10 x 1 x 1 row: x voxel u spans [u, u+1), y, z in [0, 1)."""
+    args = dict(resolution=1.0, size=(10, 1, 1), z_min=0.0, center=(5.0, 0.5))
+    args.update(kw)
+    return OccupancyGrid(**args)
+
+
+def _fr(points, origin=(0.5, 0.5, 0.5), **kw):
+    return FrameReadings(points=np.asarray(points, dtype=np.float64).reshape(-1, 3),
+                         origin=np.asarray(origin, dtype=np.float64), **kw)
+
+
+def _plane_box_cloud(n=200):
+    """Floor z=0 over x in [1, 4.5], y in [-2, 2] and a box face at x = 3.05 for
+    y in [-0.5, 0.5], z in [0, 1]: the points a camera at (0, 0, 1.2) sees."""
+    xs, ys = np.meshgrid(np.linspace(1.0, 4.5, n), np.linspace(-2, 2, n))
+    floor = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], 1)
+    floor = floor[~((floor[:, 0] > 3.05) & (np.abs(floor[:, 1]) < 0.5))]  # shadow of the box
+    yb, zb = np.meshgrid(np.linspace(-0.5, 0.5, 60), np.linspace(0.0, 1.0, 60))
+    box = np.stack([np.full(yb.size, 3.05), yb.ravel(), zb.ravel()], 1)
+    return np.concatenate([floor, box])
+
+
+def test_is_a_model3d_and_registered():
+    og = resolve("model", "og")()
+    assert isinstance(og, Model3D)
+    assert og.name == "og"
+    assert og.shape == (100, 100, 30)
+    assert og.resolution == 0.1
+
+
+def test_sensor_model_along_one_ray_is_hand_checkable():
+    og = _line_grid()
+    og.insert(_fr([[5.5, 0.5, 0.5]]))
+    # camera voxel 0 .. voxel 3: decr; voxel 4 (just before): incr2; 5: incr1;
+    # 6 (just after): incr2; beyond: untouched
+    assert og.log_odds[:, 0, 0].tolist() == [-1, -1, -1, -1, 4, 10, 4, 0, 0, 0]
+    og = _line_grid(incr1=7, incr2=3, decr=-5)
+    og.insert(_fr([[5.5, 0.5, 0.5]]))
+    assert og.log_odds[:, 0, 0].tolist() == [-5, -5, -5, -5, 3, 7, 3, 0, 0, 0]
+
+
+def test_one_reading_per_voxel_per_frame_the_first_one():
+    og = _line_grid(max_points=4)
+    og.insert(_fr([[5.2, 0.5, 0.5], [5.7, 0.5, 0.5], [5.9, 0.1, 0.9]]))
+    assert og.log_odds[5, 0, 0] == 10                 # not 30
+    assert og.rays_cast == 1
+    np.testing.assert_allclose(og.column_points((5.5, 0.5), occupied_only=False),
+                               [[5.2, 0.5, 0.5]], atol=1e-6)
+    og.insert(_fr([[5.7, 0.5, 0.5]]))                 # next frame: counted again
+    assert og.log_odds[5, 0, 0] == 20
+    assert og.rays_cast == 2
+
+
+def test_threshold_and_occupied_snapshot():
+    og = _line_grid(threshold=25)
+    for _ in range(3):
+        og.insert(_fr([[5.5, 0.5, 0.5]]))
+    assert og.log_odds[5, 0, 0] == 30 and og.log_odds[4, 0, 0] == 12
+    occ = og.occupied()
+    np.testing.assert_allclose(occ.centers, [[5.5, 0.5, 0.5]])
+    assert occ.resolution == 1.0
+    np.testing.assert_allclose(occ.origin, [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(occ.points, [[5.5, 0.5, 0.5]] * 3, atol=1e-6)
+    assert occ.point_voxel.tolist() == [0, 0, 0]
+    og3 = _line_grid(threshold=30)
+    for _ in range(3):
+        og3.insert(_fr([[5.5, 0.5, 0.5]]))
+    assert len(og3.occupied()) == 0                    # "greater than" the threshold
+
+
+def test_point_list_keeps_the_nearest_sorted():
+    og = _line_grid(max_points=3)
+    for x in (5.9, 5.1, 5.5, 5.95, 5.3):               # one per frame
+        og.insert(_fr([[x, 0.5, 0.5]]))
+    pts = og.column_points((5.5, 0.5), occupied_only=False)
+    np.testing.assert_allclose(pts[:, 0], [5.1, 5.3, 5.5], atol=1e-6)
+
+
+def test_invalid_and_outside_readings_change_nothing():
+    og = OccupancyGrid(center=(0.0, 0.0))
+    og.insert(_fr(_plane_box_cloud(80), origin=(0.0, 0.0, 1.2)))
+    before_lo = og.log_odds.copy()
+    before_occ = og.occupied()
+    bad = [[np.nan, 1.0, 0.0], [np.inf, 0.0, 0.0], [2.0, -np.inf, 0.0],
+           [50.0, 0.0, 0.0], [2.0, 0.0, -5.0], [2.0, 0.0, 7.0], [-30.0, 2.0, 0.0]]
+    og.insert(_fr(bad, origin=(0.0, 0.0, 1.2)))
+    og.insert(_fr(np.zeros((0, 3)), origin=(0.0, 0.0, 1.2)))
+    np.testing.assert_array_equal(og.log_odds, before_lo)
+    after = og.occupied()
+    np.testing.assert_array_equal(after.centers, before_occ.centers)
+    np.testing.assert_array_equal(after.points, before_occ.points)
+
+
+def test_invalid_disparities_through_frame_readings_change_nothing():
+    from safetymap.geometry import frame_readings
+    from sim.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
+
+    intr = Intrinsics.from_fov(45.0, 160, 120, 0.09)
+    T = pose_to_matrix((0, 0, 0, 0, 0, 0)) @ mount_matrix(1.2, np.radians(-20.0))
+    og = OccupancyGrid(center=(0.0, 0.0))
+    disp = np.full((120, 160), np.nan)
+    disp[:40] = -2.0
+    disp[40:80] = np.inf
+    disp[80:, :] = 0.0
+    og.insert(frame_readings(disp, intr, T))
+    assert not og.log_odds.any()
+    # ...while one valid reading does change it
+    r, c, d = camera_to_image(np.array([[3.0, 0.0, -0.5]]), intr)
+    disp[int(round(r[0])), int(round(c[0]))] = d[0]
+    og.insert(frame_readings(disp, intr, T))
+    assert og.log_odds.any()
+
+
+def test_stationary_frames_are_skipped_unless_asked():
+    og = _line_grid()
+    og.insert(_fr([[5.5, 0.5, 0.5]], stationary=True))
+    assert not og.log_odds.any()
+    og = _line_grid(skip_stationary=False)
+    og.insert(_fr([[5.5, 0.5, 0.5]], stationary=True))
+    assert og.log_odds[5, 0, 0] == 10
+
+
+def test_max_range_ignores_far_readings():
+    og = _line_grid(max_range=3.0)
+    og.insert(_fr([[5.5, 0.5, 0.5], [2.5, 0.5, 0.5]]))
+    assert og.log_odds[:, 0, 0].tolist() == [-1, 4, 10, 4, 0, 0, 0, 0, 0, 0]
+
+
+def test_camera_outside_a_fixed_grid():
+    og = _line_grid(scroll=False)
+    og.insert(_fr([[3.5, 0.5, 0.5]], origin=(-4.5, 0.5, 0.5)))
+    assert og.log_odds[:, 0, 0].tolist() == [-1, -1, 4, 10, 4, 0, 0, 0, 0, 0]
+
+
+def test_log_odds_saturate():
+    og = _line_grid(log_odds_limits=(-3, 25))
+    for _ in range(5):
+        og.insert(_fr([[5.5, 0.5, 0.5]]))
+    assert og.log_odds[:, 0, 0].tolist() == [-3, -3, -3, -3, 20, 25, 20, 0, 0, 0]
+
+
+def test_scrolling_keeps_overlapping_voxels_identical():
+    og = OccupancyGrid(center=(0.0, 0.0), max_points=4)
+    og.insert(_fr(_plane_box_cloud(120), origin=(0.0, 0.0, 1.2)))
+    og.insert(_fr(_plane_box_cloud(97) + [0.01, 0.02, 0.0], origin=(0.1, 0.0, 1.2)))
+    lo0, org0 = og.log_odds.copy(), og.origin
+    occ0 = og.occupied()
+    og.recenter((0.73, -0.42))                         # 7 voxels in x, -4 in y
+    org1 = og.origin
+    np.testing.assert_allclose(org1 - org0, [0.7, -0.4, 0.0], atol=1e-9)
+    lo1 = og.log_odds
+    np.testing.assert_array_equal(lo1[:93, 4:], lo0[7:, :96])
+    assert not lo1[93:].any() and not lo1[:, :4].any()     # newly exposed: unknown
+    occ1 = og.occupied()
+    # same occupied world voxels and the same points wherever the grids overlap
+    lo_x, hi_x = org1[0], org0[0] + 10.0
+    lo_y, hi_y = org0[1], org1[1] + 10.0
+
+    def inside(c):
+        return (c[:, 0] > lo_x) & (c[:, 0] < hi_x) & (c[:, 1] > lo_y) & (c[:, 1] < hi_y)
+
+    np.testing.assert_allclose(occ1.centers, occ0.centers[inside(occ0.centers)], atol=1e-9)
+    np.testing.assert_array_equal(occ1.points, occ0.points[inside(occ0.points)])
+    # scrolling by less than half a voxel does nothing
+    og.recenter((0.74, -0.44))
+    np.testing.assert_array_equal(og.log_odds, lo1)
+
+
+def test_fixed_grid_does_not_scroll_and_far_jump_clears():
+    og = OccupancyGrid(center=(0.0, 0.0), scroll=False)
+    og.insert(_fr(_plane_box_cloud(60), origin=(0.0, 0.0, 1.2)))
+    lo = og.log_odds.copy()
+    og.recenter((3.0, 3.0))
+    np.testing.assert_array_equal(og.log_odds, lo)
+    np.testing.assert_allclose(og.origin, [-5.0, -5.0, -1.55])
+    sc = OccupancyGrid(center=(0.0, 0.0))
+    sc.insert(_fr(_plane_box_cloud(60), origin=(0.0, 0.0, 1.2)))
+    sc.recenter((30.0, 0.0))
+    assert not sc.log_odds.any() and len(sc.occupied().points) == 0
+    sc.insert(_fr(_plane_box_cloud(60), origin=(0.0, 0.0, 1.2)))  # now outside: ignored
+    assert not sc.log_odds.any()
+
+
+def test_reset_forgets_everything():
+    og = OccupancyGrid(center=(0.0, 0.0))
+    og.insert(_fr(_plane_box_cloud(60), origin=(0.0, 0.0, 1.2)))
+    og.reset()
+    assert not og.log_odds.any() and len(og.occupied()) == 0
+
+
+def test_plane_and_box_cloud_voxels_and_height_map():
+    og = OccupancyGrid(center=(0.0, 0.0), threshold=25)
+    cloud = _plane_box_cloud(150)
+    for k in range(3):
+        og.insert(_fr(cloud + [0.003 * k, 0.0, 0.0], origin=(0.0, 0.0, 1.2)))
+    occ = og.occupied_mask()
+    # vertical layer w = 15 is centred on z = 0 (voxel centres on multiples of 0.1 m)
+    assert og.voxel_centers([[0, 0, 15]])[0, 2] == pytest.approx(0.0)
+    floor = og.voxel_index([[2.0, y, 0.0] for y in np.arange(-1.45, 1.5, 0.1)])
+    assert occ[floor[:, 0], floor[:, 1], floor[:, 2]].all()
+    face = og.voxel_index([[3.05, 0.05, z] for z in np.arange(0.1, 0.95, 0.1)])
+    assert occ[face[:, 0], face[:, 1], face[:, 2]].all()
+    # air between the camera and the floor/box is free and not occupied
+    air = og.voxel_index([[x, 0.05, z] for x in np.arange(1.5, 2.9, 0.1)
+                          for z in (0.3, 0.5, 0.7)])
+    assert (og.log_odds[air[:, 0], air[:, 1], air[:, 2]] < 0).all()
+    assert not occ[air[:, 0], air[:, 1], air[:, 2]].any()
+    # height map on the scene lattice: floor 0, box column 1.0, NaN where nothing
+    grid = GridSpec((-2.0, -2.0), 0.1, (40, 70))
+    hm = og.height_map(grid)
+    iy, ix = grid.world_to_cell(np.array([[2.0, 0.05], [3.05, 0.05], [4.9, 0.0], [-1.5, 0.0]]))
+    assert hm[iy[0], ix[0]] == pytest.approx(0.0)
+    assert hm[iy[1], ix[1]] == pytest.approx(1.0)
+    assert np.isnan(hm[iy[2], ix[2]]) and np.isnan(hm[iy[3], ix[3]])
+    # overhang cut: only voxels up to 0.55 m count
+    assert og.height_map(grid, z_max=0.55)[iy[1], ix[1]] == pytest.approx(0.5)
+    # points of the box column: bottom voxel first, all inside the column
+    pts = og.column_points((3.05, 0.05))
+    assert len(pts) > 0
+    assert np.all(np.floor(pts[:, 0] / 0.1) == 30) and np.all(np.floor(pts[:, 1] / 0.1) == 0)
+    assert np.all(np.diff(np.floor((pts[:, 2] + 1.55) / 0.1)) >= 0)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"resolution": 0}, "resolution"),
+    ({"size": (10, 10)}, "size"),
+    ({"size": (10, -1, 3)}, "size"),
+    ({"incr1": 2.5}, "incr1"),
+    ({"decr": "x"}, "decr"),
+    ({"threshold": float("nan")}, "threshold"),
+    ({"max_points": 0}, "max_points"),
+    ({"max_range": -1}, "max_range"),
+    ({"center": (np.nan, 0)}, "center"),
+    ({"log_odds_limits": (5, 1)}, "log_odds_limits"),
+])
+def test_bad_parameters_name_the_field(kwargs, field):
+    with pytest.raises(InputError, match=field):
+        OccupancyGrid(**kwargs)
+
+
+def test_bad_readings_name_the_field():
+    og = OccupancyGrid()
+    with pytest.raises(InputError, match="points"):
+        og.insert(FrameReadings(points=np.zeros((4, 2)), origin=np.zeros(3)))
+    with pytest.raises(InputError, match="origin"):
+        og.insert(FrameReadings(points=np.zeros((4, 3)), origin=np.array([np.nan, 0, 0])))
+    with pytest.raises(InputError, match="grid"):
+        og.height_map((0, 0))
+
+
+# ---------------------------------------------------------------- rendered scene
+def test_rendered_aces_ramp_floor_ramp_wall_occupied_air_free():
+    """Exact depth of aces-ramp (160x120) from 12 poses approaching the ramp top: the
+    floor, the ramp surface and the ramp wall become occupied, the air above free."""
+    from safetymap.geometry import frame_readings
+    from scenes import library
+    from sim import StereoRenderer
+    from sim.camera import camera_pose, depth_to_disparity
+
+    scene = library.load("aces-ramp")
+    renderer = StereoRenderer(scene, 160, 120)
+    og = OccupancyGrid(center=(6.0, 0.0), scroll=False)   # covers x in [1, 11]
+    try:
+        for x in np.arange(2.0, 3.7, 0.15):
+            T = camera_pose((x, 0.0, 0.0, 0.0, 0.0, 0.0), scene.camera)
+            _, _, depth = renderer.render(T)
+            og.insert(frame_readings(depth_to_disparity(depth, renderer.intrinsics),
+                                     renderer.intrinsics, T))
+    finally:
+        renderer.close()
+    occ = og.occupied_mask()
+
+    def at(points):
+        i = np.unique(og.voxel_index(np.asarray(points, dtype=np.float64)), axis=0)
+        return i[:, 0], i[:, 1], i[:, 2]
+
+    ys = np.arange(-0.45, 0.5, 0.1)
+    # floor (z = 0) before the ramp top at x = 6
+    assert occ[at([[x, y, 0.0] for x in np.arange(5.05, 5.9, 0.1) for y in ys])].mean() > 0.95
+    # ramp surface z = -(x - 6) / 10 for x in [6, 11]: the voxel holding the surface
+    # (or the one below or above it) is occupied in most columns; the columns where
+    # the surface leaves a voxel layer (x = 6.5, 7.5, ...) are weak because the rays
+    # to the next, lower layer graze through them (the "long low steps" of §5.2.1)
+    cols = [occ[at([[x, y, -(x - 6.0) / 10.0 + dz] for dz in (-0.05, 0.0, 0.05)])].any()
+            for x in np.arange(6.55, 8.0, 0.1) for y in ys]
+    assert np.mean(cols) > 0.8
+    # ramp wall face (y = 0.75..0.95) beside the ramp
+    assert occ[at([[x, 0.76, z] for x in np.arange(6.55, 8.0, 0.1)
+                   for z in np.arange(0.05, 0.9, 0.1)])].mean() > 0.95
+    # the air above floor and ramp: nothing occupied; free where rays crossed it
+    air = at([[x, y, z] for x in np.arange(4.55, 9.0, 0.1) for y in ys[1:-1]
+              for z in np.arange(0.35, 0.9, 0.1)])
+    assert not occ[air].any()
+    near_air = at([[x, y, z] for x in np.arange(4.55, 6.0, 0.1) for y in ys[1:-1]
+                   for z in np.arange(0.35, 0.9, 0.1)])
+    assert (og.log_odds[near_air] < 0).mean() > 0.95

@@ -37,7 +37,7 @@ from safetygrid.io import atomic_write, atomic_write_text
 DEFAULT_SCENE = "aces-ramp"
 DEFAULT_METHOD = "cs+og+pf"
 DEFAULT_SIZE = (320, 240)
-DEFAULT_STRIDE = 2
+DEFAULT_STRIDE = 1
 N_SNAPSHOTS = 4
 
 
@@ -111,48 +111,55 @@ def draw_path(img: np.ndarray, grid, path: np.ndarray, scale: int,
 
 
 # ---------------------------------------------------------------------- planning
-def pick_goal(est: SafetyMap, gt: SafetyMap, scene, distance: float = 3.5) -> np.ndarray | None:
-    """A goal for the demo path: the next route waypoint if it is on the map, else the
-    GT-safe cell of the map farthest along the robot's heading within ``distance``."""
+def pick_goal(est: SafetyMap, gt: SafetyMap, free: np.ndarray, *, min_dist: float = 1.5,
+              max_dist: float = 3.5) -> np.ndarray | None:
+    """A goal for the demo path on ``est``'s grid.
+
+    Candidates are cells both maps call safe, free in the configuration space
+    (``free``, ``(ny, nx)`` bool on ``est``'s grid) and 8-connected to the robot's cell
+    through free cells, ``min_dist``..``max_dist`` metres from the robot; the one
+    farthest along the robot's heading wins. ``None`` when there is none.
+    """
+    from scipy import ndimage
+
     pose = est.pose
     grid = est.grid
-    route = [np.asarray(w, dtype=np.float64)[:2] for w in getattr(scene.robot, "route", [])]
-    gt_w = gt.crop_to(grid)
-    safe = gt_w.safe_mask() & est.safe_mask()
+    iy, ix = grid.world_to_cell(np.asarray(pose[:2]))
+    if not (grid.contains_cell(iy, ix) and free[iy, ix]):
+        return None
+    lab, _ = ndimage.label(free, structure=np.ones((3, 3), bool))
+    reach = lab == lab[iy, ix]
     X, Y = grid.cell_centers()
     d = np.hypot(X - pose[0], Y - pose[1])
-    ok = safe & (d <= distance) & (d >= 1.0)
-    for w in route:
-        iy, ix = grid.world_to_cell(w)
-        if grid.contains_cell(iy, ix) and ok[iy, ix]:
-            return w
+    ok = reach & gt.crop_to(grid).safe_mask() & est.safe_mask() & (d >= min_dist) & (d <= max_dist)
     if not ok.any():
         return None
-    heading = np.array([np.cos(pose[5]), np.sin(pose[5])])
-    along = (X - pose[0]) * heading[0] + (Y - pose[1]) * heading[1]
-    score = np.where(ok, along, -np.inf)
-    iy, ix = np.unravel_index(int(np.argmax(score)), score.shape)
-    return grid.cell_to_world(iy, ix)
+    along = (X - pose[0]) * np.cos(pose[5]) + (Y - pose[1]) * np.sin(pose[5])
+    gy, gx = np.unravel_index(int(np.argmax(np.where(ok, along, -np.inf))), ok.shape)
+    return grid.cell_to_world(gy, gx)
 
 
 def plan_on_map(est: SafetyMap, gt: SafetyMap, scene, *, planner: str = "RRT",
                 time_limit: float = 1.0, seed: int = 0) -> dict[str, Any]:
-    """Plan from the robot to :func:`pick_goal` with OMPL on ``est``; classify the path
+    """Plan from the robot to a goal ahead with OMPL on ``est``; classify the path
     against GT (SPEC §9). Returns a JSON-able dict (``found``, ``path``, ``length``,
     ``planner``, ``start``, ``goal``, ``safe``, ``reason``)."""
     from planners import ConfigurationSpace, classify_path, plan_ompl
 
     radius = float(scene.robot.radius)
     start = np.asarray(est.pose[:2], dtype=np.float64)
-    goal = pick_goal(est, gt, scene)
     out: dict[str, Any] = {"planner": planner, "start": start.tolist(), "found": False,
                            "path": [], "length": None, "goal": None, "safe": None,
                            "reason": ""}
+    cspace = ConfigurationSpace(est, radius=radius, margin=0.1)
+    X, Y = est.grid.cell_centers()
+    free = cspace.is_free(np.stack([X, Y], axis=-1).reshape(-1, 2)).reshape(X.shape)
+    goal = pick_goal(est, gt, free)
     if goal is None:
-        out["reason"] = "no goal cell that both maps call safe"
+        out["reason"] = ("no goal: the robot's cell is not free in the configuration space, "
+                         "or no cell 1.5-3.5 m away is safe in both maps and reachable")
         return out
     out["goal"] = np.asarray(goal).tolist()
-    cspace = ConfigurationSpace(est, radius=radius, margin=0.1)
     res = plan_ompl(cspace, start, goal, planner=planner, time_limit=time_limit, seed=seed)
     out["found"] = bool(res.found)
     if res.found:
@@ -160,7 +167,7 @@ def plan_on_map(est: SafetyMap, gt: SafetyMap, scene, *, planner: str = "RRT",
         out["length"] = float(res.length)
         ps = classify_path(res.path, gt, radius)
         out["safe"] = bool(ps.safe)
-        out["reason"] = str(getattr(ps, "reason", ""))
+        out["reason"] = str(getattr(ps, "reason", "") or "")
     else:
         out["reason"] = "planner found no path"
     return out
@@ -268,7 +275,9 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
     width, height = size if size is not None else (None, None)
     n_render = len(plan_drive(scene, frames=frames))
     n_process = max(1, (n_render + stride - 1) // stride)
-    snap_every = max(1, n_process // max(1, snapshots))
+    # snapshots spread over the drive, the last one at the last processed frame
+    snap_at = {int(round(v)) for v in np.linspace(n_process / max(1, snapshots), n_process,
+                                                    max(1, snapshots)) - 1}
     pipe = Pipeline.from_method(method, scene=scene, params=params)
     gt_model = GroundTruthModel(scene, resolution=pipe.map_resolution)
 
@@ -289,7 +298,7 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
             scores.append(score_frame(est, gt, center=xy, radius=4.0, index=frame.index))
             matches.extend(plane_accuracy(est, gt))
         last = (frame, est, gt)
-        if (processed - 1) % snap_every == 0 and len(snaps) < snapshots:
+        if (processed - 1) in snap_at:
             stem = f"frame_{frame.index:06d}"
             _save_png(out / f"{stem}_left.png", frame.left)
             _save_png(out / f"{stem}_disparity.png", disparity_rgb(pipe.last_disparity))
@@ -329,7 +338,7 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
     md = "\n\n".join([
         f"# safetymap demo: {scene_name}, {pipe.method}",
         f"{processed} maps ({n_render} frames rendered at {frame.intrinsics.width}x"
-        f"{frame.intrinsics.height}, every {stride}th processed), {len(scores)} scored "
+        f"{frame.intrinsics.height}, {_stride_text(stride)}), {len(scores)} scored "
         "against the analytic ground truth within the 4 m planning radius. Rates in %.",
         markdown_rates(summary), "## Plane accuracy (Table 8.3)", markdown_planes(summary),
         "## Path", _plan_text(plan)])
@@ -342,6 +351,10 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
     files.append("index.html")
     return DemoResult(out_dir=out.resolve(), summary=summary, files=files, plan=plan,
                       seconds=time.perf_counter() - t_start)
+
+
+def _stride_text(stride: int) -> str:
+    return "every frame processed" if stride == 1 else f"every {stride}th frame processed"
 
 
 def _plan_text(plan: dict[str, Any]) -> str:
@@ -391,8 +404,8 @@ def _write_index(out: Path, summary: dict[str, Any], snaps: Sequence[dict], plan
     else:
         hybrid = f"<p>{html.escape(hybrid_note)}</p>"
     intro = (f"{summary['frames_processed']} maps from {summary['frames_rendered']} rendered "
-             f"frames ({summary['image_size'][0]}x{summary['image_size'][1]}, every "
-             f"{summary['stride']}th processed); {summary['frames']} scored against the "
+             f"frames ({summary['image_size'][0]}x{summary['image_size'][1]}, "
+             f"{_stride_text(summary['stride'])}); {summary['frames']} scored against the "
              "analytic ground truth within the 4 m planning radius. Rates in %.")
     page = _HTML.format(
         scene=html.escape(str(summary["scene"])), method=html.escape(str(summary["method"])),

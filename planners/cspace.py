@@ -283,6 +283,21 @@ class ConfigurationSpace:
         self.free = (self.clearance >= self.inflation - 1e-9) & ~self.unsafe
         self._free_flat = self.free.ravel()
 
+    def with_radius(self, radius: float, margin: float | None = None) -> ConfigurationSpace:
+        """The same map and policies for another robot size, reusing the distance
+        transform (only the threshold changes)."""
+        margin = self.margin if margin is None else float(margin)
+        for name, v in (("radius", radius), ("margin", margin)):
+            if not (math.isfinite(v) and v >= 0):
+                raise PlannerInputError(f"{name}: must be a finite number >= 0, got {v!r}")
+        other = object.__new__(ConfigurationSpace)
+        other.__dict__.update(self.__dict__)
+        other.radius = float(radius)
+        other.margin = margin
+        other.free = (self.clearance >= other.inflation - 1e-9) & ~self.unsafe
+        other._free_flat = other.free.ravel()
+        return other
+
     @property
     def inflation(self) -> float:
         """``radius + margin``, metres."""

@@ -139,6 +139,8 @@ class OmplProblem:
         extent = space.getMaximumExtent()
         self.si.setStateValidityCheckingResolution(min(1.0, ompl_step / extent))
         self.motion_validator = None
+        # compile / load the numba kernel now, not inside the timed solve()
+        cspace.segment_free(xmin, ymin, xmin, ymin)
         if vectorised_motions:
             self.motion_validator = _make_motion_validator(self.si, cspace, self.check_step)
             self.si.setMotionValidator(self.motion_validator)

@@ -30,6 +30,7 @@ import numpy as np
 from scipy import ndimage
 
 from planners._common import PlannerInputError, _stencil, resample_path
+from planners.cspace import clearance_to_cells
 from safetygrid import DROP_OFF, INCLINED, LABEL_MASK, LEVEL, NON_GROUND, SafetyMap
 
 
@@ -139,9 +140,15 @@ class PathClassifier:
         if not self.step <= self.grid.resolution / 2.0 + 1e-12:
             raise PlannerInputError(f"step: must be <= half a cell ({self.grid.resolution / 2:g} m)")
         self.outside_unsafe = bool(outside_unsafe)
-        self.unsafe = ((gt_map.labels & LABEL_MASK) == NON_GROUND).astype(np.float64)
+        unsafe = (gt_map.labels & LABEL_MASK) == NON_GROUND
+        self.unsafe = unsafe.astype(np.float64)
         self.upper, self.lower = drop_off_sides(gt_map, self.max_step)
-        self.has_drop_off = bool(np.any((gt_map.labels & DROP_OFF) != 0))
+        drop = (gt_map.labels & DROP_OFF) != 0
+        self.has_drop_off = bool(drop.any())
+        # exact centre clearances give cheap bounds; only samples the bounds cannot decide
+        # go through the exact per-cell test
+        self._clear_unsafe = clearance_to_cells(unsafe, self.grid.resolution, border=self.outside_unsafe)
+        self._clear_drop = clearance_to_cells(drop, self.grid.resolution, border=False)
 
     def __call__(self, path) -> PathSafety:
         path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
@@ -153,14 +160,27 @@ class PathClassifier:
         r = self.radius
         if r == 0:
             r = 1e-9   # a point robot: the disc of the point itself
-        coll = _disc_reduce(self.unsafe, self.grid, pts, r, "max",
-                            1.0 if self.outside_unsafe else 0.0) > 0
+        g = self.grid
+        iy, ix = g.world_to_cell(pts)
+        inside = g.contains_cell(iy, ix)
+        jy = np.clip(iy, 0, g.ny - 1)
+        jx = np.clip(ix, 0, g.nx - 1)
+        off = np.hypot(*(pts - g.cell_to_world(jy, jx)).T)   # <= res/sqrt(2) inside
+        # distance from a sample to the nearest unsafe square >= centre clearance - off
+        maybe = ~inside | (self._clear_unsafe[jy, jx] - off < r)
+        coll = np.zeros(len(pts), dtype=bool)
+        if maybe.any():
+            coll[maybe] = _disc_reduce(self.unsafe, g, pts[maybe], r, "max",
+                                       1.0 if self.outside_unsafe else 0.0) > 0
         drop = np.zeros(len(pts), dtype=bool)
         if self.has_drop_off:
-            hi = _disc_reduce(self.upper, self.grid, pts, r, "max", -np.inf)
-            lo = _disc_reduce(self.lower, self.grid, pts, r, "min", np.inf)
-            with np.errstate(invalid="ignore"):
-                drop = (hi - lo > self.max_step) | ((hi == np.inf) & (lo == -np.inf))
+            near = ~inside | (self._clear_drop[jy, jx] - off < r)
+            if near.any():
+                q = pts[near]
+                hi = _disc_reduce(self.upper, g, q, r, "max", -np.inf)
+                lo = _disc_reduce(self.lower, g, q, r, "min", np.inf)
+                with np.errstate(invalid="ignore"):
+                    drop[near] = (hi - lo > self.max_step) | ((hi == np.inf) & (lo == -np.inf))
         bad = coll | drop
         if not bad.any():
             return PathSafety(True)

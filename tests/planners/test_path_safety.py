@@ -82,3 +82,35 @@ def test_counts():
     d += c
     assert d.unsafe_found == 2 and d.to_json()["pairs"] == 5
     assert np.isnan(PathSafetyCounts().uf)
+
+
+def test_fast_bounds_agree_with_exact_disc_test():
+    from planners._common import disc_touches
+    from planners.path_safety import PathClassifier
+
+    rng = np.random.default_rng(4)
+    smap = make_map((40, 60))
+    smap.labels[rng.random((40, 60)) < 0.02] = NON_GROUND
+    clf = PathClassifier(smap, 0.25)
+    for _ in range(30):
+        path = rng.uniform([0.0, 0.0], [6.0, 4.0], size=(3, 2))
+        got = clf(path)
+        from planners._common import resample_path
+
+        pts, _ = resample_path(path, clf.step)
+        want = disc_touches(smap.labels == NON_GROUND, smap.grid, pts, 0.25, outside=True)
+        assert got.safe == (not want.any())
+        if not got.safe:
+            assert np.allclose(got.first_unsafe_point, pts[np.argmax(want)])
+
+
+def test_with_radius_reuses_distance_transform():
+    from planners import ConfigurationSpace
+
+    smap = box_map()
+    a = ConfigurationSpace(smap, 0.2, 0.1)
+    b = a.with_radius(0.3)
+    c = ConfigurationSpace(smap, 0.3, 0.1)
+    assert b.clearance is a.clearance
+    np.testing.assert_array_equal(b.free, c.free)
+    assert b.free.sum() < a.free.sum()

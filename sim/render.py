@@ -187,6 +187,7 @@ class StereoRenderer:
 
     def __init__(self, scene, width: int | None = None, height: int | None = None, *,
                  znear: float = ZNEAR, zfar: float = ZFAR) -> None:
+        import_mujoco()  # before scenes touches mujoco: GL back-end errors name MUJOCO_GL
         from scenes import to_mjcf
 
         intr = Intrinsics.from_scene(scene.camera, width, height)

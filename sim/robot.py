@@ -304,6 +304,19 @@ class DrivePlan:
             yield float(self.t[k]), self.poses[k].copy(), bool(self.stationary[k])
 
 
+def scene_support(scene) -> SupportFn:
+    """``scenes.support_height`` bound to ``scene``, with the scene's solids built once
+    (``scenes.world.build_world``) when that helper is available."""
+    from scenes import support_height
+
+    try:
+        from scenes.world import build_world
+    except ImportError:  # pragma: no cover - older scenes without the helper
+        return lambda xy, z_ref: support_height(scene, xy, z_ref)
+    world = build_world(scene)
+    return lambda xy, z_ref: support_height(scene, xy, z_ref, world=world)
+
+
 def plan_drive(scene, *, frames: int | None = None, yaw_rate_deg: float = YAW_RATE_DEG,
                dwell_frames: int = 0, check_ground: bool = True,
                support: SupportFn | None = None, gt=None) -> DrivePlan:
@@ -313,10 +326,7 @@ def plan_drive(scene, *, frames: int | None = None, yaw_rate_deg: float = YAW_RA
                              yaw_rate_deg=yaw_rate_deg, dwell_frames=dwell_frames,
                              max_frames=frames)
     if support is None:
-        from scenes import support_height
-
-        def support(xy, z_ref):
-            return support_height(scene, xy, z_ref)
+        support = scene_support(scene)
 
     tol = robot.radius * math.tan(math.radians(robot.max_slope_deg)) + robot.max_step
     poses = surface_poses(traj, support, radius=robot.radius, z_start=scene.floor.height,

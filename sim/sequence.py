@@ -140,6 +140,10 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
     """
     seed, sigma = noise_settings(scene, seed, pixel_sigma)
     out = check_writable(out_dir)
+    if renderer is None:
+        from sim.render import import_mujoco
+
+        import_mujoco()  # a missing GL back end fails here, before the drive is planned
     plan = plan_drive(scene, frames=frames, yaw_rate_deg=yaw_rate_deg,
                       dwell_frames=dwell_frames, check_ground=check_ground)
     if renderer is None:

@@ -3,8 +3,8 @@
 Each textured material is a seamless (periodic) ``TEXTURE_PX`` x ``TEXTURE_PX`` RGB
 image covering **one metre by one metre** of surface (MuJoCo ``texrepeat`` 1 per metre
 with ``texuniform``), i.e. about 2 mm per texel. The pattern is band-limited pink noise
-(periods from 1 cm to 50 cm, so block matching finds texture at every distance from
-1 m to 6 m at 640x480) blended with the material's structure (brick courses, tile
+(periods from 1 cm to 50 cm) plus a stronger fine band (periods of 2-8 texels, i.e.
+4-16 mm, which block matching at 640x480 needs from 1 m to 6 m) blended with the material's structure (brick courses, tile
 grout, wood grain), mapped around a bright mean grey level (about 120-170) with a
 standard deviation of roughly ``contrast`` grey levels, as NOTES.md "Stereo on rendered
 images" asks. ``plain`` has no texture: a uniform colour, the hard case for stereo
@@ -64,8 +64,8 @@ def texture_image(material: str, seed: int = 0, size: int = TEXTURE_PX) -> np.nd
     px_per_m = size / TEXTURE_METRES
     lo, hi = max(2.0, 0.006 * px_per_m), 0.5 * px_per_m
     g = _pink(rng, size, lo, hi)
-    fine = _pink(rng, size, 2.0, 6.0)
-    g = 0.8 * g + 0.6 * fine
+    fine = _pink(rng, size, 2.0, 8.0)
+    g = 0.5 * g + 1.0 * fine
     yy, xx = np.mgrid[0:size, 0:size] / px_per_m  # metres
     if material == "brick":
         course = 0.25  # 4 courses per metre; bricks 0.5 m long

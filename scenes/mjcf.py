@@ -1,10 +1,13 @@
 """MJCF export of a scene (SPEC §6): geoms of every atom, procedural textures as PNG
 assets, two directional lights plus a headlight, a gradient skybox.
 
-Geoms are named after their atoms (``ramp_2/surface``, ``floor/tile_0``). Boxes and
-cylinders are MuJoCo primitives; wedges and other convex polyhedra are meshes with one
-texture coordinate per vertex (metres in the face plane, so textures repeat once per
-metre everywhere). No cameras are added (``sim`` adds its rig).
+Geoms are named after their atoms (``ramp_2/surface``, ``floor/tile_0``). Cylinders are
+MuJoCo cylinders; boxes, wedges and other convex polyhedra are meshes (mesh asset
+``mesh:<geom name>``) whose vertices are duplicated per face, each with a planar
+texture coordinate in metres (u horizontal in the face plane), so every face, vertical
+ones included, shows its texture undistorted at one repeat per metre. (MuJoCo's own 2D
+texture mapping of box geoms smears the texture on the vertical faces.) No cameras are
+added (``sim`` adds its rig).
 
 Clipping: ``<statistic extent="1">`` makes ``<map znear/zfar>`` absolute: znear
 ``0.01`` m, zfar ``ZFAR`` m.
@@ -85,10 +88,6 @@ def atom_xml(atom) -> tuple[str | None, str]:
     """``(mesh asset xml or None, geom xml)`` of one atom."""
     name = quoteattr(atom.name)
     mat = _material_name(atom.material)
-    if atom.kind == "box":
-        geom = (f'<geom name={name} type="box" pos="{_f(atom.center)}" size="{_f(atom.half)}" '
-                f'quat="{_f(mat_to_quat(atom.R))}" material="{mat}"/>')
-        return None, geom
     if atom.kind == "cylinder":
         geom = (f'<geom name={name} type="cylinder" pos="{_f(atom.center)}" '
                 f'size="{_f([atom.half[0], atom.half[2]])}" material="{mat}"/>')
@@ -169,7 +168,7 @@ def to_mjcf(scene, *, offwidth: int | None = None, offheight: int | None = None,
             assets[fname] = texture_png(m, scene.seed, tpx)
             asset_xml.append(f'<texture name="tex_{m}" type="2d" file="{fname}"/>')
             asset_xml.append(f'<material name="{_material_name(m)}" texture="tex_{m}" '
-                             f'texrepeat="1 1" texuniform="true" specular="0.05" '
+                             f'texrepeat="1 1" texuniform="false" specular="0.05" '
                              f'shininess="0.1" reflectance="0"/>')
         else:
             asset_xml.append(f'<material name="{_material_name(m)}" '

@@ -75,7 +75,9 @@ def start_surface(scene, world=None) -> float:
     walkable surface.
 
     The start surface is the candidate surface (free height >= ``robot.height``) at
-    ``robot.start`` nearest to the floor height, with slope <= ``max_slope_deg``. It is
+    ``robot.start`` nearest to the floor height, with slope <= ``max_slope_deg``, and
+    at most ``robot.height`` above or below the floor (the same rule the ground truth
+    uses to pick its start surface; deeper or higher starts are on obstacles). It is
     walkable when every point of the robot's footprint circle (16 points at
     ``robot.radius``) also has a candidate surface within ``max_step + radius *
     tan(max_slope)`` of it (so the robot is not balanced on a post or inside a wall).
@@ -92,6 +94,8 @@ def start_surface(scene, world=None) -> float:
     if np.all(np.isnan(c)):
         return math.nan
     z = c[np.nanargmin(np.abs(c - scene.floor.height))]
+    if abs(z - scene.floor.height) > r.height:  # on top of an obstacle, not the ground
+        return math.nan
     tol = r.max_step + r.radius * math.tan(smax) + 1e-6
     near = np.nanmin(np.where(np.isnan(h[1:]), np.inf, np.abs(h[1:] - z)), axis=1)
     if np.any(near > tol):

@@ -36,6 +36,11 @@ ZNEAR = 0.01
 ZFAR = 500.0
 _FAR_MARGIN = 1.25
 
+#: Default multisample anti-aliasing of the off-screen buffer (MuJoCo's ``offsamples``).
+#: Off: on CPU Mesa (llvmpipe) 4x MSAA makes a 640x480 stereo frame about 4x slower,
+#: textures are still filtered (mipmaps), only geometric edges alias (by <= 1 px).
+SAMPLES = 0
+
 #: System packages that provide each MuJoCo GL back end (Debian/Ubuntu names).
 _GL_PACKAGES = {
     "egl": "libegl1 and libgl1-mesa-dri (Mesa EGL)",
@@ -171,6 +176,9 @@ class StereoRenderer:
     znear, zfar : float, metres
         Near clipping plane and maximum range; anything beyond ``zfar`` has depth
         ``inf`` (the GL far plane is put 25 % further out).
+    samples : int
+        Multisample anti-aliasing of the RGB images (MuJoCo ``offsamples``); default 0
+        (see :data:`SAMPLES`), 4 is MuJoCo's own default.
 
     Raises
     ------
@@ -186,28 +194,31 @@ class StereoRenderer:
     """
 
     def __init__(self, scene, width: int | None = None, height: int | None = None, *,
-                 znear: float = ZNEAR, zfar: float = ZFAR) -> None:
+                 znear: float = ZNEAR, zfar: float = ZFAR, samples: int = SAMPLES) -> None:
         import_mujoco()  # before scenes touches mujoco: GL back-end errors name MUJOCO_GL
         from scenes import to_mjcf
 
         intr = Intrinsics.from_scene(scene.camera, width, height)
         mj = to_mjcf(scene)
         self.scene = scene
-        self._setup(mj.xml, dict(mj.assets or {}), intr, znear, zfar)
+        self._setup(mj.xml, dict(mj.assets or {}), intr, znear, zfar, samples)
 
     @classmethod
     def from_mjcf(cls, xml: str, intrinsics: Intrinsics, assets: dict[str, bytes] | None = None,
-                  *, znear: float = ZNEAR, zfar: float = ZFAR) -> StereoRenderer:
+                  *, znear: float = ZNEAR, zfar: float = ZFAR,
+                  samples: int = SAMPLES) -> StereoRenderer:
         """Renderer for a raw MJCF string (and its asset files) with the given rig."""
         self = cls.__new__(cls)
         self.scene = None
-        self._setup(xml, dict(assets or {}), intrinsics, znear, zfar)
+        self._setup(xml, dict(assets or {}), intrinsics, znear, zfar, samples)
         return self
 
     def _setup(self, xml: str, assets: dict[str, Any], intr: Intrinsics, znear: float,
-               zfar: float) -> None:
+               zfar: float, samples: int) -> None:
         if not (0 < znear < zfar and math.isfinite(zfar)):
             raise InputError(f"znear/zfar: need 0 < znear < zfar < inf, got {znear}, {zfar}")
+        if int(samples) != samples or not 0 <= samples <= 16:
+            raise InputError(f"samples: must be an integer in 0..16, got {samples}")
         if intr.width < 1 or intr.height < 1:
             raise InputError(f"width/height: must be >= 1, got {intr.width}x{intr.height}")
         mujoco = import_mujoco()
@@ -223,6 +234,8 @@ class StereoRenderer:
         # The GL far plane sits beyond ``zfar`` so that the far plane's own value (read
         # back as ~0.999 * far after float32 round-off) is clearly separated from hits.
         set_clip_planes(self.model, znear, zfar * _FAR_MARGIN)
+        self.model.vis.quality.offsamples = int(samples)
+        self.samples = int(samples)
         self.data = mujoco.MjData(self.model)
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, RIG_BODY)
         self._mocap = int(self.model.body_mocapid[body])

@@ -111,6 +111,18 @@ def test_depth_equals_analytic_ray_cast(renderer, pose):
     assert np.mean((np.isfinite(truth) == np.isfinite(depth))[~silhouette(truth)]) > 0.999
 
 
+def test_depth_with_msaa_also_exact():
+    with StereoRenderer.from_mjcf(XML, INTR, samples=4) as r:
+        assert r.model.vis.quality.offsamples == 4
+        T = camera_T(POSES[1])
+        left, _, depth = r.render(T)
+    truth = analytic_depth(*pixel_rays(INTR, T))
+    both = np.isfinite(truth) & np.isfinite(depth) & ~silhouette(truth)
+    assert np.mean(np.abs(depth[both] - truth[both]) < 1e-3) >= 0.999
+    with pytest.raises(InputError, match="samples"):
+        StereoRenderer.from_mjcf(XML, INTR, samples=-1)
+
+
 def test_sky_is_inf_and_horizon_where_expected(renderer):
     T = camera_T((0, 0, 0, 0, 0, math.pi), pitch_deg=10.0)   # looking away from the box, up
     _, _, depth = renderer.render(T)

@@ -63,8 +63,8 @@ def fit_segment_planes(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Fit a disparity plane to every large segment by robust IRLS (§4.3.1 iii).
 
-    All segments are fitted at once: the weighted normal equations of every segment
-    are accumulated with ``np.bincount`` and solved as a batch of 3x3 systems.
+    The valid pixels are grouped by segment once; a compiled kernel then solves each
+    segment's weighted 3x3 normal equations (coordinates centred per segment).
 
     Parameters
     ----------
@@ -77,7 +77,7 @@ def fit_segment_planes(
     min_valid : int
         Segments with fewer valid disparities get no plane (the dissertation's 50).
     iterations : int
-        IRLS iterations after the initial least-squares fit.
+        IRLS re-weightings (0 = ordinary least squares).
     tukey_c : float
         Tukey biweight constant, in units of the robust residual scale.
     min_scale : float, pixels
@@ -93,7 +93,9 @@ def fit_segment_planes(
     Notes
     -----
     The dissertation cites Hong and Chen's "iterative weighted least squares" without
-    the weights. Chosen here: ordinary least squares first, then Tukey's biweight
+    the weights. Chosen here: a robust start (Tukey weights around the segment's median
+    disparity, so a segment with two disparity modes starts in its majority mode), then
+    weighted least squares re-solved ``iterations`` times with Tukey's biweight
     ``w = (1 - (e / (c s))^2)^2`` for ``|e| < c s`` (0 otherwise), with the per-segment
     scale ``s = max(1.4826 * MAD(e), min_scale)`` re-estimated every iteration. With
     exact inliers the outliers get weight 0 once ``c s`` falls below their residuals,
@@ -175,8 +177,21 @@ def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no
             rm += r[i]
         cm /= m
         rm /= m
-        wt = np.ones(m)
         res = np.empty(m)
+        # robust start: the constant plane at the segment's median disparity, with
+        # Tukey weights around it (a bimodal segment starts in its majority mode)
+        med = np.median(d[i0:i1])
+        for k in range(m):
+            res[k] = abs(d[i0 + k] - med)
+        wt = np.ones(m)
+        if iterations > 0:
+            sc = 1.4826 * np.median(res)
+            if sc < min_scale:
+                sc = min_scale
+            lim = tukey_c * sc
+            for k in range(m):
+                u = res[k] / lim
+                wt[k] = (1.0 - u * u) ** 2 if u < 1.0 else 0.0
         sol = np.full(3, np.nan)
         for it in range(iterations + 1):
             A[:, :] = 0.0

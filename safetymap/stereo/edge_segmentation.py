@@ -227,24 +227,69 @@ def edge_segments(image: np.ndarray, *, high: float = 0.04, low_ratio: float = 0
     transform), which is deterministic. End points are processed in raster order; a
     growing path stops at pixels marked by earlier paths.
     """
-    from scipy import ndimage
-
     edges = canny_edges(image, high=high, low_ratio=low_ratio, sigma=sigma)
-    er, ec, dr, dc = _endpoints(edges, _RING)
-    grown = edges.copy()
+    grown = grow_edges(edges, max_grow=max_grow)
+    seg = segments_from_edges(grown)
+    return (seg, grown) if return_edges else seg
+
+
+def grow_edges(edges: np.ndarray, *, max_grow: int | None = None) -> np.ndarray:
+    """Grow every edge end along its direction until it meets an edge or the border
+    (§4.3.2 ii-iii).
+
+    Parameters
+    ----------
+    edges : (H, W) bool ndarray
+    max_grow : int, pixels, optional
+        Longest growth of one end (default unlimited).
+
+    Returns
+    -------
+    (H, W) bool ndarray: the edges plus the grown paths.
+
+    Notes
+    -----
+    End point: an edge pixel whose edge 8-neighbours (one or two) form a single run
+    around it. Its first neighbour ``n1`` (a 4-neighbour when there is one) and second
+    neighbour ``n2`` (the edge neighbour of ``n1`` farthest from the end point) are
+    found by tracing; the growth direction is the unit vector from ``n2`` to the end
+    point (from ``n1`` without ``n2``). Paths are traced with an exact grid traversal
+    (4-connected, Amanatides-Woo), so a path cannot slip through an 8-connected edge.
+    """
+    e = np.ascontiguousarray(edges, dtype=np.bool_)
+    if e.ndim != 2:
+        raise SegmentationStereoError(f"edges: expected an (H, W) mask, got {e.shape}")
+    er, ec, dr, dc = _endpoints(e, _RING)
+    grown = e.copy()
     limit = int(max_grow) if max_grow is not None else grown.shape[0] + grown.shape[1]
     _grow(grown, er, ec, dr, dc, limit)
+    return grown
+
+
+def segments_from_edges(edges: np.ndarray) -> np.ndarray:
+    """Segments enclosed by edges (§4.3.2 iv): 4-connected components of non-edge
+    pixels; each edge pixel then joins the segment of its nearest non-edge pixel.
+
+    Parameters
+    ----------
+    edges : (H, W) bool ndarray
+
+    Returns
+    -------
+    (H, W) int64 ndarray, ids ``0 .. n-1`` (all 0 when everything is edge).
+    """
+    from scipy import ndimage
+
+    grown = np.asarray(edges, dtype=bool)
     free = (~grown).astype(np.uint8)
     if not free.any():
-        seg = np.zeros(grown.shape, dtype=np.int64)
-        return (seg, grown) if return_edges else seg
+        return np.zeros(grown.shape, dtype=np.int64)
     _, lab = cv2.connectedComponents(free, connectivity=4, ltype=cv2.CV_32S)
     if grown.any():
         idx = ndimage.distance_transform_edt(grown, return_distances=False,
                                              return_indices=True)
         lab = lab[idx[0], idx[1]]
-    seg = _relabel(lab)
-    return (seg, grown) if return_edges else seg
+    return _relabel(lab)
 
 
 class EdgeSegmentationStereo(SegmentationStereo):
@@ -274,8 +319,9 @@ class EdgeSegmentationStereo(SegmentationStereo):
                  min_valid: int = 50, irls_iterations: int = 10, horizontal: bool = True,
                  cluster_angle_deg: float = 0.25, cluster_distance: float = 0.5,
                  support_threshold: float = 20.0, support_stride: int = 8,
-                 neighbour_rings: int = 2, cost_truncation: float = 90.0,
-                 smoothness: float = 30.0, max_sweeps: int = 3,
+                 neighbour_rings: int = 2, cost_truncation: float = 60.0,
+                 out_of_view_cost: float = 20.0, smoothness: float = 30.0,
+                 max_sweeps: int = 3,
                  max_disparity: float | None = None) -> None:
         for key, val in (("canny_high", canny_high), ("canny_low_ratio", canny_low_ratio)):
             if not (isinstance(val, (int, float)) and 0 < val <= 1):
@@ -289,7 +335,7 @@ class EdgeSegmentationStereo(SegmentationStereo):
                          cluster_distance=cluster_distance,
                          support_threshold=support_threshold, support_stride=support_stride,
                          neighbour_rings=neighbour_rings, cost_truncation=cost_truncation,
-                         smoothness=smoothness, max_sweeps=max_sweeps,
+                         out_of_view_cost=out_of_view_cost, smoothness=smoothness, max_sweeps=max_sweeps,
                          max_disparity=max_disparity)
         self.canny_high = float(canny_high)
         self.canny_low_ratio = float(canny_low_ratio)

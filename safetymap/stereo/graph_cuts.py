@@ -199,7 +199,7 @@ class SparseCosts:
 
 
 @numba.njit(cache=True, nogil=True)
-def _cost_kernel(seg, left, right, planes, indptr, labels, trunc):  # pragma: no cover
+def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragma: no cover
     h, w, nch = left.shape
     out = np.zeros(labels.shape[0], dtype=np.float64)
     for r in range(h):
@@ -212,7 +212,7 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc):  # pragma: no
                 d = planes[p, 0] * c + planes[p, 1] * r + planes[p, 2]
                 x = c - d
                 if not (d >= 0.0) or x < 0.0 or x > w - 1:
-                    out[k] += trunc
+                    out[k] += oov
                     continue
                 x0 = int(x)
                 if x0 >= w - 1:
@@ -228,7 +228,8 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc):  # pragma: no
 
 def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
                    planes: np.ndarray, indptr: np.ndarray, labels: np.ndarray, *,
-                   truncation: float = np.inf) -> SparseCosts:
+                   truncation: float = np.inf,
+                   out_of_view_cost: float | None = None) -> SparseCosts:
     """Matching cost ``C(S, P)`` of Eq. 4.12 for each listed (segment, plane) pair.
 
     ``C(S, P) = sum_{(r,c) in S} min(|I_L(r,c) - I_R(r, c - d_P(r,c))|, truncation)``,
@@ -245,9 +246,13 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
     indptr, labels : CSR int arrays
         Row ``S`` lists the candidate plane indices of segment ``S``.
     truncation : float, grey levels summed over channels
-        Per-pixel cost cap; also the cost of a pixel whose correspondence lies outside
-        the right image or whose plane disparity is negative. ``inf`` reproduces Eq.
-        4.12 literally except at such pixels, which then cost 765 (3 x 255).
+        Per-pixel cost cap; ``inf`` reproduces Eq. 4.12 literally.
+    out_of_view_cost : float, optional
+        Cost of a pixel whose correspondence ``c - d`` lies outside the right image or
+        whose plane disparity is negative (Eq. 4.12 leaves it undefined); default the
+        truncation (765 = 3 x 255 when that is infinite). Set it below the typical
+        mismatch cost, or segments at the left border prefer planes of small disparity
+        that keep them in view.
 
     Returns
     -------
@@ -260,7 +265,8 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
     ip = np.ascontiguousarray(indptr, dtype=np.int64)
     lab = np.ascontiguousarray(labels, dtype=np.int64)
     pl = np.ascontiguousarray(np.asarray(planes, dtype=np.float64).reshape(-1, 3))
-    costs = _cost_kernel(seg, left_f, right_f, pl, ip, lab, trunc)
+    oov = trunc if out_of_view_cost is None else float(out_of_view_cost)
+    costs = _cost_kernel(seg, left_f, right_f, pl, ip, lab, trunc, oov)
     return SparseCosts(ip, lab, costs)
 
 

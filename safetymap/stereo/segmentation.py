@@ -281,12 +281,14 @@ def merge_small_segments(segments: np.ndarray, min_size: int, rounds: int = 10) 
         # prefer large neighbours, then the longest boundary
         order = np.lexsort((-L, small[b], a))
         first = np.concatenate([[True], a[order][1:] != a[order][:-1]])
-        target = np.arange(n)
-        target[a[order][first]] = b[order][first]
-        # resolve chains (small -> small -> ...) by pointer jumping
-        for _ in range(8):
-            target = target[target]
-        seg = _relabel(target[seg])
+        # each small segment joins its chosen neighbour; chains and cycles of small
+        # segments are resolved as connected components of the "joins" graph
+        from scipy.sparse.csgraph import connected_components
+
+        src, dst = a[order][first], b[order][first]
+        g = sparse.coo_matrix((np.ones(src.size, np.int8), (src, dst)), shape=(n, n))
+        _, comp = connected_components(g, directed=False)
+        seg = _relabel(comp[seg])
     return seg
 
 
@@ -370,7 +372,8 @@ def segment_stereo(
     support_threshold: float = 20.0,
     support_stride: int = 8,
     neighbour_rings: int = 2,
-    cost_truncation: float = 90.0,
+    cost_truncation: float = 60.0,
+    out_of_view_cost: float = 20.0,
     smoothness: float = 30.0,
     max_sweeps: int = 3,
     max_disparity: float | None = None,
@@ -411,6 +414,10 @@ def segment_stereo(
         Per-pixel cap of the matching cost (see
         :func:`~safetymap.stereo.graph_cuts.matching_costs`); ``inf`` = Eq. 4.12 as
         written.
+    out_of_view_cost : float, grey levels (sum over channels)
+        Cost of a pixel whose correspondence falls outside the right image (see
+        :func:`~safetymap.stereo.graph_cuts.matching_costs`); a third of the truncation
+        by default, i.e. neutral between a good match and a mismatch.
     smoothness : float
         Constant multiplying the boundary length in Eq. 4.13 (dissertation: 30).
     max_sweeps : int
@@ -477,7 +484,8 @@ def segment_stereo(
         none = np.full(n, -1, dtype=np.int64)
         return SegmentStereoResult(nan, seg, fitted, cand, none, none, None, info)
     # (vi) energy and alpha-expansion
-    costs = matching_costs(seg, left, right, cand, indptr, labels, truncation=cost_truncation)
+    costs = matching_costs(seg, left, right, cand, indptr, labels, truncation=cost_truncation,
+                           out_of_view_cost=out_of_view_cost)
     f0 = costs.argmin()
     res = alpha_expansion(costs, graph, smoothness=smoothness, init=f0, max_sweeps=max_sweeps)
     f = res.labelling
@@ -594,14 +602,16 @@ class SegmentationStereo:
                  horizontal: bool = True, cluster_angle_deg: float = 0.25,
                  cluster_distance: float = 0.5, support_threshold: float = 20.0,
                  support_stride: int = 8, neighbour_rings: int = 2,
-                 cost_truncation: float = 90.0, smoothness: float = 30.0,
-                 max_sweeps: int = 3, max_disparity: float | None = None) -> None:
+                 cost_truncation: float = 60.0, out_of_view_cost: float = 20.0,
+                 smoothness: float = 30.0, max_sweeps: int = 3,
+                 max_disparity: float | None = None) -> None:
         if segmentation not in ("felzenszwalb", "mean_shift"):
             raise SegmentationStereoError(
                 f"segmentation: unknown {segmentation!r} (felzenszwalb, mean_shift)")
         for key, val in (("sigma", sigma), ("k", k), ("smoothness", smoothness),
                          ("support_threshold", support_threshold),
-                         ("cost_truncation", cost_truncation)):
+                         ("cost_truncation", cost_truncation),
+                         ("out_of_view_cost", out_of_view_cost)):
             if not (isinstance(val, (int, float)) and val >= 0 and not math.isnan(val)):
                 raise SegmentationStereoError(f"{key}: must be a number >= 0, got {val!r}")
         if not math.isfinite(camera_height) or not math.isfinite(camera_pitch):
@@ -624,7 +634,7 @@ class SegmentationStereo:
             cluster_angle_deg=float(cluster_angle_deg), cluster_distance=float(cluster_distance),
             support_threshold=float(support_threshold), support_stride=int(support_stride),
             neighbour_rings=int(neighbour_rings), cost_truncation=float(cost_truncation),
-            smoothness=float(smoothness), max_sweeps=int(max_sweeps),
+            out_of_view_cost=float(out_of_view_cost), smoothness=float(smoothness), max_sweeps=int(max_sweeps),
             max_disparity=None if max_disparity is None else float(max_disparity))
         if self.params["max_disparity"] is None:
             nd = getattr(base_stereo, "num_disparities", None)

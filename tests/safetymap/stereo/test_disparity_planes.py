@@ -1,0 +1,157 @@
+"""IRLS plane fitting, horizontal planes, clustering and support (§4.3.1 iii-v)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from safetymap.stereo.disparity_planes import (
+    cluster_planes,
+    fit_segment_planes,
+    horizontal_planes,
+    plane_disparity,
+    plane_normals,
+    plane_support,
+    refine_planes,
+)
+from sim.camera import Intrinsics, image_to_camera, mount_matrix
+
+
+def _plane_image(h, w, plane):
+    r, c = np.mgrid[0:h, 0:w]
+    return plane_disparity(np.asarray(plane), r, c)
+
+
+def test_irls_recovers_plane_under_30_percent_outliers():
+    rng = np.random.default_rng(0)
+    h, w = 40, 50
+    plane = (0.05, -0.12, 20.0)
+    disp = _plane_image(h, w, plane)
+    out = rng.random((h, w)) < 0.30          # 30 % gross outliers
+    disp[out] = rng.uniform(1.0, 60.0, out.sum())
+    seg = np.zeros((h, w), dtype=np.int64)
+    planes, fitted = fit_segment_planes(seg, disp)
+    assert fitted.tolist() == [True]
+    truth = _plane_image(h, w, plane)
+    # outliers that happen to fall within ~0.5 px of the plane cannot be told from
+    # inliers; all others get weight 0, so the fit is exact to a few thousandths
+    assert np.abs(_plane_image(h, w, planes[0]) - truth).max() < 0.01
+    np.testing.assert_allclose(planes[0, :2], plane[:2], atol=1e-3)
+    # ordinary least squares (no reweighting) is pulled far off by the same outliers
+    ls, _ = fit_segment_planes(seg, disp, iterations=0)
+    assert np.abs(_plane_image(h, w, ls[0]) - truth).max() > 1.0
+
+
+def test_irls_per_segment_sizes_and_invalid():
+    rng = np.random.default_rng(1)
+    h, w = 30, 60
+    seg = np.zeros((h, w), dtype=np.int64)
+    seg[:, 20:] = 1
+    seg[:, 50:] = 2                     # 300 px but only a few valid readings
+    disp = np.where(seg == 0, _plane_image(h, w, (0, 0, 7.0)),
+                    _plane_image(h, w, (0.1, 0.2, 3.0)))
+    disp[(seg == 2) & (rng.random((h, w)) < 0.9)] = np.nan
+    disp[0, 0] = np.inf
+    disp[1, 1] = -3.0
+    planes, fitted = fit_segment_planes(seg, disp, min_size=100, min_valid=50)
+    assert fitted.tolist() == [True, True, False]
+    np.testing.assert_allclose(planes[0], (0, 0, 7.0), atol=1e-9)
+    np.testing.assert_allclose(planes[1], (0.1, 0.2, 3.0), atol=1e-9)
+    assert np.isnan(planes[2]).all()
+    # a segment below min_size gets nothing even with all readings valid
+    _, fitted2 = fit_segment_planes(seg, np.ones((h, w)), min_size=1000)
+    assert not fitted2.any()
+
+
+def test_irls_degenerate_segment_gets_no_plane():
+    seg = np.zeros((20, 20), dtype=np.int64)
+    disp = np.full((20, 20), np.nan)
+    disp[5, :] = 4.0                   # all valid readings on one row: singular
+    disp[6, :] = 4.0
+    disp[7, :] = 4.0
+    planes, fitted = fit_segment_planes(seg, disp, min_size=10, min_valid=10)
+    assert fitted[0]  # three rows are enough
+    np.testing.assert_allclose(planes[0], (0, 0, 4.0), atol=1e-9)
+    disp[6:8, :] = np.nan
+    _, fitted = fit_segment_planes(seg, disp, min_size=10, min_valid=10)
+    assert not fitted[0]
+
+
+@settings(max_examples=30, deadline=None)
+@given(a1=st.floats(-0.3, 0.3), a2=st.floats(-0.3, 0.3), a3=st.floats(5, 60),
+       seed=st.integers(0, 1000))
+def test_irls_exact_without_noise(a1, a2, a3, seed):
+    rng = np.random.default_rng(seed)
+    disp = _plane_image(25, 25, (a1, a2, a3))
+    disp[rng.random(disp.shape) < 0.2] = np.nan
+    planes, fitted = fit_segment_planes(np.zeros((25, 25), np.int64), disp)
+    assert fitted[0]
+    np.testing.assert_allclose(planes[0], (a1, a2, a3), atol=1e-6)
+
+
+def test_horizontal_planes_match_eq_4_1_geometry():
+    intr = Intrinsics.from_fov(45.0, 160, 120, 0.09)
+    h_cam, pitch = 1.2, math.radians(-20.0)
+    planes, heights = horizontal_planes(intr, camera_height=h_cam, camera_pitch=pitch)
+    assert len(planes) == 40 and 0.0 in np.round(heights, 6)  # 41 heights minus 1.2 m
+    assert not np.any(np.isclose(heights, 1.2))
+    T = mount_matrix(h_cam, pitch)
+    r, c = np.mgrid[0:120:7, 0:160:9]
+    for plane, H in zip(planes, heights, strict=True):
+        d = plane_disparity(plane, r, c)
+        ok = d > 0
+        if not ok.any():
+            continue
+        pts = image_to_camera(r[ok], c[ok], d[ok], intr)
+        z_robot = pts @ T[:3, :3].T[:, 2] + T[2, 3]
+        np.testing.assert_allclose(z_robot, H, atol=1e-9)
+    assert np.all(planes[:, 0] == 0.0)
+
+
+def test_plane_normals_eq_4_8_4_9():
+    n, d = plane_normals(np.array([[0.0, 0.0, 5.0], [1.0, 1.0, 3.0]]))
+    np.testing.assert_allclose(n[0], (0, 0, -1))
+    np.testing.assert_allclose(d[0], 5.0)
+    np.testing.assert_allclose(n[1], np.array([1, 1, -1]) / math.sqrt(3))
+    np.testing.assert_allclose(d[1], 3 / math.sqrt(3))
+
+
+def test_cluster_planes_thresholds():
+    tilt = math.tan(math.radians(0.2))      # 0.2 deg apart: same cluster
+    tilt_far = math.tan(math.radians(0.6))  # 0.4 deg from the nearest: separate
+    planes = np.array([[0, 0, 10.0], [tilt, 0, 10.0], [0, 0, 10.4], [0, 0, 11.0],
+                       [tilt_far, 0, 10.0]])
+    lab = cluster_planes(planes)
+    assert lab[0] == lab[1] == lab[2]       # 0.4 px < 0.5 px
+    assert lab[3] != lab[0]                 # 1 px apart
+    assert lab[4] != lab[0]
+    # order independence
+    perm = np.array([4, 2, 0, 3, 1])
+    lab2 = cluster_planes(planes[perm])
+    same = lab[perm][:, None] == lab[perm][None, :]
+    np.testing.assert_array_equal(same, lab2[:, None] == lab2[None, :])
+    assert cluster_planes(np.zeros((0, 3))).size == 0
+
+
+def test_support_counts_matching_pixels_and_refine_picks_best():
+    rng = np.random.default_rng(3)
+    h, w = 30, 80
+    right = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    left = np.zeros_like(right)
+    left[:, 8:] = right[:, :-8]            # exact disparity 8 everywhere (c >= 8)
+    planes = np.array([[0, 0, 8.0], [0, 0, 8.3], [0, 0, 30.0]])
+    s = plane_support(planes, left, right, threshold=1.0, stride=1)
+    assert s[0] == h * (w - 8)
+    assert s[1] < s[0] // 5 and s[2] < s[0] // 5
+    cand, rep = refine_planes(np.vstack([planes[1], planes[0], planes[2], [np.nan] * 3]),
+                              left, right, support_threshold=1.0, support_stride=1)
+    assert rep[0] == rep[1] and rep[3] == -1 and rep[2] != rep[0]
+    np.testing.assert_allclose(cand[rep[0]], (0, 0, 8.0))   # the better-supported one
+    assert len(cand) == 2
+
+
+def test_fit_shape_mismatch():
+    with pytest.raises(ValueError, match="differ in shape"):
+        fit_segment_planes(np.zeros((3, 3), np.int64), np.zeros((3, 4)))

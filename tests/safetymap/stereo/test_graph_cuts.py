@@ -1,0 +1,144 @@
+"""Eq. 4.12-4.14 data term, segment adjacency and alpha-expansion (§4.3.1 vi)."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from safetymap.stereo.graph_cuts import (
+    SegmentGraph,
+    SparseCosts,
+    alpha_expansion,
+    energy,
+    matching_costs,
+    segment_adjacency,
+)
+
+
+def test_segment_adjacency_hand_checked():
+    seg = np.array([[0, 0, 1, 1],
+                    [0, 0, 1, 1],
+                    [2, 2, 2, 2]])
+    g = segment_adjacency(seg)
+    pairs = {(int(i), int(j)): float(L) for i, j, L in zip(g.i, g.j, g.length, strict=True)}
+    # 0 -> 1: pixels (0,1), (1,1) ; 1 -> 0: (0,2), (1,2)      => mean 2
+    # 0 -> 2: (1,0), (1,1) ; 2 -> 0: (2,0), (2,1), (2,2)       => mean 2.5
+    # 1 -> 2: (1,2), (1,3) ; 2 -> 1: (2,1), (2,2), (2,3)       => mean 2.5
+    assert pairs == {(0, 1): 2.0, (0, 2): 2.5, (1, 2): 2.5}
+    assert g.n == 3
+    indptr, nb = g.neighbours()
+    assert sorted(nb[indptr[0]:indptr[1]].tolist()) == [1, 2]
+    one = segment_adjacency(np.zeros((3, 3), np.int64))
+    assert one.i.size == 0
+
+
+def _sparse(n, m, rng, density=0.7):
+    rows, labs, costs = [], [], []
+    for s in range(n):
+        ls = np.flatnonzero(rng.random(m) < density)
+        if ls.size == 0:
+            ls = np.array([rng.integers(m)])
+        rows += [s] * ls.size
+        labs += ls.tolist()
+        costs += rng.uniform(0, 100, ls.size).tolist()
+    rows = np.array(rows)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
+    return SparseCosts(indptr, np.array(labs), np.array(costs))
+
+
+def _grid_graph(ny, nx, rng):
+    i, j = [], []
+    for y in range(ny):
+        for x in range(nx):
+            s = y * nx + x
+            if x + 1 < nx:
+                i.append(s)
+                j.append(s + 1)
+            if y + 1 < ny:
+                i.append(s)
+                j.append(s + nx)
+    return SegmentGraph(np.array(i), np.array(j), rng.uniform(0.5, 3, len(i)), ny * nx)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_alpha_expansion_never_raises_the_energy(seed):
+    rng = np.random.default_rng(seed)
+    costs = _sparse(30, 6, rng)
+    graph = _grid_graph(5, 6, rng)
+    f0 = costs.argmin()
+    e0 = energy(f0, costs, graph, 30.0)
+    res = alpha_expansion(costs, graph, smoothness=30.0)
+    h = np.array(res.history)
+    assert h[0] == pytest.approx(e0)
+    assert np.all(np.diff(h) <= 1e-9 * max(1.0, abs(e0)))   # per move: never up
+    assert res.energy < e0                                   # and it does go down
+    assert res.energy == pytest.approx(energy(res.labelling, costs, graph, 30.0))
+    assert h[-1] == pytest.approx(res.energy)
+    # a local minimum: no single expansion of any label improves (checked by brute
+    # force on the labels of each segment one at a time is weaker; rerun instead)
+    again = alpha_expansion(costs, graph, smoothness=30.0, init=res.labelling)
+    assert again.energy == pytest.approx(res.energy)
+    # every segment keeps a listed candidate
+    assert np.isfinite(costs.cost_of(res.labelling)).all()
+
+
+def test_alpha_expansion_reaches_brute_force_optimum_on_a_tiny_problem():
+    rng = np.random.default_rng(7)
+    costs = _sparse(6, 3, rng, density=1.0)
+    graph = _grid_graph(2, 3, rng)
+    best = min(energy(np.array(f), costs, graph, 30.0)
+               for f in itertools.product(range(3), repeat=6))
+    res = alpha_expansion(costs, graph, smoothness=30.0)
+    # alpha-expansion is within 2x of the optimum for Potts; on 6 nodes it finds it
+    assert res.energy <= 2 * best + 1e-9
+    assert res.energy == pytest.approx(best)
+
+
+def test_strong_smoothness_gives_one_label_zero_gives_argmin():
+    rng = np.random.default_rng(2)
+    costs = _sparse(12, 4, rng, density=1.0)
+    graph = _grid_graph(3, 4, rng)
+    res0 = alpha_expansion(costs, graph, smoothness=0.0)
+    np.testing.assert_array_equal(res0.labelling, costs.argmin())
+    res = alpha_expansion(costs, graph, smoothness=1e6)
+    assert np.unique(res.labelling).size == 1
+
+
+def test_argmin_is_eq_4_14():
+    c = SparseCosts(np.array([0, 2, 3, 3]), np.array([0, 2, 1]), np.array([5.0, 1.0, 9.0]))
+    np.testing.assert_array_equal(c.argmin(), [2, 1, -1])
+    np.testing.assert_array_equal(c.cost_of(np.array([0, 1, 0])), [5.0, 9.0, np.inf])
+
+
+def test_matching_costs_against_direct_sum():
+    rng = np.random.default_rng(4)
+    h, w = 6, 20
+    left = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    right = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    seg = np.zeros((h, w), np.int64)
+    seg[:, 10:] = 1
+    planes = np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 3.5], [0.1, 0.0, 1.0]])
+    indptr = np.array([0, 2, 3])
+    labels = np.array([0, 1, 2])
+    trunc = 200.0
+    sc = matching_costs(seg, left, right, planes, indptr, labels, truncation=trunc)
+
+    def direct(s, p):
+        tot = 0.0
+        for r in range(h):
+            for c in range(w):
+                if seg[r, c] != s:
+                    continue
+                d = planes[p, 0] * c + planes[p, 1] * r + planes[p, 2]
+                x = c - d
+                if d < 0 or x < 0 or x > w - 1:
+                    tot += trunc
+                    continue
+                x0 = min(int(np.floor(x)), w - 2)
+                t = x - x0
+                v = (1 - t) * right[r, x0].astype(float) + t * right[r, x0 + 1]
+                tot += min(np.abs(left[r, c].astype(float) - v).sum(), trunc)
+        return tot
+
+    expect = [direct(0, 0), direct(0, 1), direct(1, 2)]
+    np.testing.assert_allclose(sc.costs, expect, rtol=1e-5)

@@ -1,0 +1,145 @@
+"""SS, colour-segmentation stereo (§4.3.1), on synthetic pairs with exact disparity."""
+
+import math
+
+import numpy as np
+import pytest
+
+from safetymap.registry import resolve
+from safetymap.stereo.base import StereoMethod
+from safetymap.stereo.correlation import CorrelationStereo
+from safetymap.stereo.segmentation import (
+    SegmentationStereo,
+    SegmentationStereoError,
+    felzenszwalb_segments,
+    mean_shift_segments,
+    merge_small_segments,
+)
+from sim.camera import Intrinsics
+
+H, W = 120, 160
+
+
+def two_plane_pair(seed=0):
+    """Left half a reddish random texture at disparity 10, right half a bluish one at
+    20; the right image is rendered by painting the far plane, then the near one."""
+    rng = np.random.default_rng(seed)
+    left = np.zeros((H, W, 3), np.uint8)
+    tex = rng.integers(0, 90, (H, W))
+    left[:, :80, 0] = 150 + tex[:, :80]
+    left[:, :80, 1] = 40 + tex[:, :80] // 2
+    left[:, 80:, 2] = 150 + tex[:, 80:]
+    left[:, 80:, 1] = 40 + tex[:, 80:] // 2
+    right = np.zeros_like(left)
+    right[:, 0:70] = left[:, 10:80]            # far plane, d = 10
+    right[:, 60:140] = left[:, 80:160]         # near plane, d = 20 (occludes 60..69)
+    extra = rng.integers(0, 90, (H, 20))
+    right[:, 140:, 2] = 150 + extra
+    right[:, 140:, 1] = 40 + extra // 2
+    truth = np.where(np.arange(W) < 80, 10.0, 20.0)[None, :].repeat(H, 0)
+    return left, right, truth
+
+
+INTR = Intrinsics.from_fov(60.0, W, H, 0.1)
+
+
+def _cs():
+    return CorrelationStereo(num_disparities=32, block_size=9)
+
+
+def test_two_fronto_parallel_planes_exactly():
+    left, right, truth = two_plane_pair()
+    ss = SegmentationStereo(base_stereo=_cs())
+    disp = ss(left, right, INTR)
+    assert disp.dtype == np.float32 and disp.shape == (H, W)
+    assert np.isfinite(disp).all()                       # dense: every segment got a plane
+    err = np.abs(disp - truth)
+    # both planes at every pixel, including the 10 px band of the far plane that the
+    # near one hides in the right view; the residual tilt (< 1/4 px) comes from CS's
+    # 1/16 px sub-pixel steps that the plane fits average
+    assert err.max() < 0.25
+    assert np.median(err) < 0.05
+    # the correlation input was far from that (no readings at the left border etc.)
+    base = _cs()(left, right, INTR)
+    assert np.isnan(base).mean() > 0.1
+    res = ss.last
+    assert res.info["energy_final"] <= res.info["energy_initial"]
+
+
+def test_protocol_registry_and_name():
+    ss = resolve("stereo", "ss")()
+    assert isinstance(ss, StereoMethod) and ss.name == "ss"
+    assert isinstance(ss.base_stereo, CorrelationStereo)
+
+
+def test_grey_images_and_no_valid_base_disparity():
+    left, right, _ = two_plane_pair(1)
+    grey_l = left.max(axis=2)
+    grey_r = right.max(axis=2)
+    disp = SegmentationStereo(base_stereo=_cs())(grey_l, grey_r, INTR)
+    assert disp.shape == (H, W)
+
+    def nothing(lf, rt, intr):
+        return np.full(lf.shape[:2], np.nan, np.float32)
+
+    # only the horizontal planes remain as candidates; the output is still an image
+    out = SegmentationStereo(base_stereo=nothing, max_disparity=40)(left, right, INTR)
+    assert out.shape == (H, W) and out.dtype == np.float32
+    assert np.all(np.isnan(out) | ((out > 0) & (out <= 40)))
+    # without horizontal planes and without readings there is no candidate at all
+    none = SegmentationStereo(base_stereo=nothing, horizontal=False)(left, right, INTR)
+    assert np.isnan(none).all()
+
+
+def test_bad_inputs_raise_input_errors():
+    left, right, _ = two_plane_pair()
+    ss = SegmentationStereo(base_stereo=_cs())
+    with pytest.raises(SegmentationStereoError, match="right"):
+        ss(left, right[:, :100], INTR)
+    with pytest.raises(SegmentationStereoError, match="left"):
+        ss(np.zeros((0, 0, 3), np.uint8), np.zeros((0, 0, 3), np.uint8), INTR)
+    with pytest.raises(SegmentationStereoError, match="segmentation"):
+        SegmentationStereo(segmentation="watershed")
+    with pytest.raises(SegmentationStereoError, match="smoothness"):
+        SegmentationStereo(smoothness=float("nan"))
+    with pytest.raises(SegmentationStereoError, match="camera_height"):
+        SegmentationStereo(camera_height=math.inf)
+
+
+def test_felzenszwalb_numba_matches_scikit_image():
+    rng = np.random.default_rng(5)
+    img = np.zeros((60, 80, 3), np.uint8)
+    img[:, :40] = (200, 60, 60)
+    img[:, 40:] = (40, 60, 200)
+    img[20:40, 10:30] = (60, 200, 60)
+    img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    a = felzenszwalb_segments(img, implementation="numba")
+    b = felzenszwalb_segments(img, implementation="skimage")
+    regions = np.zeros(img.shape[:2], np.int64)
+    regions[:, 40:] = 1
+    regions[20:40, 10:30] = 2
+    for seg in (a, b):
+        # no segment straddles two colour regions (k = 20 over-segments inside them)
+        owners = np.unique(seg.ravel() * 3 + regions.ravel()) // 3
+        assert owners.size == np.unique(seg).size
+    # the same partition up to the order of near-equal edge weights
+    sample = np.random.default_rng(0).integers(0, a.size, (4000, 2))
+    same_a = a.ravel()[sample[:, 0]] == a.ravel()[sample[:, 1]]
+    same_b = b.ravel()[sample[:, 0]] == b.ravel()[sample[:, 1]]
+    assert (same_a == same_b).mean() > 0.85
+    # min_size is respected
+    sizes = np.bincount(felzenszwalb_segments(img, min_size=300).ravel())
+    assert sizes.min() >= 300
+
+
+def test_mean_shift_option_and_small_segment_merge():
+    left, right, truth = two_plane_pair(2)
+    seg = mean_shift_segments(left, min_size=80)
+    assert np.bincount(seg.ravel()).min() >= 80
+    disp = SegmentationStereo(base_stereo=_cs(), segmentation="mean_shift")(left, right, INTR)
+    # mean-shift regions of per-pixel noise are tiny; merging them up to 80 px lets a
+    # few segments straddle the colour boundary, so a few percent of pixels are off
+    assert np.mean(np.abs(disp - truth) < 0.5) > 0.9
+    small = np.array([[0, 0, 0, 1], [0, 0, 0, 0], [2, 2, 2, 2]])
+    merged = merge_small_segments(small, 2)
+    assert merged.max() + 1 == 2 and merged[0, 3] == merged[0, 0]

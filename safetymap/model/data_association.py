@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -149,6 +150,98 @@ def kalman_update(mu: np.ndarray, cov: np.ndarray, x: np.ndarray, cov_x: np.ndar
     return mu_new, cov_new
 
 
+
+@numba.njit(cache=True, nogil=True)
+def _pair_terms(pj, li, pts, cov, mu, lcov, dirs, feat, nfeat, colors, origin,
+                euclid_scale2, use_colors, inv_csig2):  # pragma: no cover - compiled
+    """Per (reading, landmark) pair: squared location distance (Mahalanobis of
+    ``Sigma_p + Sigma_l``, or Euclidean / ``euclid_scale2`` when that is > 0), the feature
+    term of Eq. 5.10, and the database entry whose viewing direction is closest to the
+    landmark's current one."""
+    M = len(pj)
+    K = dirs.shape[1]
+    m2 = np.empty(M)
+    ft = np.zeros(M)
+    best = np.zeros(M, dtype=np.int64)
+    for q in range(M):
+        j = pj[q]
+        i = li[q]
+        dx = pts[j, 0] - mu[i, 0]
+        dy = pts[j, 1] - mu[i, 1]
+        dz = pts[j, 2] - mu[i, 2]
+        if euclid_scale2 > 0.0:
+            m2[q] = (dx * dx + dy * dy + dz * dz) / euclid_scale2
+        else:
+            a = cov[j, 0, 0] + lcov[i, 0, 0]
+            b = cov[j, 0, 1] + lcov[i, 0, 1]
+            c = cov[j, 0, 2] + lcov[i, 0, 2]
+            d = cov[j, 1, 1] + lcov[i, 1, 1]
+            e = cov[j, 1, 2] + lcov[i, 1, 2]
+            f = cov[j, 2, 2] + lcov[i, 2, 2]
+            A = d * f - e * e
+            B = c * e - b * f
+            C = b * e - c * d
+            det = a * A + b * B + c * C
+            if det > 0.0:
+                qf = (A * dx * dx + (a * f - c * c) * dy * dy + (a * d - b * b) * dz * dz
+                      + 2.0 * (B * dx * dy + C * dx * dz + (b * c - a * e) * dy * dz))
+                m2[q] = qf / det
+            else:
+                m2[q] = np.inf
+        # closest viewing direction among the stored entries
+        vx = mu[i, 0] - origin[0]
+        vy = mu[i, 1] - origin[1]
+        vz = mu[i, 2] - origin[2]
+        nv = max(np.sqrt(vx * vx + vy * vy + vz * vz), 1e-12)
+        n_ok = max(nfeat[i], 1)
+        bk = 0
+        bc = -np.inf
+        for k in range(min(n_ok, K)):
+            cs = (dirs[i, k, 0] * vx + dirs[i, k, 1] * vy + dirs[i, k, 2] * vz) / nv
+            if cs > bc:
+                bc = cs
+                bk = k
+        best[q] = bk
+        if use_colors and nfeat[i] > 0:
+            s2 = 0.0
+            for ch in range(3):
+                t = colors[j, ch] - feat[i, bk, ch]
+                s2 += t * t
+            ft[q] = s2 * inv_csig2
+    return m2, ft, best
+
+
+@numba.njit(cache=True, nogil=True)
+def _select_matches(pj, li, score, m2, n_points, n_landmarks):  # pragma: no cover - compiled
+    """Indices of the accepted pairs: each landmark takes its lowest-``score`` pair
+    (Eq. 5.10); a reading taken by several landmarks stays with the lowest ``m2``
+    (squared Mahalanobis distance). Ties keep the earlier pair."""
+    best_l = np.full(n_landmarks, -1, dtype=np.int64)
+    for q in range(len(pj)):
+        i = li[q]
+        b = best_l[i]
+        if b < 0 or score[q] < score[b]:
+            best_l[i] = q
+    best_p = np.full(n_points, -1, dtype=np.int64)
+    for i in range(n_landmarks):
+        q = best_l[i]
+        if q >= 0:
+            j = pj[q]
+            b = best_p[j]
+            if b < 0 or m2[q] < m2[b] or (m2[q] == m2[b] and q < b):
+                best_p[j] = q
+    n = 0
+    for j in range(n_points):
+        if best_p[j] >= 0:
+            n += 1
+    out = np.empty(n, dtype=np.int64)
+    n = 0
+    for j in range(n_points):
+        if best_p[j] >= 0:
+            out[n] = best_p[j]
+            n += 1
+    return out
+
 # ---------------------------------------------------------------- the model
 class DataAssociation:
     """The probabilistic data association 3D model (DA, §5.1), a ``Model3D``.
@@ -175,13 +268,18 @@ class DataAssociation:
     size : (3,) float, metres, default (10, 10, 3)
         Local window ``(x, y, z)`` extent (§5): x/y centred on the last
         :meth:`recenter` point (or the first frame's camera), z from ``z_min``.
-    z_min : float, metres, default -1.0
-        Bottom of the local window (world z).
-    lattice_origin : (3,) float, metres, default (0, 0, 0)
-        Corner of voxel ``(0, 0, 0)``; voxel ``(u, v, w) = floor((x - o) / l_v)``.
-        Eq. 5.12 rounds instead (voxel centres on multiples of ``l_v``); that is
-        ``lattice_origin = (-l_v/2,)*3``. The default puts voxel boundaries on the
-        scene lattice of SPEC §3 so voxel columns coincide with 2D map cells.
+    z_min : float or None, metres
+        Bottom of the local window (world z); ``None``: ``-size[2]/2 - resolution/2``
+        (-1.55 m to 1.45 m for the default), as OG does.
+    anchor : (2,) float, metres, default (0, 0)
+        Horizontal voxel edges lie on ``anchor + k * resolution`` (use the scene's
+        ``bounds[:2]`` so voxel columns coincide with the 2D map cells of SPEC §3).
+        Vertically voxel *centres* lie on multiples of ``resolution``, i.e. Eq. 5.12's
+        rounding ``w = [z / l_v]``, so a floor at z = 0 sits mid-layer (OG's lattice).
+    scroll : bool, default True
+        Scrolling local model: :meth:`recenter` moves the window (landmarks that leave
+        it are dropped). ``False``: the window stays where it was first placed (the
+        "place" model of §5).
     use_features : bool, default True
         Use the readings' RGB (``FrameReadings.colors``) as feature vectors in Eq. 5.10.
         Without colours the match uses locations only (as the dissertation's Figs.
@@ -236,8 +334,8 @@ class DataAssociation:
 
     def __init__(self, *, m_max: float = 3.66, cmin: int = 5, fmax: int | None = None,
                  gate: str = "mahalanobis", euclidean_max: float = 0.05,
-                 resolution: float = 0.1, size=(10.0, 10.0, 3.0), z_min: float = -1.0,
-                 lattice_origin=(0.0, 0.0, 0.0), use_features: bool = True,
+                 resolution: float = 0.1, size=(10.0, 10.0, 3.0), z_min: float | None = None,
+                 anchor=(0.0, 0.0), scroll: bool = True, use_features: bool = True,
                  color_sigma: float = 20.0, n_features: int = 4, candidates: int = 4,
                  search_radius: float = 0.5, stride: int = 2, skip_stationary: bool = True,
                  max_landmarks: int = 500_000, min_sigma: float = 1e-3,
@@ -268,11 +366,17 @@ class DataAssociation:
         if len(sz) != 3 or not all(math.isfinite(s) and s > 0 for s in sz):
             raise DataAssociationInputError(f"da.size: must be three positive lengths, got {size!r}")
         self.size = sz
+        if z_min is None:
+            z_min = -self.size[2] / 2.0 - self.resolution / 2.0
         self.z_min = float(z_min)
-        lo = np.asarray(lattice_origin, dtype=np.float64).reshape(-1)
-        if lo.shape != (3,) or not np.all(np.isfinite(lo)):
-            raise DataAssociationInputError(f"da.lattice_origin: must be 3 finite numbers, got {lattice_origin!r}")
-        self.lattice_origin = lo
+        if not math.isfinite(self.z_min):
+            raise DataAssociationInputError(f"da.z_min: must be finite, got {z_min!r}")
+        anc = np.asarray(anchor, dtype=np.float64).reshape(-1)
+        if anc.shape != (2,) or not np.all(np.isfinite(anc)):
+            raise DataAssociationInputError(f"da.anchor: must be 2 finite numbers, got {anchor!r}")
+        self.anchor = anc
+        self.lattice_origin = np.array([anc[0], anc[1], -self.resolution / 2.0])
+        self.scroll = bool(scroll)
         self.use_features = bool(use_features)
         self.color_sigma = positive("color_sigma", color_sigma)
         self.n_features = positive("n_features", n_features, integer=True)
@@ -345,6 +449,8 @@ class DataAssociation:
         xy = np.asarray(xy, dtype=np.float64).reshape(-1)[:2]
         if xy.shape != (2,) or not np.all(np.isfinite(xy)):
             raise DataAssociationInputError(f"da.recenter: xy must be 2 finite numbers, got {xy!r}")
+        if not self.scroll and self._center is not None:
+            return
         self._center = xy.copy()
         lo, hi = self._window()
         if len(self._mu):
@@ -487,45 +593,25 @@ class DataAssociation:
         li = cand[nn[ok]]                            # landmark index of each pair
         if len(pj) == 0:
             return has_match
-        delta = pts[pj] - self._mu[li]
-        if self.gate == "mahalanobis":
-            m2 = mahalanobis_sq(delta, cov[pj] + self._cov[li])
-        else:
-            s = self.euclidean_max / self.m_max
-            m2 = (delta * delta).sum(axis=1) / (s * s)
+        use_colors = colors is not None
+        s2 = (self.euclidean_max / self.m_max) ** 2 if self.gate == "euclidean" else 0.0
+        m2, fterm, best_entry = _pair_terms(
+            pj, li, pts, cov, self._mu, self._cov, self._dirs, self._feat, self._nfeat,
+            colors if use_colors else np.zeros((1, 3), dtype=np.float32), origin,
+            s2, use_colors, 1.0 / self.color_sigma ** 2)
         gated = m2 <= self.m_max ** 2
         has_match[pj[gated]] = True
         pj, li, m2 = pj[gated], li[gated], m2[gated]
+        best_entry = best_entry[gated]
         if len(pj) == 0:
             return has_match
-        score = m2.copy()
-        # feature term of Eq. 5.10: the landmark's feature is the database entry whose
-        # viewing direction is closest to the landmark's current viewing direction
-        ul, inv_l = np.unique(li, return_inverse=True)
-        view = self._mu[ul] - origin
-        view /= np.maximum(np.linalg.norm(view, axis=1, keepdims=True), 1e-12)
-        cosang = (self._dirs[ul] * view.astype(np.float32)[:, None, :]).sum(axis=2)
+        # Eq. 5.10: location term + feature term (the landmark's feature is the database
+        # entry whose viewing direction is closest to its current viewing direction)
+        score = m2 + fterm[gated]
         K = self.n_features
-        valid_entry = np.arange(K)[None, :] < np.maximum(self._nfeat[ul], 1)[:, None]
-        cosang = np.where(valid_entry, cosang, -np.inf)
-        best_entry = np.argmax(cosang, axis=1)
-        if colors is not None:
-            has_feat = self._nfeat[ul] > 0
-            dl = self._feat[ul, best_entry]                    # (U, 3)
-            dd = colors[pj] - dl[inv_l]
-            fterm = (dd * dd).sum(axis=1) / (self.color_sigma ** 2)
-            score = score + np.where(has_feat[inv_l], fterm, 0.0)
-        # each landmark picks its best reading
-        order = np.lexsort((score, li))
-        first = np.ones(len(order), dtype=bool)
-        first[1:] = li[order][1:] != li[order][:-1]
-        ch = order[first]
-        # a reading picked by several landmarks goes to the lower Mahalanobis distance
-        order2 = np.lexsort((m2[ch], pj[ch]))
-        ch = ch[order2]
-        first2 = np.ones(len(ch), dtype=bool)
-        first2[1:] = pj[ch][1:] != pj[ch][:-1]
-        ch = ch[first2]
+        # each landmark picks its best reading; a reading picked by several landmarks
+        # goes to the one with the lower Mahalanobis distance
+        ch = _select_matches(pj, li, score, m2, len(pts), len(self._mu))
         L_idx, P_idx = li[ch], pj[ch]
         # Kalman update, Eq. 5.11
         self._mu[L_idx], self._cov[L_idx] = kalman_update(
@@ -536,13 +622,13 @@ class DataAssociation:
         v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-12)
         nf = self._nfeat[L_idx].astype(np.int64)
         if colors is not None:
-            slot = np.where(nf < K, nf, best_entry[inv_l[ch]])
+            slot = np.where(nf < K, nf, best_entry[ch])
             self._feat[L_idx, slot] = colors[P_idx]
             self._dirs[L_idx, slot] = v
             self._nfeat[L_idx] = np.minimum(nf + 1, K).astype(np.int16)
         else:
             # no features: keep the viewing direction history only
-            slot = np.where(nf < K, nf, best_entry[inv_l[ch]])
+            slot = np.where(nf < K, nf, best_entry[ch])
             self._dirs[L_idx, slot] = v
         stats["matched"] = int(len(L_idx))
         return has_match

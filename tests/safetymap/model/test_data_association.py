@@ -132,7 +132,7 @@ def test_landmark_seen_cmin_times_is_promoted_and_one_off_point_removed():
     assert len(occ) == 1 and len(occ.points) == 1
     # the voxel holds the landmark (floor lattice, 0.1 m)
     assert np.all(np.abs(occ.centers[0] - mu[0]) <= 0.05 + 1e-12)
-    np.testing.assert_allclose(occ.centers[0], [2.05, 0.55, 0.25])
+    np.testing.assert_allclose(occ.centers[0], [2.05, 0.55, 0.2])   # z rounds (Eq. 5.12)
     assert occ.point_voxel.tolist() == [0]
 
 
@@ -233,6 +233,8 @@ def test_bad_parameters_and_readings_raise_input_error():
         DataAssociation(gate="cosine")
     with pytest.raises(InputError, match="da.size"):
         DataAssociation(size=(10, 10))
+    with pytest.raises(InputError, match="da.anchor"):
+        DataAssociation(anchor=(0, np.nan))
     da = _da()
     with pytest.raises(InputError, match="readings.covariances"):
         da.insert(FrameReadings(points=np.zeros((2, 3)), origin=np.zeros(3)))
@@ -284,6 +286,11 @@ def test_recenter_drops_landmarks_outside_window_and_reset_forgets():
         da.recenter((np.nan, 0))
     da.insert(_readings([[4.0, 0, 0]]))
     da.reset()
+    fixed = _da(cmin=1, size=(4.0, 4.0, 3.0), scroll=False)
+    fixed.recenter((0.0, 0.0))
+    fixed.recenter((3.0, 0.0))           # a fixed model stays where it was placed
+    fixed.insert(_readings([[1.0, 0, 0], [2.5, 0, 0]]))
+    assert fixed.n_permanent == 1
     assert len(da) == 0 and len(da.occupied()) == 0
 
 
@@ -340,8 +347,9 @@ def test_floor_model_keeps_true_points_and_drops_false_ones(floor_frames):
     # 25 % of the readings were false; under 2 % of the permanent landmarks are
     assert n_false < 0.02 * len(mu)
     occ = da.occupied()
-    # the floor's voxels: the two layers straddling z = 0
-    assert np.isin(np.round(occ.centers[:, 2], 2), [-0.05, 0.05]).mean() > 0.97
+    # the floor's voxels: the layer centred on z = 0 (Eq. 5.12 rounding), +- one layer
+    zc = np.round(occ.centers[:, 2], 2)
+    assert np.isin(zc, [-0.1, 0.0, 0.1]).mean() > 0.97 and (zc == 0.0).mean() > 0.6
     assert occ.point_voxel.max() == len(occ) - 1 and len(occ.points) == len(mu)
 
 

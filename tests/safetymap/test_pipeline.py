@@ -103,17 +103,90 @@ def test_exact_disparity_and_an_outside_stereo_callable(scene, frames):
 
     pipe = Pipeline(stereo, OccupancyGrid(), ThresholdAnalysis(), scene=scene,
                     disparity_source="exact")
-    m = None
-    for _, m in pipe.run(frames, progress=False):
-        pass
+    m = [m for _, m in pipe.run(frames, progress=False)][-1]
     assert calls == []
     assert pipe.params["disparity_source"] == "exact"
     assert np.count_nonzero(m.safe_mask()) > 50
     # the same outside callable as the stereo step: no readings, nothing safe
     pipe2 = Pipeline(stereo, OccupancyGrid(), ThresholdAnalysis(), scene=scene)
-    for _, m2 in pipe2.run(frames, progress=False):
-        pass
+    m2 = [m for _, m in pipe2.run(frames, progress=False)][-1]
     assert len(calls) == N_FRAMES
     assert pipe2.method == "stereo+og+th"
     assert not m2.safe_mask().any()
     assert np.isnan(pipe2.last_disparity).all()
+
+
+# ---------------------------------------------------------------------------------------
+# Acceptance on a rendered drive (issue 5): aces-ramp seen from the top of the ramp.
+RAMP = (6.2, 11.0, -0.6, 0.6)            # x0, x1, y0, y1 (m): the ramp's surface
+BEYOND = (6.3, 10.0, -4.0, -1.0)         # the lower level beyond the edge railing
+
+
+def _labels_in(m: SafetyMap, box) -> np.ndarray:
+    X, Y = m.grid.cell_centers()
+    x0, x1, y0, y1 = box
+    sel = (X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)
+    return np.bincount(m.base[sel], minlength=5)
+
+
+@pytest.fixture(scope="module")
+def ramp_maps(scene):
+    """The last maps of a 110-frame drive (robot at x = 5.45 m, 0.75 m before the ramp
+    top) at 320 x 240: cs+og+pf, cs+og+th on the same model, and og+pf on the exact
+    disparity."""
+    from safetymap.analysis.threshold import ThresholdAnalysis
+    from sim import frames as render
+
+    stereo = Pipeline.from_method("cs+og+pf", scene=scene)
+    exact = Pipeline.from_method("cs+og+pf", scene=scene,
+                                 params={"disparity_source": "exact"})
+    th = ThresholdAnalysis()
+    out = {}
+    for f in render(scene, frames=110, width=320, height=240):
+        out["pf"] = stereo.process(f)
+        out["pf_exact"] = exact.process(f)
+    out["th"] = th(stereo.last_voxels, f.pose, stereo.window(f.pose[:2]), stereo.limits)
+    out["pose"] = f.pose
+    return out
+
+
+@pytest.mark.slow
+def test_plane_map_shows_the_ramp_inclined_and_below_ground_non_ground(ramp_maps):
+    """§6.4, Fig. 6.5: with exact disparity, OG + PF label the ramp INCLINED and the
+    lower level beyond the railing (below the robot's ground, unreachable within the
+    planning radius) NON_GROUND."""
+    assert ramp_maps["pose"][0] == pytest.approx(5.45, abs=0.05)
+    ramp = _labels_in(ramp_maps["pf_exact"], RAMP)
+    classified = ramp[1] + ramp[2] + ramp[3]
+    assert ramp[2] >= 150 and ramp[2] >= 0.8 * classified, ramp
+    beyond = _labels_in(ramp_maps["pf_exact"], BEYOND)
+    assert beyond[3] >= 100 and beyond[3] >= 0.9 * (beyond[1] + beyond[2] + beyond[3]), beyond
+    # with CS stereo too, what is classified beyond the railing is NON_GROUND
+    beyond_cs = _labels_in(ramp_maps["pf"], BEYOND)
+    assert beyond_cs[3] >= 100 and beyond_cs[3] >= 0.9 * beyond_cs[1:4].sum(), beyond_cs
+
+
+@pytest.mark.slow
+def test_threshold_map_shows_the_failure_of_fig_6_2(ramp_maps):
+    """§6.1, Fig. 6.2: height thresholds call the near part of the downward ramp LEVEL
+    and the rest (more than w_T below the robot's ground) NON_GROUND; never INCLINED."""
+    ramp = _labels_in(ramp_maps["th"], RAMP)
+    classified = ramp[1] + ramp[2] + ramp[3]
+    assert ramp[2] == 0
+    assert ramp[1] >= 50, ramp
+    assert ramp[3] >= 0.3 * classified and ramp[3] >= 100, ramp
+    # the NON_GROUND part is the far (lower) part of the ramp
+    m = ramp_maps["th"]
+    X, Y = m.grid.cell_centers()
+    on_ramp = (X >= RAMP[0]) & (X <= RAMP[1]) & (Y >= RAMP[2]) & (Y <= RAMP[3])
+    assert X[on_ramp & (m.base == 3)].mean() > X[on_ramp & (m.base == 1)].mean() + 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="with CS stereo (default parameters) cs+og+pf labels "
+                   "most of the aces-ramp ramp NON_GROUND instead of INCLINED; exact "
+                   "disparity gives INCLINED (test above). Remove this marker once fixed.")
+def test_plane_map_shows_the_ramp_inclined_with_stereo(ramp_maps):
+    ramp = _labels_in(ramp_maps["pf"], RAMP)
+    classified = ramp[1] + ramp[2] + ramp[3]
+    assert ramp[2] >= 150 and ramp[2] >= 0.8 * classified, ramp

@@ -8,7 +8,7 @@
 
 from planners._common import PlannerInputError, PlanResult, path_length, resample_path
 from planners.cspace import ConfigurationSpace, clearance_to_cells, unsafe_mask
-from planners.dijkstra import DijkstraPlanner, dijkstra, grid_graph, shortcut_path
+from planners.dijkstra import DijkstraPlanner, dijkstra, grid_graph, paths_between, shortcut_path
 from planners.ompl_planner import OmplProblem, available_planners, plan_ompl
 from planners.path_safety import PathClassifier, PathSafety, PathSafetyCounts, classify_path
 from planners.trajectory import Trajectory, chaikin, chaikin_in_free_space, smooth_trajectory
@@ -31,6 +31,7 @@ __all__ = [
     "dijkstra",
     "grid_graph",
     "path_length",
+    "paths_between",
     "plan_ompl",
     "resample_path",
     "shortcut_path",

@@ -69,6 +69,32 @@ def path_length(path: np.ndarray) -> float:
     return float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
 
 
+def drop_collinear(path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The polyline without repeated and collinear interior waypoints (same geometry).
+
+    Returns the reduced ``(M, 2)`` path and the indices of the kept waypoints.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(path) <= 2:
+        return path, np.arange(len(path))
+    d = np.diff(path, axis=0)
+    moving = np.hypot(d[:, 0], d[:, 1]) > 1e-12
+    keep = np.ones(len(path), dtype=bool)
+    keep[1:] = moving          # drop exact repeats
+    path2 = path[keep]
+    idx = np.nonzero(keep)[0]
+    if len(path2) <= 2:
+        return path2, idx
+    d = np.diff(path2, axis=0)
+    cross = d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]
+    dot = np.sum(d[:-1] * d[1:], axis=1)
+    scale = np.hypot(d[:-1, 0], d[:-1, 1]) * np.hypot(d[1:, 0], d[1:, 1])
+    straight = (np.abs(cross) <= 1e-9 * scale) & (dot > 0)
+    k2 = np.ones(len(path2), dtype=bool)
+    k2[1:-1] = ~straight
+    return path2[k2], idx[k2]
+
+
 def resample_path(path: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
     """Points along a polyline no further than ``step`` metres apart.
 

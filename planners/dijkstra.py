@@ -38,7 +38,8 @@ def grid_graph(free: np.ndarray, resolution: float, corner_cutting: bool = False
     Returns
     -------
     (ny*nx, ny*nx) csr_matrix
-        Symmetric weights (each undirected edge stored once, use ``directed=False``).
+        Weights in both directions (search with ``directed=True``, which avoids
+        csgraph symmetrising the matrix on every call).
     """
     free = np.asarray(free, dtype=bool)
     ny, nx = free.shape
@@ -70,7 +71,8 @@ def grid_graph(free: np.ndarray, resolution: float, corner_cutting: bool = False
     r = np.concatenate(rows)
     c = np.concatenate(cols)
     ww = np.concatenate(w)
-    return csr_matrix((ww, (r, c)), shape=(ny * nx, ny * nx))
+    return csr_matrix((np.concatenate([ww, ww]), (np.concatenate([r, c]), np.concatenate([c, r]))),
+                      shape=(ny * nx, ny * nx))
 
 
 class DijkstraPlanner:
@@ -125,7 +127,7 @@ class DijkstraPlanner:
             self.costs = np.full((ny, nx), np.inf)
             self._pred = None
         else:
-            dist, pred = _cs_dijkstra(self.graph, directed=False, indices=iy * nx + ix,
+            dist, pred = _cs_dijkstra(self.graph, directed=True, indices=iy * nx + ix,
                                       return_predecessors=True)
             self.costs = dist.reshape(ny, nx)
             self._pred = pred
@@ -151,15 +153,7 @@ class DijkstraPlanner:
         nx = self.cspace.grid.nx
         if self._pred is None or not math.isfinite(self.costs[iy, ix]):
             return not_found(self.name, self.search_time_s + time.perf_counter() - t0)
-        node = iy * nx + ix
-        nodes = [node]
-        pred = self._pred
-        while True:
-            node = pred[node]
-            if node < 0:
-                break
-            nodes.append(node)
-        nodes = np.asarray(nodes[::-1])
+        nodes = _trace(self._pred, iy * nx + ix)
         pts = self.cspace.grid.cell_to_world(nodes // nx, nodes % nx)
         pts[0] = self.start
         pts[-1] = g
@@ -236,6 +230,70 @@ def _shortcut_once(cspace: ConfigurationSpace, path: np.ndarray, step: float | N
         keep.append(j)
         i = j
     return path[keep]
+
+
+def _trace(pred: np.ndarray, node: int) -> np.ndarray:
+    nodes = [node]
+    while True:
+        node = pred[node]
+        if node < 0:
+            break
+        nodes.append(node)
+    return np.asarray(nodes[::-1])
+
+
+def paths_between(cspace: ConfigurationSpace, starts, goals) -> list[list[PlanResult]]:
+    """Shortest paths from every start to every goal, one search per start.
+
+    All searches run in one :func:`scipy.sparse.csgraph.dijkstra` call (multi-source,
+    one row per start). Same paths and lengths as :func:`dijkstra` per pair.
+
+    Parameters
+    ----------
+    cspace : ConfigurationSpace
+    starts : (S, 2) float ndarray, metres
+    goals : (G, 2) float ndarray, metres
+
+    Returns
+    -------
+    list of S lists of G PlanResult
+        ``time_s`` is the shared search time divided evenly.
+    """
+    starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+    goals = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
+    grid = cspace.grid
+    nx = grid.nx
+    sc = [cspace.cell_index(s, f"starts[{i}]") for i, s in enumerate(starts)]
+    gc = [cspace.cell_index(g, f"goals[{i}]") for i, g in enumerate(goals)]
+    t0 = time.perf_counter()
+    ok = [bool(cspace.free[c]) for c in sc]
+    src = [iy * nx + ix for (iy, ix), o in zip(sc, ok, strict=True) if o]
+    out: list[list[PlanResult]] = []
+    if src:
+        dist, pred = _cs_dijkstra(DijkstraPlanner(cspace).graph, directed=True,
+                                  indices=src, return_predecessors=True)
+    k = 0
+    dt = (time.perf_counter() - t0) / max(len(starts) * len(goals), 1)
+    for si, s in enumerate(starts):
+        row: list[PlanResult] = []
+        if not ok[si]:
+            out.append([not_found("dijkstra", dt) for _ in goals])
+            continue
+        for gi, g in enumerate(goals):
+            node = gc[gi][0] * nx + gc[gi][1]
+            cost = dist[k, node]
+            if not math.isfinite(cost):
+                row.append(not_found("dijkstra", dt))
+                continue
+            nodes = _trace(pred[k], node)
+            pts = grid.cell_to_world(nodes // nx, nodes % nx)
+            pts[0] = s
+            pts[-1] = g
+            row.append(PlanResult(True, pts, path_length(pts), "dijkstra", dt,
+                                  {"grid_cost": float(cost)}))
+        out.append(row)
+        k += 1
+    return out
 
 
 def dijkstra(cspace: ConfigurationSpace, start, goal, shortcut: bool = False) -> PlanResult:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from planners._common import PlannerInputError, _stencil, resample_path
+from planners._common import PlannerInputError, _stencil, drop_collinear
 from planners.cspace import clearance_to_cells
 from safetygrid import DROP_OFF, INCLINED, LABEL_MASK, LEVEL, NON_GROUND, SafetyMap
 
@@ -79,6 +79,19 @@ def _disc_reduce(values: np.ndarray, grid, points: np.ndarray, radius: float,
         v[~near] = neutral
         out[a:a + chunk] = v.max(axis=1) if op == "max" else v.min(axis=1)
     return out
+
+
+def _original_segment(path: np.ndarray, kept: np.ndarray, k: int, p: np.ndarray) -> int:
+    """Index of the segment of ``path`` holding point ``p``, which lies on segment ``k`` of
+    the collinear-reduced path whose waypoints are ``path[kept]``."""
+    if len(path) < 2:
+        return 0
+    a = int(kept[k]) if k < len(kept) else len(path) - 2
+    b = int(kept[k + 1]) if k + 1 < len(kept) else len(path) - 1
+    d = np.hypot(*np.diff(path[a:b + 1], axis=0).T)
+    along = float(np.hypot(*(p - path[a])))
+    j = int(np.searchsorted(np.cumsum(d), along - 1e-12))
+    return min(a + j, len(path) - 2)
 
 
 def drop_off_sides(gt_map: SafetyMap, max_step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -151,22 +164,62 @@ class PathClassifier:
         self._clear_drop = clearance_to_cells(drop, self.grid.resolution, border=False)
 
     def __call__(self, path) -> PathSafety:
-        path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-        if len(path) == 0:
-            raise PlannerInputError("path: empty")
-        if not np.all(np.isfinite(path)):
-            raise PlannerInputError("path: coordinates must be finite")
-        pts, seg = resample_path(path, self.step)
+        return self.classify_many([path])[0]
+
+    def classify_many(self, paths) -> list[PathSafety]:
+        """Classify several paths with one vectorised pass over all their samples."""
+        reduced, kept_all, seg_off = [], [], [0]
+        originals = []
+        for path in paths:
+            path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+            if len(path) == 0:
+                raise PlannerInputError("path: empty")
+            if not np.all(np.isfinite(path)):
+                raise PlannerInputError("path: coordinates must be finite")
+            red, kept = drop_collinear(path)   # grid paths: long straight runs
+            if len(red) == 1:
+                red = np.vstack([red, red])    # a stationary robot: one zero-length segment
+                kept = np.array([0, 0])
+            originals.append(path)
+            reduced.append(red)
+            kept_all.append(kept)
+            seg_off.append(seg_off[-1] + len(red) - 1)
+        if not reduced:
+            return []
+        a = np.concatenate([r[:-1] for r in reduced])
+        b = np.concatenate([r[1:] for r in reduced])
+        pts, seg = _sample_segments(a, b, self.step)
+        bad, coll = self._unsafe_samples(pts)
+        out = []
+        path_of_seg = np.repeat(np.arange(len(reduced)), np.diff(seg_off))
+        owner = path_of_seg[seg]
+        bad_idx = np.nonzero(bad)[0]
+        first = {}
+        for i in bad_idx[np.unique(owner[bad_idx], return_index=True)[1]]:
+            first[int(owner[i])] = int(i)
+        for k in range(len(reduced)):
+            i = first.get(k)
+            if i is None:
+                out.append(PathSafety(True))
+                continue
+            local = int(seg[i]) - seg_off[k]
+            out.append(PathSafety(False, "collision" if coll[i] else "drop_off",
+                                  _original_segment(originals[k], kept_all[k], local, pts[i]),
+                                  pts[i].copy()))
+        return out
+
+    def _unsafe_samples(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r = self.radius
         if r == 0:
             r = 1e-9   # a point robot: the disc of the point itself
         g = self.grid
         iy, ix = g.world_to_cell(pts)
         inside = g.contains_cell(iy, ix)
-        jy = np.clip(iy, 0, g.ny - 1)
-        jx = np.clip(ix, 0, g.nx - 1)
+        jy = np.minimum(np.maximum(iy, 0), g.ny - 1)
+        jx = np.minimum(np.maximum(ix, 0), g.nx - 1)
         off = np.hypot(*(pts - g.cell_to_world(jy, jx)).T)   # <= res/sqrt(2) inside
-        # distance from a sample to the nearest unsafe square >= centre clearance - off
+        # distance from a sample to the nearest unsafe square >= centre clearance - off,
+        # so only samples these bounds cannot decide go through the exact per-cell test
         maybe = ~inside | (self._clear_unsafe[jy, jx] - off < r)
         coll = np.zeros(len(pts), dtype=bool)
         if maybe.any():
@@ -181,11 +234,19 @@ class PathClassifier:
                 lo = _disc_reduce(self.lower, g, q, r, "min", np.inf)
                 with np.errstate(invalid="ignore"):
                     drop[near] = (hi - lo > self.max_step) | ((hi == np.inf) & (lo == -np.inf))
-        bad = coll | drop
-        if not bad.any():
-            return PathSafety(True)
-        i = int(np.argmax(bad))
-        return PathSafety(False, "collision" if coll[i] else "drop_off", int(seg[i]), pts[i].copy())
+        return coll | drop, coll
+
+
+def _sample_segments(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points on segments ``a[k] -> b[k]`` at most ``step`` apart, both ends included, in
+    segment order; returns ``(points (N, 2), segment index (N,))``."""
+    d = b - a
+    n = np.maximum(1, np.ceil(np.hypot(d[:, 0], d[:, 1]) / step - 1e-12).astype(np.int64))
+    n1 = n + 1
+    seg = np.repeat(np.arange(len(a)), n1)
+    starts = np.concatenate([[0], np.cumsum(n1)[:-1]])
+    t = (np.arange(n1.sum()) - np.repeat(starts, n1)) / np.repeat(n, n1)
+    return a[seg] + t[:, None] * d[seg], seg
 
 
 def classify_path(path, gt_map: SafetyMap, radius: float, *, max_step: float | None = None,

@@ -99,3 +99,23 @@ def test_blocked_and_outside():
         dijkstra(cs, (np.nan, 1.05), (0.55, 1.05))
     with pytest.raises(RuntimeError):
         DijkstraPlanner(cs).path_to((0.55, 1.05))
+
+
+def test_paths_between_matches_single_searches():
+    from planners import paths_between
+
+    smap = make_map((50, 50))
+    smap.labels[10:40, 25] = NON_GROUND
+    smap.labels[0:5, 10] = NON_GROUND
+    cs = ConfigurationSpace(smap, radius=0.1, margin=0.1)
+    starts = np.array([[0.55, 2.55], [4.55, 4.55], [2.55, 1.05]])    # the last is blocked
+    goals = np.array([[4.55, 2.55], [0.55, 0.55], [2.45, 2.45]])
+    res = paths_between(cs, starts, goals)
+    assert len(res) == 3 and all(len(r) == 3 for r in res)
+    for i, s in enumerate(starts):
+        for j, g in enumerate(goals):
+            one = dijkstra(cs, s, g)
+            assert res[i][j].found == one.found
+            if one.found:
+                np.testing.assert_allclose(res[i][j].path, one.path)
+    assert not any(r.found for r in res[2])

@@ -114,3 +114,29 @@ def test_with_radius_reuses_distance_transform():
     assert b.clearance is a.clearance
     np.testing.assert_array_equal(b.free, c.free)
     assert b.free.sum() < a.free.sum()
+
+
+def test_collinear_reduction_keeps_segment_index():
+    smap = box_map()
+    # many collinear waypoints (like a grid path) heading into the box
+    path = np.stack([np.linspace(0.5, 2.5, 21), np.full(21, 2.5)], axis=1)
+    v = classify_path(path, smap, 0.3)
+    assert not v.safe
+    k = v.first_unsafe_index
+    assert path[k, 0] <= v.first_unsafe_point[0] <= path[k + 1, 0]
+    assert v.first_unsafe_point[0] == pytest.approx(1.7, abs=0.03)
+
+
+def test_classify_many_equals_one_by_one():
+    from planners.path_safety import PathClassifier
+
+    rng = np.random.default_rng(7)
+    smap = platform_map()
+    smap.labels[rng.random(smap.shape) < 0.01] = NON_GROUND
+    clf = PathClassifier(smap, 0.2)
+    paths = [rng.uniform([0.0, 0.0], [6.0, 4.0], size=(rng.integers(1, 5), 2)) for _ in range(25)]
+    many = clf.classify_many(paths)
+    for p, v in zip(paths, many, strict=True):
+        w = clf(p)
+        assert (v.safe, v.reason, v.first_unsafe_index) == (w.safe, w.reason, w.first_unsafe_index)
+    assert any(not v.safe for v in many) and any(v.safe for v in many)

@@ -71,17 +71,24 @@ class OccupancyInputError(InputError):
 
 # ---------------------------------------------------------------------- kernel
 @nb.njit(cache=True, nogil=True)
-def _insert_frame(points, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
-                  frame_id, incr1, incr2, decr, max_range2, pts, dist, cnt, buf):
-    """Cast every first-in-its-voxel reading; returns the number of rays cast.
+def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
+                  frame_id, incr1, incr2, decr, max_range2, slot, pool_pts, pool_dist,
+                  pool_cnt, free, n_free, buf):
+    """Cast every first-in-its-voxel reading from ``points[start:]``.
 
-    ``log_odds`` (V,) int32, ``stamp`` (V,) int32, ``pts`` (V, K, 3) float32,
-    ``dist`` (V, K) float32, ``cnt`` (V,) int32 are flat views over the voxels
-    (linear index ``(i * n1 + j) * n2 + k``); ``buf`` is scratch for one walk.
+    ``log_odds`` (V,) int32, ``stamp`` (V,) int32 and ``slot`` (V,) int32 (point-list
+    slot of each voxel, -1 none) are flat views over the voxels (linear index
+    ``(i * n1 + j) * n2 + k``); the point lists live in a pool: ``pool_pts``
+    (P, K, 3) float32, ``pool_dist`` (P, K) float32, ``pool_cnt`` (P,) int32, with the
+    free slots on the stack ``free[:n_free[0]]``. ``buf`` is scratch for one walk.
+
+    Returns ``(rays, stop)``: rays cast, and the index of the first point not
+    processed (``len(points)`` when done; earlier when the pool ran out of slots, so
+    the caller grows it and calls again from there).
     """
-    K = pts.shape[1]
+    K = pool_pts.shape[1]
     rays = 0
-    for j in range(points.shape[0]):
+    for j in range(start, points.shape[0]):
         p0 = points[j, 0]
         p1 = points[j, 1]
         p2 = points[j, 2]
@@ -98,6 +105,14 @@ def _insert_frame(points, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, sta
         lin = (int(f0) * n1 + int(f1)) * n2 + int(f2)
         if stamp[lin] == frame_id:
             continue  # one reading per voxel per frame: the first one
+        sl = slot[lin]
+        if sl < 0:
+            if n_free[0] == 0:
+                return rays, j  # pool full: grow and resume at this point
+            n_free[0] -= 1
+            sl = free[n_free[0]]
+            slot[lin] = sl
+            pool_cnt[sl] = 0
         stamp[lin] = frame_id
         count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
                              True, buf)
@@ -114,25 +129,25 @@ def _insert_frame(points, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, sta
                 log_odds[v] += decr
         # point database: sorted by distance from the camera, nearest kept
         dj = math.sqrt(r2)
-        c = cnt[lin]
+        c = pool_cnt[sl]
         if c < K:
             pos = c
-            cnt[lin] = c + 1
-        elif dj < dist[lin, K - 1]:
+            pool_cnt[sl] = c + 1
+        elif dj < pool_dist[sl, K - 1]:
             pos = K - 1
         else:
             continue
-        while pos > 0 and dist[lin, pos - 1] > dj:
-            dist[lin, pos] = dist[lin, pos - 1]
-            pts[lin, pos, 0] = pts[lin, pos - 1, 0]
-            pts[lin, pos, 1] = pts[lin, pos - 1, 1]
-            pts[lin, pos, 2] = pts[lin, pos - 1, 2]
+        while pos > 0 and pool_dist[sl, pos - 1] > dj:
+            pool_dist[sl, pos] = pool_dist[sl, pos - 1]
+            pool_pts[sl, pos, 0] = pool_pts[sl, pos - 1, 0]
+            pool_pts[sl, pos, 1] = pool_pts[sl, pos - 1, 1]
+            pool_pts[sl, pos, 2] = pool_pts[sl, pos - 1, 2]
             pos -= 1
-        dist[lin, pos] = dj
-        pts[lin, pos, 0] = p0
-        pts[lin, pos, 1] = p1
-        pts[lin, pos, 2] = p2
-    return rays
+        pool_dist[sl, pos] = dj
+        pool_pts[sl, pos, 0] = p0
+        pool_pts[sl, pos, 1] = p1
+        pool_pts[sl, pos, 2] = p2
+    return rays, points.shape[0]
 
 
 def _shift_axis(a: np.ndarray, axis: int, s: int, fill) -> None:
@@ -264,9 +279,15 @@ class OccupancyGrid:
         n0, n1, n2 = shape
         self._log_odds = np.zeros(shape, dtype=np.int32)
         self._stamp = np.zeros(shape, dtype=np.int32)
-        self._pts = np.zeros(shape + (self.max_points, 3), dtype=np.float32)
-        self._dist = np.zeros(shape + (self.max_points,), dtype=np.float32)
-        self._cnt = np.zeros(shape, dtype=np.int32)
+        # point database: per-voxel slot into a pool of fixed-length lists, so that
+        # scrolling moves 4 bytes per voxel and memory follows the observed surface
+        self._slot = np.full(shape, -1, dtype=np.int32)
+        self._pool_pts = np.zeros((0, self.max_points, 3), dtype=np.float32)
+        self._pool_dist = np.zeros((0, self.max_points), dtype=np.float32)
+        self._pool_cnt = np.zeros(0, dtype=np.int32)
+        self._free = np.zeros(0, dtype=np.int32)
+        self._n_free = np.zeros(1, dtype=np.int64)
+        self._grow_pool(min(32768, n0 * n1 * n2))
         self._buf = np.empty((n0 + n1 + n2 + 8, 3), dtype=np.int64)
         self._frame_id = 0
         self.frames_inserted = 0
@@ -345,12 +366,18 @@ class OccupancyGrid:
         V = n0 * n1 * n2
         max_r2 = np.inf if self.max_range is None else self.max_range ** 2
         g = self._origin
-        rays = _insert_frame(
-            pts, o[0], o[1], o[2], g[0], g[1], g[2], self.resolution, n0, n1, n2,
-            self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
-            np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
-            self._pts.reshape(V, self.max_points, 3), self._dist.reshape(V, self.max_points),
-            self._cnt.reshape(V), self._buf)
+        start, rays = 0, 0
+        while True:
+            r, start = _insert_frame(
+                pts, start, o[0], o[1], o[2], g[0], g[1], g[2], self.resolution, n0, n1, n2,
+                self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
+                np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
+                self._slot.reshape(V), self._pool_pts, self._pool_dist, self._pool_cnt,
+                self._free, self._n_free, self._buf)
+            rays += r
+            if start >= len(pts):
+                break
+            self._grow_pool(max(len(self._pool_cnt), 1024))
         lo, hi = self.log_odds_limits
         np.clip(self._log_odds, lo, hi, out=self._log_odds)
         self.frames_inserted += 1
@@ -371,8 +398,7 @@ class OccupancyGrid:
         idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
         centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
         K = self.max_points
-        cnt = self._cnt.ravel()[flat]
-        pts = self._pts.reshape(-1, K, 3)[flat]
+        cnt, pts = self._lists(self._slot.ravel()[flat])
         mask = np.arange(K)[None, :] < cnt[:, None]
         points = pts[mask].astype(np.float64)
         point_voxel = np.repeat(np.arange(len(flat), dtype=np.int64), cnt)
@@ -396,18 +422,58 @@ class OccupancyGrid:
         if abs(s[0]) >= self.shape[0] or abs(s[1]) >= self.shape[1]:
             self._clear()
         else:
+            self._release_outside(int(s[0]), int(s[1]))
             for axis in (0, 1):
                 _shift_axis(self._log_odds, axis, int(s[axis]), 0)
-                _shift_axis(self._cnt, axis, int(s[axis]), 0)
-                _shift_axis(self._pts, axis, int(s[axis]), 0.0)
-                _shift_axis(self._dist, axis, int(s[axis]), 0.0)
+                _shift_axis(self._slot, axis, int(s[axis]), -1)
         self._origin = new
 
     def _clear(self) -> None:
         self._log_odds[...] = 0
-        self._cnt[...] = 0
-        self._pts[...] = 0.0
-        self._dist[...] = 0.0
+        self._slot[...] = -1
+        P = len(self._pool_cnt)
+        self._free[:] = np.arange(P - 1, -1, -1, dtype=np.int32)
+        self._n_free[0] = P
+        self._pool_cnt[:] = 0
+
+    def _grow_pool(self, extra: int) -> None:
+        """Add ``extra`` free point-list slots to the pool."""
+        P = len(self._pool_cnt)
+        K = self.max_points
+        self._pool_pts = np.concatenate([self._pool_pts, np.zeros((extra, K, 3), np.float32)])
+        self._pool_dist = np.concatenate([self._pool_dist, np.zeros((extra, K), np.float32)])
+        self._pool_cnt = np.concatenate([self._pool_cnt, np.zeros(extra, np.int32)])
+        nf = int(self._n_free[0])
+        free = np.empty(P + extra, dtype=np.int32)
+        free[:nf] = self._free[:nf]
+        # new slots on top of the stack, lowest index popped first
+        free[nf:nf + extra] = np.arange(P + extra - 1, P - 1, -1, dtype=np.int32)
+        self._free = free
+        self._n_free[0] = nf + extra
+
+    def _release_outside(self, sx: int, sy: int) -> None:
+        """Return the point-list slots of the voxels a shift by ``(sx, sy)`` voxels
+        drops to the free stack."""
+        n0, n1 = self.shape[0], self.shape[1]
+        keep = np.zeros((n0, n1), dtype=bool)
+        keep[max(sx, 0):n0 + min(sx, 0), max(sy, 0):n1 + min(sy, 0)] = True
+        dropped = self._slot[~keep]
+        dropped = dropped[dropped >= 0]
+        nf = int(self._n_free[0])
+        self._free[nf:nf + len(dropped)] = dropped
+        self._n_free[0] = nf + len(dropped)
+        self._pool_cnt[dropped] = 0
+
+    def _lists(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(count (M,), points (M, K, 3))`` of the point lists behind voxel slots."""
+        has = slots >= 0
+        safe = np.where(has, slots, 0)
+        cnt = np.where(has, self._pool_cnt[safe] if len(self._pool_cnt) else 0, 0)
+        if len(self._pool_cnt):
+            pts = self._pool_pts[safe]
+        else:
+            pts = np.zeros((len(slots), self.max_points, 3), np.float32)
+        return cnt.astype(np.int64), pts
 
     def reset(self) -> None:
         """Forget all log-odds and points (the placement is kept)."""
@@ -425,11 +491,11 @@ class OccupancyGrid:
         v = math.floor((y - self._origin[1]) / self.resolution)
         if not (0 <= u < self.shape[0] and 0 <= v < self.shape[1]):
             return np.zeros((0, 3))
-        cnt = self._cnt[u, v].copy()
+        cnt, pts = self._lists(self._slot[u, v])
         if occupied_only:
             cnt[self._log_odds[u, v] <= self.threshold] = 0
         mask = np.arange(self.max_points)[None, :] < cnt[:, None]
-        return self._pts[u, v][mask].astype(np.float64)
+        return pts[mask].astype(np.float64)
 
     def height_map(self, grid: GridSpec, z_max: float | None = None,
                    z_min: float | None = None) -> np.ndarray:

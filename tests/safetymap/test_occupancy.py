@@ -264,6 +264,7 @@ def test_bad_readings_name_the_field():
 
 
 # ---------------------------------------------------------------- rendered scene
+@pytest.mark.slow
 def test_rendered_aces_ramp_floor_ramp_wall_occupied_air_free():
     """Exact depth of aces-ramp (160x120) from 12 poses approaching the ramp top: the
     floor, the ramp surface and the ramp wall become occupied, the air above free."""
@@ -309,3 +310,32 @@ def test_rendered_aces_ramp_floor_ramp_wall_occupied_air_free():
     near_air = at([[x, y, z] for x in np.arange(4.55, 6.0, 0.1) for y in ys[1:-1]
                    for z in np.arange(0.35, 0.9, 0.1)])
     assert (og.log_odds[near_air] < 0).mean() > 0.95
+
+
+def test_point_pool_grows_and_slots_are_recycled_when_scrolling():
+    """More distinct endpoint voxels in one frame than the initial pool holds, then
+    scrolls that drop voxels and reuse their slots: every stored point stays in its
+    own voxel and every voxel reached in the last frame holds a point."""
+    og = OccupancyGrid(center=(0.0, 0.0), threshold=-10**6, max_points=2)  # all voxels
+    xs = np.arange(-4.95, 5.0, 0.1)
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    cloud = np.concatenate([np.stack([X.ravel(), Y.ravel(), np.full(X.size, z)], 1)
+                            for z in (-0.4, -0.3, -0.2, -0.1)])   # 40 000 distinct voxels
+    og.insert(_fr(cloud, origin=(0.0, 0.0, 1.2)))
+    occ = og.occupied()
+    assert len(occ) == 100 * 100 * 30 and len(occ.points) == 40000
+    rng = np.random.default_rng(0)
+    for step in range(4):
+        og.recenter((0.3 * (step + 1), -0.2 * (step + 1)))
+        c = og.center
+        frame = cloud + [c[0], c[1], 0.0] + rng.uniform(-0.03, 0.03, cloud.shape)
+        og.insert(_fr(frame, origin=(c[0], c[1], 1.2)))
+        occ = og.occupied()
+        vox = og.voxel_index(occ.points)
+        own = og.voxel_index(occ.centers)[occ.point_voxel]
+        np.testing.assert_array_equal(vox, own)
+        hit = np.unique(og.voxel_index(frame), axis=0)
+        hit = hit[np.all((hit >= 0) & (hit < og.shape), axis=1)]
+        n_pts = np.bincount(occ.point_voxel, minlength=len(occ)).reshape(og.shape)
+        assert n_pts[hit[:, 0], hit[:, 1], hit[:, 2]].min() >= 1
+        assert n_pts.max() <= 2

@@ -1,0 +1,146 @@
+"""CS stereo speed: :class:`~safetymap.stereo.correlation.CorrelationStereo` (StereoBM
+plus the §4.2 post-processing and the float/NaN conversion) against bare OpenCV
+StereoBM with the same parameters on the same 640x480 pair (SPEC §12, issue 4: within
+10 %).
+
+The pair is a rendered ``aces-ramp`` frame (robot at (3.5, 0) facing the ramp, the
+scene's image noise); when ``sim``/``scenes`` cannot render, a synthetic textured pair
+of the same size (``ctx.info["cs_pair"]`` says which).
+
+Keys: ratio ``cs_vs_stereobm`` (CS time / bare StereoBM time, lower is better; the
+bare call gets the grey images ready-made, CS gets RGB and converts them itself);
+times ``cs_frame``, ``stereobm_frame``, ``sgbm_frame`` (SemiGlobalStereo, same
+convention as CS), ``cs_postprocess`` (post-processing alone), seconds per frame.
+OpenCV runs with its default thread count for all of them.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import cv2
+import numpy as np
+
+FRAME_KEY = "aces_ramp_frame_640x480"
+CS_DISPARITY_KEY = "aces_ramp_cs_disparity_640x480"
+ROBOT_POSE = (3.5, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def rendered_frame() -> dict:
+    """A 640x480 aces-ramp stereo frame: ``left``, ``right`` (with the scene's noise),
+    ``disparity`` (exact), ``T_world_camera``, ``intr``, ``pose``, ``source``; a
+    synthetic textured pair (plane and box) when rendering is unavailable."""
+    try:
+        from scenes import library
+        from sim import StereoRenderer
+        from sim.camera import camera_pose, depth_to_disparity
+        from sim.frame import add_image_noise, frame_rng
+
+        scene = library.load("aces-ramp")
+        with StereoRenderer(scene, 640, 480) as r:
+            T = camera_pose(ROBOT_POSE, scene.camera)
+            left, right, depth = r.render(T)
+            intr = r.intrinsics
+        rng = frame_rng(scene.seed, 0)
+        sigma = scene.camera.noise.pixel_sigma
+        left = add_image_noise(left, sigma, rng)
+        right = add_image_noise(right, sigma, rng)
+        return dict(left=left, right=right, disparity=depth_to_disparity(depth, intr),
+                    T_world_camera=T, intr=intr, pose=np.array(ROBOT_POSE),
+                    source="rendered aces-ramp 640x480, robot (3.5, 0), noise "
+                           f"{sigma} grey levels")
+    except Exception as exc:  # noqa: BLE001 - fall back to a synthetic input, say so
+        return _synthetic_frame(f"synthetic plane+box pair (rendering failed: "
+                                f"{type(exc).__name__}: {exc})"[:200])
+
+
+def _synthetic_frame(source: str) -> dict:
+    from sim.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
+
+    intr = Intrinsics.from_fov(45.0, 640, 480, 0.09)
+    T = pose_to_matrix(ROBOT_POSE) @ mount_matrix(1.2, np.radians(-20.0))
+    rng = np.random.default_rng(0)
+    h, w = 480, 640
+    # floor z=0 seen from 1.2 m: disparity per row, a box face at 3 m in the middle
+    rows = np.arange(h, dtype=np.float64)
+    disp = np.zeros((h, w), np.float32)
+    for r in range(h):
+        ray = np.array([1.0, 0.0, (intr.cy - r) / intr.fy])
+        dw = T[:3, :3] @ ray
+        if dw[2] < -1e-6:
+            t = -T[2, 3] / dw[2]
+            disp[r] = intr.bf / t
+    _, _, d_box = camera_to_image(np.array([[3.0, 0.0, 0.0]]), intr)
+    disp[:, 280:360] = np.maximum(disp[:, 280:360], d_box[0])
+    tex = cv2.GaussianBlur(rng.integers(0, 256, (h, w + 128)).astype(np.float32), (0, 0), 1.0)
+    tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    left = tex[:, 64:64 + w]
+    cols = np.arange(w)[None, :] + 64 - np.rint(disp).astype(int)
+    right_src = np.clip(cols, 0, tex.shape[1] - 1)
+    right = np.take_along_axis(tex, right_src, axis=1)
+    del rows
+    rgb = lambda g: np.repeat(g[..., None], 3, axis=2)  # noqa: E731
+    return dict(left=rgb(left), right=rgb(right), disparity=disp, T_world_camera=T,
+                intr=intr, pose=np.array(ROBOT_POSE), source=source)
+
+
+def interleaved(fn_a, fn_b, repeats: int) -> tuple[float, float]:
+    """Median times (s) of two functions called alternately (load changes on a shared
+    machine hit both alike)."""
+    ta, tb = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn_a()
+        t1 = time.perf_counter()
+        fn_b()
+        t2 = time.perf_counter()
+        ta.append(t1 - t0)
+        tb.append(t2 - t1)
+    return statistics.median(ta), statistics.median(tb)
+
+
+def run(ctx) -> None:
+    from safetymap.benchmarks import median_time
+    from safetymap.stereo.correlation import CorrelationStereo, SemiGlobalStereo, remove_outliers
+
+    fr = ctx.cached(FRAME_KEY, rendered_frame)
+    ctx.info["cs_pair"] = fr["source"]
+    left, right = fr["left"], fr["right"]
+    cs = CorrelationStereo()
+    # the reference: a separately made StereoBM with CS's parameters, on grey images
+    bare = cv2.StereoBM.create(cs.num_disparities, cs.block_size)
+    bare.setMinDisparity(cs.min_disparity)
+    bare.setTextureThreshold(cs.texture_threshold)
+    bare.setUniquenessRatio(cs.uniqueness_ratio)
+    bare.setSpeckleWindowSize(cs.speckle_window)
+    bare.setSpeckleRange(cs.speckle_range)
+    bare.setPreFilterCap(cs.prefilter_cap)
+    bare.setPreFilterSize(cs.prefilter_size)
+    gl = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)
+    gr = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)
+
+    def cs_call():
+        return cs(left, right, fr["intr"])
+
+    def bare_call():
+        return bare.compute(gl, gr)
+
+    d16 = bare_call()
+    if not np.array_equal(cs.raw(left, right), d16):
+        raise AssertionError("CS and the bare StereoBM reference disagree on the raw output")
+    for _ in range(3):
+        cs_call()
+        bare_call()
+    n = ctx.repeats(40)
+    t_cs, t_bm = interleaved(cs_call, bare_call, n)
+    ctx.time("cs_frame", t_cs)
+    ctx.time("stereobm_frame", t_bm)
+    ctx.ratio("cs_vs_stereobm", t_cs / t_bm)
+    ctx.time("cs_postprocess", median_time(
+        lambda: remove_outliers(d16, cs.neighbour_window, cs.neighbour_max_diff,
+                                cs.min_neighbours), repeats=n, warmup=2))
+    sg = SemiGlobalStereo()
+    ctx.time("sgbm_frame", median_time(lambda: sg(left, right, fr["intr"]),
+                                       repeats=ctx.repeats(10), warmup=1))
+    ctx.cached(CS_DISPARITY_KEY, cs_call)

@@ -241,10 +241,13 @@ def mujoco_camera_rotation(T_world_camera: np.ndarray) -> np.ndarray:
 def points_to_world(points_cam, T_world_camera) -> np.ndarray:
     """Camera-frame points ``(N, 3)`` to the world frame with ``T_world_camera``."""
     T = np.asarray(T_world_camera, dtype=np.float64)
-    return np.asarray(points_cam, dtype=np.float64) @ T[:3, :3].T + T[:3, 3]
+    # einsum, not ``@``: a (N, 3) x (3, 3) BLAS call is up to 20x slower when OpenBLAS
+    # threads compete for a busy CPU, for no gain at this size
+    return np.einsum("ij,...j->...i", T[:3, :3], np.asarray(points_cam, dtype=np.float64)) + T[:3, 3]
 
 
 def points_to_camera(points_world, T_world_camera) -> np.ndarray:
     """World points ``(N, 3)`` to the camera frame."""
     T = np.asarray(T_world_camera, dtype=np.float64)
-    return (np.asarray(points_world, dtype=np.float64) - T[:3, 3]) @ T[:3, :3]
+    return np.einsum("...j,ji->...i", np.asarray(points_world, dtype=np.float64) - T[:3, 3],
+                     T[:3, :3])

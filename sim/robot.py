@@ -6,7 +6,8 @@ waypoint of ``robot.route`` in order it first turns on the spot to face the wayp
 (the shorter way round, at ``yaw_rate_deg``) and then drives straight to it at
 ``robot.speed``. Frames are taken every ``1 / camera.fps`` seconds from ``t = 0``; the
 drive ends with the last frame at or before the end of the route (a remainder shorter
-than one frame period is not sampled).
+than one frame period is not sampled). Asking for more frames than that (``frames=N``)
+keeps the robot waiting at its last waypoint: those frames are stationary.
 
 The pose of each frame is ``(x, y, z, roll, pitch, yaw)`` (metres, radians, pitch
 positive nose-up, see :mod:`sim.camera`): ``z`` is the walkable surface height under
@@ -91,13 +92,15 @@ def planar_trajectory(start, route, speed: float, fps: float, *,
     dwell_frames : int
         Extra frames at the start pose before the robot sets off (>= 0).
     max_frames : int, optional
-        Keep at most this many frames.
+        Exactly this many frames: the drive is cut short, or, when the route ends
+        earlier, the robot waits at its last waypoint (stationary frames).
 
     Returns
     -------
     PlanarTrajectory
-        Frame ``k`` is at ``t = k / fps``. With an empty route the trajectory is the
-        start pose alone (plus dwell frames).
+        Frame ``k`` is at ``t = k / fps``. With an empty route (or one waypoint at the
+        start) and no ``max_frames`` the trajectory is the start pose alone (plus dwell
+        frames).
     """
     if not (math.isfinite(speed) and speed > 0):
         raise InputError(f"robot.speed: must be a finite number > 0, got {speed}")
@@ -141,7 +144,7 @@ def planar_trajectory(start, route, speed: float, fps: float, *,
     k = np.asarray(keys)
     n = int(math.floor(k[-1, 0] * fps + 1e-9)) + 1
     if max_frames is not None:
-        n = min(n, int(max_frames))
+        n = int(max_frames)      # beyond the route's end: waiting at the last waypoint
     ts = np.arange(n, dtype=np.float64) / fps
     xs = np.interp(ts, k[:, 0], k[:, 1])
     ys = np.interp(ts, k[:, 0], k[:, 2])
@@ -349,7 +352,8 @@ def drive(scene, *, frames: int | None = None, yaw_rate_deg: float = YAW_RATE_DE
         ``robot.radius`` (m), ``robot.max_step`` (m), ``robot.max_slope_deg``,
         ``camera.fps`` and the camera mount (for the stationary test).
     frames : int, optional
-        At most this many frames (default: the whole route).
+        Exactly this many frames (default: the whole route); frames past the route's
+        end wait at the last waypoint and are stationary.
     yaw_rate_deg : float, degrees/s
         Turning rate on the spot at waypoints (default 30°/s; the dissertation gives
         none).

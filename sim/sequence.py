@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import zipfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -75,8 +76,18 @@ def _save_frame(path: Path, frame: Frame, compress: bool) -> None:
         "t": np.float64(frame.t),
         "index": np.int64(frame.index),
     }
-    save = np.savez_compressed if compress else np.savez
-    atomic_write(path, lambda f: save(f, **arrays))
+    atomic_write(path, lambda f: write_npz(f, arrays, compress=compress))
+
+
+def write_npz(f, arrays: dict[str, np.ndarray], *, compress: bool = True) -> None:
+    """Write ``arrays`` to the binary file ``f`` as an ``.npz`` (a zip of ``.npy``
+    members, what ``np.load`` reads). ``compress`` uses DEFLATE level 1: as small as
+    ``np.savez_compressed`` (level 6) on noisy images and depth, about twice as fast."""
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(f, "w", method, compresslevel=1 if compress else None) as z:
+        for key, value in arrays.items():
+            with z.open(f"{key}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
 def sequence_meta(scene, intr: Intrinsics, *, seed: int, pixel_sigma: float, n_frames: int,
@@ -120,7 +131,7 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
     frames, seed, width, height, pixel_sigma, yaw_rate_deg, dwell_frames, check_ground
         As for :func:`sim.frame.frames`.
     compress : bool
-        ``np.savez_compressed`` (default) or plain ``np.savez``.
+        DEFLATE-compressed ``.npz`` (default, :func:`write_npz`) or stored.
     progress : bool or callable
         ``True`` shows a tqdm bar; a callable is called as ``progress(done, total)``.
     renderer : StereoRenderer, optional

@@ -66,6 +66,19 @@ def test_empty_route_is_the_start_pose_and_max_frames_truncates():
     assert tr.yaw[0] == pytest.approx(math.pi / 2)
     tr = planar_trajectory((0, 0, 0), [(10, 0)], speed=1, fps=10, max_frames=5)
     assert len(tr) == 5
+    np.testing.assert_allclose(tr.xy[-1], (0.4, 0.0))
+
+
+def test_frames_past_the_route_end_wait_at_the_last_waypoint():
+    tr = planar_trajectory((0, 0, 0), [(1, 0)], speed=1, fps=10, max_frames=15)
+    assert len(tr) == 15
+    np.testing.assert_allclose(tr.xy[10:], np.tile((1.0, 0.0), (5, 1)), atol=1e-12)
+    T = np.stack([pose_to_matrix((x, y, 0, 0, 0, yaw))
+                  for (x, y), yaw in zip(tr.xy, tr.yaw, strict=True)])
+    assert stationary_flags(T).tolist() == [False] * 11 + [True] * 4
+    # a single waypoint at the start (scenes.library.latency_board(drive=0)): all waiting
+    tr = planar_trajectory((2, 0, 0), [(2, 0)], speed=1, fps=10, max_frames=3)
+    assert len(tr) == 3 and np.all(tr.xy == (2, 0))
 
 
 @pytest.mark.parametrize("kw,field", [({"speed": 0}, "robot.speed"), ({"fps": -1}, "camera.fps"),

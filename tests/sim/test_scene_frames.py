@@ -207,3 +207,16 @@ def test_dwell_frames_flagged_stationary():
     assert plan.stationary.tolist() == [False, True, True, False, False, False]
     np.testing.assert_array_equal(plan.poses[0], plan.poses[2])
     assert not np.array_equal(plan.poses[2], plan.poses[3])
+
+
+def test_camera_pan_is_not_stationary():
+    d = scene_to_dict(library.load("latency-board"))
+    d["camera"]["pan"] = {"amplitude_deg": 20.0, "period_s": 4.0}
+    scene = scene_from_dict(d)
+    plan = plan_drive(scene, frames=4, dwell_frames=3, check_ground=False)
+    # the robot waits, the camera pans: no frame is stationary
+    assert not plan.stationary.any()
+    np.testing.assert_array_equal(plan.poses[0], plan.poses[3])
+    yaw_cam = np.arctan2(plan.T_world_camera[:, 1, 0], plan.T_world_camera[:, 0, 0])
+    np.testing.assert_allclose(yaw_cam, np.radians(20.0) * np.sin(2 * np.pi * plan.t / 4.0),
+                               atol=1e-9)

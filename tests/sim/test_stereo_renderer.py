@@ -236,6 +236,12 @@ def test_image_noise_seeded_per_frame():
     assert np.any(a != c)
     diff = a.astype(np.float64) - 100
     assert abs(diff.mean()) < 0.05 and 1.9 < diff.std() < 2.1
+    # the rounded Gaussian: P(n = k) = Phi((k + .5) / s) - Phi((k - .5) / s)
+    from scipy.stats import norm
+
+    for k in (0, 1, -2, 4):
+        p = norm.cdf((k + 0.5) / 2.0) - norm.cdf((k - 0.5) / 2.0)
+        assert np.mean(diff == k) == pytest.approx(p, rel=0.05)
     assert add_image_noise(img, 0.0, frame_rng(0, 0)) is img
     sat = add_image_noise(np.full((8, 8, 3), 255, np.uint8), 50.0, frame_rng(0, 0))
     assert sat.dtype == np.uint8 and sat.max() == 255

@@ -17,7 +17,7 @@ def register(sub) -> None:
                     "frame_NNNNNN.npz files (SPEC §6).")
     p.add_argument("scene", metavar="FILE", help="scene file (YAML/JSON) or library scene name")
     p.add_argument("--out", required=True, metavar="DIR", help="output sequence folder")
-    p.add_argument("--frames", type=int, metavar="N", help="at most N frames (default: whole drive)")
+    p.add_argument("--frames", type=int, metavar="N", help="N frames (default: the whole drive; past its end the robot waits, stationary)")
     p.add_argument("--width", type=int, metavar="W", help="image width in pixels (default: scene's)")
     p.add_argument("--height", type=int, metavar="H", help="image height in pixels (default: scene's)")
     p.add_argument("--seed", type=int, metavar="S", help="image-noise seed (default: scene's seed)")

@@ -35,6 +35,7 @@ from safetymap.analysis.base import RobotLimits
 from safetymap.analysis.common import (
     HALF_OFFSETS_4,
     OFFSETS_8,
+    AnalysisInputError,
     check_angle,
     check_bool,
     check_count,
@@ -82,8 +83,22 @@ def segment_stats(seg: np.ndarray, n_segments: int) -> SegmentStats:
 
 
 def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
-                       h_T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                       h_T: float, measured: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``num_RS`` of Algorithm 2 for every pair of neighbouring segments.
+
+    Parameters
+    ----------
+    seg : (ny, nx) int ndarray
+        Segment ids, -1 none.
+    fits : PlaneFits
+        One plane per segment.
+    grid : GridSpec
+    h_T : float, m
+    measured : (ny, nx) float ndarray, m, optional
+        Measured surface height per cell (NaN none). When given, a boundary cell of S
+        compares R's plane with its *measured* height instead of S's plane height
+        (where the measurement exists).
 
     Returns
     -------
@@ -101,7 +116,13 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     the result is symmetric, and taking the larger side tolerates a plane that is
     biased along its own edge (a floor segment that also holds the foot of a ramp
     disagrees with the ramp's plane on the ramp's side of the boundary).
-    The heights are compared at each cell's centre (steps 14-16).
+    The heights are compared at each cell's centre (steps 14-16): with ``measured``
+    None exactly as the text says (both planes); with ``measured`` the cell's own
+    plane is replaced by its measured surface, which is what the planes should
+    agree with. That variant is robust to a segment whose plane is a compromise of two
+    surfaces (a floor segment holding the top 5 cm of a ramp is tilted) and to the
+    distance-dependent bias of stereo readings, both of which make two well-connected
+    planes differ by more than ``h_T`` along their boundary.
     """
     S = int(len(fits))
     flat = seg.ravel()
@@ -117,6 +138,9 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     own = flat[cell]
     xy = grid.cell_to_world(cell // grid.nx, cell % grid.nx)
     h_own = fits.height_at(own, xy[:, 0], xy[:, 1])
+    if measured is not None:
+        hm = np.asarray(measured, dtype=np.float64).ravel()[cell]
+        h_own = np.where(np.isfinite(hm), hm, h_own)
     h_other = fits.height_at(other, xy[:, 0], xy[:, 1])
     with np.errstate(invalid="ignore"):
         agree = np.abs(h_own - h_other) < h_T
@@ -137,7 +161,8 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
 def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, robot_z: float,
                    *, theta_max: float, n_small: int = 6, r_thin: float = 0.1,
                    h_T: float = 0.05, num_T: int = 5,
-                   theta_T: float = np.radians(3.0)) -> tuple[np.ndarray, int]:
+                   theta_T: float = np.radians(3.0),
+                   measured: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Algorithm 2: label segments and their planes for connectivity and safety.
 
     Parameters
@@ -153,6 +178,9 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
     theta_max, theta_T : float, rad
     n_small, num_T : int
     r_thin, h_T : float (h_T in m)
+    measured : (ny, nx) float ndarray, m, optional
+        Measured surface heights for the boundary test (:func:`boundary_agreement`);
+        None compares the two planes as the text does.
 
     Returns
     -------
@@ -207,7 +235,7 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
 
     # Steps 7-26: reachability over the boundary-agreement graph of examinable segments.
     if start >= 0:
-        a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T)
+        a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T, measured=measured)
         e = (num >= num_T) & valid[a] & valid[b]
         g = coo_matrix((np.ones(int(e.sum()), dtype=np.int8), (a[e], b[e])), shape=(S, S))
         _, comp = connected_components(g, directed=False)
@@ -257,6 +285,13 @@ class PlaneAnalysis:
         omits them from Chapter 8's maps "to avoid cluttering"; here on by default.
     potential_radius : float, m
         How close lower cells must be for criterion 2 (default 1 m).
+    boundary_heights : {"measured", "planes"}
+        Algorithm 2's boundary test (steps 13-19): ``"planes"`` compares the planes of
+        S and R at each boundary cell, as the text says; ``"measured"`` (default)
+        compares the neighbouring segment's plane with the cell's measured surface
+        (see :func:`boundary_agreement`): with stereo data the text's version broke the
+        floor-to-ramp connection on ``aces-ramp`` (two planes biased by a few cm each
+        along their common edge), leaving the ramp NON_GROUND.
 
     References
     ----------
@@ -276,7 +311,8 @@ class PlaneAnalysis:
                  h_T: float | None = None, num_T: int = 5, theta_T: float | None = None,
                  mean_height: bool = False, remove_islands: bool = False,
                  island_max_cells: int = 4, robust_fit: bool = False,
-                 potential_drop_offs: bool = True, potential_radius: float = 1.0) -> None:
+                 potential_drop_offs: bool = True, potential_radius: float = 1.0,
+                 boundary_heights: str = "measured") -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -291,6 +327,10 @@ class PlaneAnalysis:
         self.robust_fit = check_bool("robust_fit", robust_fit)
         self.potential_drop_offs = check_bool("potential_drop_offs", potential_drop_offs)
         self.potential_radius = check_positive("potential_radius", potential_radius, allow_zero=True)
+        if boundary_heights not in ("measured", "planes"):
+            raise AnalysisInputError(
+                f"boundary_heights: must be 'measured' or 'planes', got {boundary_heights!r}")
+        self.boundary_heights = boundary_heights
 
     def resolved(self, limits: RobotLimits) -> dict:
         """All parameters with the robot-limit defaults filled in (radians, metres)."""
@@ -305,6 +345,7 @@ class PlaneAnalysis:
             "island_max_cells": self.island_max_cells, "robust_fit": self.robust_fit,
             "potential_drop_offs": self.potential_drop_offs,
             "potential_radius": self.potential_radius,
+            "boundary_heights": self.boundary_heights,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -347,10 +388,12 @@ class PlaneAnalysis:
         flat_seg = seg.ravel()
         point_seg = np.where(hm.point_cell >= 0, flat_seg[np.maximum(hm.point_cell, 0)], -1)
         fits = fit_planes(vox.points, point_seg, S, robust=self.robust_fit, reference=pose[:2])
-        status, _ = label_segments(seg, fits, grid, pose[:2], float(pose[2]),
-                                   theta_max=p["theta_max"], n_small=self.n_small,
-                                   r_thin=self.r_thin, h_T=p["h_T"], num_T=self.num_T,
-                                   theta_T=p["theta_T"])
+        measured = np.where(hm.has_data, hm.surface_z, np.nan)
+        status, _ = label_segments(
+            seg, fits, grid, pose[:2], float(pose[2]), theta_max=p["theta_max"],
+            n_small=self.n_small, r_thin=self.r_thin, h_T=p["h_T"], num_T=self.num_T,
+            theta_T=p["theta_T"],
+            measured=measured if self.boundary_heights == "measured" else None)
         inseg = seg >= 0
         labels[inseg] = status[seg[inseg]]
 
@@ -369,9 +412,8 @@ class PlaneAnalysis:
         if self.remove_islands:
             cleaned = _remove_islands(labels, max_cells=self.island_max_cells)
             height[cleaned != labels] = np.nan      # re-labelled cells carry no surface
-            hm.surface_z[cleaned != labels] = np.nan
+            measured[cleaned != labels] = np.nan
             labels = cleaned
-        measured = np.where(hm.has_data, hm.surface_z, np.nan)
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
                                potential=self.potential_drop_offs,
                                potential_radius=self.potential_radius, theta_max=p["theta_max"])

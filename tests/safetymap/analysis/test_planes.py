@@ -172,7 +172,8 @@ def test_ramp_of_large_steps_is_not_traversable_by_planes():
     assert not pf2.labels[cell(0.45, 0.0)] & (DROP_OFF | POTENTIAL_DROP_OFF)
 
 
-def test_railing_gap_below_ground_region():
+@pytest.mark.parametrize("boundary_heights", ["measured", "planes"])
+def test_railing_gap_below_ground_region(boundary_heights):
     """§6.2 / Fig. 6.3(b): a region 0.09 m below the robot's level (one voxel lower)
     behind a railing with gaps looks reachable to Algorithm 1 through the gaps; the
     planes show the real step and Algorithm 2 marks it NON_GROUND, with DROP_OFF on the
@@ -186,7 +187,7 @@ def test_railing_gap_below_ground_region():
     ])
     vox = voxelize(pts)
     tr = TraversabilityAnalysis()(vox, POSE, GRID, RobotLimits())
-    pf = PlaneAnalysis()(vox, POSE, GRID, RobotLimits())
+    pf = PlaneAnalysis(boundary_heights=boundary_heights)(vox, POSE, GRID, RobotLimits())
     below = (1.5, 3.4, -1.5, 1.5)
     assert np.all(region(tr, *below) == LEVEL)          # the dissertation's failure case
     assert np.all(region(pf, *below) == NON_GROUND)     # fixed by the planes
@@ -196,8 +197,9 @@ def test_railing_gap_below_ground_region():
     assert not pf.labels[cell(-1.0, 0.0)] & DROP_OFF
 
 
+@pytest.mark.parametrize("boundary_heights", ["measured", "planes"])
 @pytest.mark.parametrize("gap, reachable", [(1.0, True), (0.3, False)])
-def test_passage_width_num_T(gap, reachable):
+def test_passage_width_num_T(gap, reachable, boundary_heights):
     """Two levels 4 cm apart (within h_T, in different voxel layers) joined only by a
     gap in a wall: reachable when the gap is >= num_T = 5 cells wide."""
     wall = [box_points((0.95, -3.0, 0.0), (1.05, -gap / 2, 1.0)),
@@ -207,7 +209,7 @@ def test_passage_width_num_T(gap, reachable):
         floor(xlim=(1.0, 3.5), ylim=(-3.0, 3.0), z=0.07),
         *wall,
     ])
-    pf = run_pf(pts, pose=np.array([0, 0, 0.03, 0, 0, 0]))
+    pf = run_pf(pts, pose=np.array([0, 0, 0.03, 0, 0, 0]), boundary_heights=boundary_heights)
     assert base_at(pf, -1.0, 0.0) == LEVEL
     far = region(pf, 1.5, 3.0, -1.0, 1.0)
     assert np.all(far == LEVEL) if reachable else np.all(far == NON_GROUND)
@@ -349,6 +351,8 @@ def test_bad_input_raises_input_error():
         PlaneAnalysis(theta_max=2.0)
     with pytest.raises(InputError, match="planning_radius"):
         ThresholdAnalysis(planning_radius=float("nan"))
+    with pytest.raises(InputError, match="boundary_heights"):
+        PlaneAnalysis(boundary_heights="both")
     with pytest.raises(InputError, match="mean_height"):
         TraversabilityAnalysis(mean_height="maybe")
     vox = voxelize(floor())
@@ -397,6 +401,16 @@ def test_segment_stats_and_boundary_agreement_by_hand():
     assert a.tolist() == [0] and b.tolist() == [1] and num.tolist() == [6]
     fits.coeffs[1, 2] = 0.2
     assert boundary_agreement(seg, fits, grid, h_T=0.05)[2].tolist() == [0]
+    # planes 8 cm apart, but the cells of segment 0 along the edge measure 0.07 m,
+    # within h_T of plane 1: the "measured" variant counts them (one side: 6 cells)
+    fits.coeffs[1, 2] = 0.08
+    assert boundary_agreement(seg, fits, grid, h_T=0.05)[2].tolist() == [0]
+    measured = np.zeros((6, 8))
+    measured[:, 3] = 0.07
+    measured[:, 4:] = 0.3                          # segment 1 measures far off its plane
+    assert boundary_agreement(seg, fits, grid, h_T=0.05, measured=measured)[2].tolist() == [6]
+    measured[:, 3] = np.nan                         # no measurement: falls back to the plane
+    assert boundary_agreement(seg, fits, grid, h_T=0.05, measured=measured)[2].tolist() == [0]
 
 
 def test_islands_option():

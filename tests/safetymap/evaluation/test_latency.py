@@ -78,9 +78,8 @@ def test_board_pixels_from_exact_depth():
 
 
 def test_board_from_the_library_scene():
-    from scenes import library
-
     from safetymap.evaluation.latency import board_from_scene
+    from scenes import library
 
     b = board_from_scene(library.latency_board(3.0, "plain"))
     # front face 3 m ahead, 1.2 m wide across the robot's heading, 1 m tall
@@ -88,3 +87,27 @@ def test_board_from_the_library_scene():
     assert b.width == pytest.approx(1.2) and b.thickness == pytest.approx(0.05)
     assert (b.z_bottom, b.z_top) == pytest.approx((0.0, 1.0))
     assert abs(math.cos(b.yaw)) < 1e-9  # width along world y
+
+
+@pytest.mark.slow
+def test_measure_latency_on_a_rendered_drive_towards_the_board():
+    """A real drive (160 x 120, exact disparity so that only OG's accumulation delays
+    detection): the board is seen from the first frame and half its width is occupied
+    after the ~10 readings per voxel that log-odds > 100 needs with incr1 = 10 (§5.2)."""
+    from scenes import library
+    from sim import frames
+
+    from safetymap.evaluation.latency import board_from_scene, measure_latency
+    from safetymap.pipeline import Pipeline
+
+    scene = library.latency_board(3.0, "wood", drive=1.5)
+    pipe = Pipeline.from_method("cs+og+pf", scene=scene, params={"disparity_source": "exact"})
+    res = measure_latency(pipe, frames(scene, frames=40, width=160, height=120),
+                          board_from_scene(scene))
+    assert len(res.visible) == 40 and res.visible[0]
+    assert res.fractions[0] == 0.0            # nothing is occupied after one frame
+    assert res.latency[0.5] is not None and 3 <= res.latency[0.5] <= 15
+    assert res.latency[0.9] is not None and res.latency[0.9] >= res.latency[0.5]
+    assert max(res.fractions) == pytest.approx(1.0)
+    d = res.to_dict()
+    assert d["latency_frames"]["50%"] == res.latency[0.5]

@@ -94,11 +94,10 @@ def test_measure_latency_on_a_rendered_drive_towards_the_board():
     """A real drive (160 x 120, exact disparity so that only OG's accumulation delays
     detection): the board is seen from the first frame and half its width is occupied
     after the ~10 readings per voxel that log-odds > 100 needs with incr1 = 10 (§5.2)."""
-    from scenes import library
-    from sim import frames
-
     from safetymap.evaluation.latency import board_from_scene, measure_latency
     from safetymap.pipeline import Pipeline
+    from scenes import library
+    from sim import frames
 
     scene = library.latency_board(3.0, "wood", drive=1.5)
     pipe = Pipeline.from_method("cs+og+pf", scene=scene, params={"disparity_source": "exact"})

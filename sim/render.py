@@ -71,7 +71,8 @@ def gl_error_message(backend: str | None = None, detail: str = "") -> str:
         need = f"MUJOCO_GL={b} needs the system package(s) {_GL_PACKAGES[b]}"
     else:
         need = f"MUJOCO_GL={b!r} is not a valid back end (use egl, osmesa or glfw)"
-    hint = "" if b == "egl" else "; for headless rendering set MUJOCO_GL=egl (libegl1, libgl1-mesa-dri)"
+    hint = "" if b == "egl" else ("; for headless rendering set MUJOCO_GL=egl before mujoco is "
+                                  "imported (needs libegl1, libgl1-mesa-dri)")
     tail = f" [{detail}]" if detail else ""
     return f"cannot create an OpenGL context for MuJoCo: {need}{hint}{tail}"
 
@@ -87,6 +88,17 @@ def import_mujoco():
     except (ImportError, AttributeError, RuntimeError, OSError) as exc:
         raise GLContextError(gl_error_message(detail=_one_line(exc))) from None
     return mujoco
+
+
+def _backend_in_use() -> str | None:
+    """The ``MUJOCO_GL`` value mujoco was imported with (it reads it once, at import),
+    or ``None`` to use the environment's."""
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # pragma: no cover - other mujoco layouts
+        return None
+    value = getattr(gl_context, "_MUJOCO_GL", None)
+    return value if isinstance(value, str) else None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -244,7 +256,7 @@ class StereoRenderer:
         try:
             self._renderer = mujoco.Renderer(self.model, intr.height, intr.width)
         except Exception as exc:  # GL back ends raise FatalError, RuntimeError, OSError...
-            raise GLContextError(gl_error_message(detail=_one_line(exc))) from None
+            raise GLContextError(gl_error_message(_backend_in_use(), _one_line(exc))) from None
         # MuJoCo reports the far plane where nothing is hit; beyond zfar is "none".
         self._far_threshold = np.float32(self.zfar)
         self._quat = np.zeros(4)

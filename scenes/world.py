@@ -95,8 +95,11 @@ def floor_tiles(extent, holes) -> list[tuple[float, float, float, float]]:
             clipped.append((x0, y0, x1, y1))
     if not clipped:
         return [tuple(extent)]
-    xs = sorted({ex0, ex1, *[h[0] for h in clipped], *[h[2] for h in clipped]})
-    ys = sorted({ey0, ey1, *[h[1] for h in clipped], *[h[3] for h in clipped]})
+    xs = _snap(sorted({ex0, ex1, *[h[0] for h in clipped], *[h[2] for h in clipped]}))
+    ys = _snap(sorted({ey0, ey1, *[h[1] for h in clipped], *[h[3] for h in clipped]}))
+    # holes whose edges coincide up to rounding share one coordinate
+    clipped = [tuple(_nearest(v, xs if i % 2 == 0 else ys) for i, v in enumerate(h))
+               for h in clipped]
     xs_a, ys_a = np.array(xs), np.array(ys)
     cx = (xs_a[:-1] + xs_a[1:]) / 2
     cy = (ys_a[:-1] + ys_a[1:]) / 2
@@ -130,3 +133,16 @@ def floor_tiles(extent, holes) -> list[tuple[float, float, float, float]]:
             if r not in open_runs:
                 open_runs[r] = y
     return out
+
+
+def _snap(vals: list[float], tol: float = 1e-6) -> list[float]:
+    """Sorted values with near-duplicates (closer than ``tol`` m) merged."""
+    out: list[float] = []
+    for v in vals:
+        if not out or v - out[-1] > tol:
+            out.append(v)
+    return out
+
+
+def _nearest(v: float, grid: list[float]) -> float:
+    return min(grid, key=lambda g: abs(g - v))

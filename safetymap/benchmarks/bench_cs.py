@@ -7,8 +7,9 @@ The pair is a rendered ``aces-ramp`` frame (robot at (3.5, 0) facing the ramp, t
 scene's image noise); when ``sim``/``scenes`` cannot render, a synthetic textured pair
 of the same size (``ctx.info["cs_pair"]`` says which).
 
-Keys: ratio ``cs_vs_stereobm`` (CS time / bare StereoBM time, lower is better; the
-bare call gets the grey images ready-made, CS gets RGB and converts them itself);
+Keys: ratio ``cs_vs_stereobm`` (CS time / bare StereoBM time, median of 60 back-to-back
+pairs, lower is better; the bare call gets the grey images ready-made, CS gets RGB and
+converts them itself);
 times ``cs_frame``, ``stereobm_frame``, ``sgbm_frame`` (SemiGlobalStereo, same
 convention as CS), ``cs_postprocess`` (post-processing alone), seconds per frame.
 OpenCV runs with its default thread count for all of them.
@@ -85,9 +86,11 @@ def _synthetic_frame(source: str) -> dict:
                 intr=intr, pose=np.array(ROBOT_POSE), source=source)
 
 
-def interleaved(fn_a, fn_b, repeats: int) -> tuple[float, float]:
-    """Median times (s) of two functions called alternately (load changes on a shared
-    machine hit both alike)."""
+def interleaved(fn_a, fn_b, repeats: int) -> tuple[float, float, float]:
+    """Time two functions called alternately (load changes on a shared machine hit
+    both alike): ``(median time a, median time b, median of the per-pair ratios
+    a / b)``, seconds and dimensionless. The median of paired ratios is the ratio
+    reported: it is less sensitive to load spikes than a ratio of medians."""
     ta, tb = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -97,7 +100,8 @@ def interleaved(fn_a, fn_b, repeats: int) -> tuple[float, float]:
         t2 = time.perf_counter()
         ta.append(t1 - t0)
         tb.append(t2 - t1)
-    return statistics.median(ta), statistics.median(tb)
+    ratio = statistics.median(a / b for a, b in zip(ta, tb, strict=True))
+    return statistics.median(ta), statistics.median(tb), ratio
 
 
 def run(ctx) -> None:
@@ -132,11 +136,11 @@ def run(ctx) -> None:
     for _ in range(3):
         cs_call()
         bare_call()
-    n = ctx.repeats(40)
-    t_cs, t_bm = interleaved(cs_call, bare_call, n)
+    n = ctx.repeats(60)
+    t_cs, t_bm, ratio = interleaved(cs_call, bare_call, n)
     ctx.time("cs_frame", t_cs)
     ctx.time("stereobm_frame", t_bm)
-    ctx.ratio("cs_vs_stereobm", t_cs / t_bm)
+    ctx.ratio("cs_vs_stereobm", ratio)
     ctx.time("cs_postprocess", median_time(
         lambda: remove_outliers(d16, cs.neighbour_window, cs.neighbour_max_diff,
                                 cs.min_neighbours), repeats=n, warmup=2))

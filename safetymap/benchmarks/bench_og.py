@@ -14,8 +14,8 @@ centred on the robot, so that every point is inside both maps and neither skips 
 Both maps are timed in steady state (the same frame inserted again into a map that
 already holds it; construction and numba compilation excluded), interleaved.
 
-Keys: ratio ``og_vs_octomap`` (= octomap time / OG time: throughput ratio, higher is
-better); times ``og_insert_frame``, ``octomap_insert_frame`` (seconds per frame) and
+Keys: ratio ``og_vs_octomap`` (= octomap time / OG time, median over 10 back-to-back
+pairs: throughput ratio, higher is better); times ``og_insert_frame``, ``octomap_insert_frame`` (seconds per frame) and
 ``og_insert_frame_exact`` (the exact-depth cloud of the same frame, all pixels).
 """
 
@@ -75,10 +75,10 @@ def run(ctx) -> None:
 
     octo_call()
     og_call()
-    t_og, t_octo = interleaved(og_call, octo_call, ctx.repeats(10))
+    t_og, t_octo, ratio = interleaved(og_call, octo_call, ctx.repeats(10))
     ctx.time("og_insert_frame", t_og)
     ctx.time("octomap_insert_frame", t_octo)
-    ctx.ratio("og_vs_octomap", t_octo / t_og)
+    ctx.ratio("og_vs_octomap", 1.0 / ratio)
     ctx.info["og_rays_per_frame"] = og.rays_cast // max(og.frames_inserted, 1)
 
     exact, _ = _cloud(ctx, fr["disparity"], fr)

@@ -22,8 +22,8 @@ unknown) and ``sgbm`` (OpenCV semi-global matching, a reference).
 
 Outputs in ``out_dir``: ``results.jsonl`` (one line per pair x method), ``summary.json``,
 ``stereo_metrics.md`` (a Table 4.1-shaped table with the dissertation's numbers beside
-it, plus the extended metrics) and ``pfm/<pair>_<method>.pfm`` / ``pfm/<pair>_gt.pfm``
-disparities.
+it, plus the extended metrics), ``stereo_metrics.png`` (B_nonocc bars) and
+``pfm/<pair>_<method>.pfm`` / ``pfm/<pair>_gt.pfm`` disparities.
 """
 
 from __future__ import annotations
@@ -241,4 +241,16 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     summary = summarise(records)
     write_summary(out_dir, summary)
     write_markdown(out_dir / "stereo_metrics.md", markdown(summary))
+    plot(summary, out_dir / "stereo_metrics.png")
     return summary
+
+
+def plot(summary: dict, path: Path) -> Path:
+    """Grouped bars of B_nonocc (1 px, percent) per pair and method."""
+    from experiments.report import grouped_bars
+
+    pairs = list(summary["pairs"])
+    series = {m.upper(): [summary["pairs"][p].get(m, {}).get("B_nonocc") or float("nan")
+                          for p in pairs] for m in METHODS}
+    return grouped_bars(path, pairs, series, ylabel="B_nonocc (%)",
+                        title="Bad pixels > 1 px, non-occluded (Table 4.1 metric)")

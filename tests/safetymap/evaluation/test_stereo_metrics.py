@@ -136,3 +136,42 @@ def test_pfm_errors(tmp_path):
 def test_pfm_round_trip_property(tmp_path_factory, a):
     p = tmp_path_factory.mktemp("pfm") / "a.pfm"
     np.testing.assert_array_equal(read_pfm(write_pfm(p, a)), a)
+
+
+def test_experiment_summary_and_table_shape():
+    from experiments import stereo_metrics as E
+
+    def rec(pair, method, b):
+        return {"task": {"pair": pair, "method": method},
+                "result": {"B_nonocc": float(b), "B_untex": b + 1.0, "B_disc": b + 2.0}}
+
+    records = [rec(p, m, b) for p, bs in (("motorcycle", (20, 10, 12, 11)),
+                                          ("aces-ramp", (30, 5, 8, 15)),
+                                          ("os-cafe", (10, 12, 9, 8)))
+               for m, b in zip(E.METHODS, bs, strict=True)]
+    s = E.summarise(records)
+    assert s["ss_below_cs_b_nonocc"] == {"motorcycle": True, "aces-ramp": True,
+                                         "os-cafe": False}
+    assert s["mean_rendered"]["ss"]["B_nonocc"] == pytest.approx(8.5)
+    assert s["ss_below_cs_b_nonocc_rendered_mean"] is True
+    md = E.markdown(s)
+    row = next(line for line in md.splitlines() if line.startswith("| SS |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # SS, Motorcycle (3), rendered mean (3), Table 4.1 SS-Used mean (3)
+    assert cells[1:4] == ["10.00", "11.00", "12.00"]
+    assert cells[4] == "8.50"
+    assert float(cells[7]) == pytest.approx(np.mean([10.97, 7.65, 7.92]), abs=0.01)
+
+
+@pytest.mark.slow
+def test_motorcycle_ss_below_cs_end_to_end(tmp_path):
+    """The acceptance check on the real Middlebury pair: SS's B_nonocc < CS's."""
+    from experiments import stereo_metrics as E
+
+    cs = E.run_task({"pair": "motorcycle", "method": "cs"}, str(tmp_path))
+    ss = E.run_task({"pair": "motorcycle", "method": "ss"}, str(tmp_path))
+    assert ss["B_nonocc"] < cs["B_nonocc"]
+    assert ss["density"] > cs["density"]
+    assert (tmp_path / "pfm" / "motorcycle_ss.pfm").exists()
+    gt = read_pfm(tmp_path / "pfm" / "motorcycle_gt.pfm")
+    assert gt.shape == (500, 741) and np.nanmax(gt) < 100

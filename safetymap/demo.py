@@ -33,11 +33,13 @@ import numpy as np
 from safetygrid import SafetyMap
 from safetygrid.io import atomic_write, atomic_write_text
 
-#: Demo defaults, chosen so that the whole demo stays under 3 minutes on 2 cores.
+#: Demo defaults, chosen so that the whole demo stays under 3 minutes on 2 shared cores:
+#: 320 x 240 renders, every 2nd frame of the 10 fps drive processed (5 Hz, inside the
+#: 4-9 Hz of the dissertation's real-time CS+OG+PF, §5.2 / §8.5).
 DEFAULT_SCENE = "aces-ramp"
 DEFAULT_METHOD = "cs+og+pf"
 DEFAULT_SIZE = (320, 240)
-DEFAULT_STRIDE = 1
+DEFAULT_STRIDE = 2
 N_SNAPSHOTS = 4
 
 
@@ -376,7 +378,55 @@ def _write_hybrid(out: Path, pipe, est: SafetyMap) -> str:
     if export is None:
         return "not written: safetymap.analysis.hybrid_map has no GLB export"
     export(est, pipe.last_voxels, out / "hybrid_map.glb")
+    hybrid_preview(est, pipe.last_voxels, out / "hybrid_map.png")
     return "hybrid_map.glb"
+
+
+def hybrid_preview(est: SafetyMap, voxels, path: Path) -> Path:
+    """An oblique still of the hybrid map (PNG): ground-plane cells lifted onto their
+    planes (green LEVEL, yellow INCLINED, the colours of the GLB), occupied voxels that
+    are not ground in grey; robot in red."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from safetygrid import INCLINED, LEVEL
+
+    fig = Figure(figsize=(8, 6), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(projection="3d")
+    grid = est.grid
+    ground_h = np.full(est.shape, np.nan)
+    for p in est.planes:
+        if p.label not in (LEVEL, INCLINED) or len(p.cells) == 0:
+            continue
+        c = np.asarray(p.cells, dtype=np.int64).reshape(-1, 2)
+        c = c[grid.contains_cell(c[:, 0], c[:, 1])]
+        xy = grid.cell_to_world(c[:, 0], c[:, 1])
+        z = p.height_at(xy[:, 0], xy[:, 1])
+        ground_h[c[:, 0], c[:, 1]] = z
+        ax.scatter(xy[:, 0], xy[:, 1], z, s=4, marker="s",
+                   c="#3cb44b" if p.label == LEVEL else "#ffdc00", depthshade=False)
+    cen = np.asarray(voxels.centers, dtype=np.float64).reshape(-1, 3)
+    iy, ix = grid.world_to_cell(cen[:, :2])
+    inside = grid.contains_cell(iy, ix)
+    cen, iy, ix = cen[inside], iy[inside], ix[inside]
+    near = np.hypot(cen[:, 0] - est.pose[0], cen[:, 1] - est.pose[1]) <= 4.0
+    gh = ground_h[iy, ix]
+    is_ground = np.isfinite(gh) & (np.abs(cen[:, 2] - gh) <= voxels.resolution)
+    keep = near & ~is_ground
+    ax.scatter(cen[keep, 0], cen[keep, 1], cen[keep, 2], s=3, marker="s", c="#8c8c8c")
+    x, y = est.pose[:2]
+    ax.scatter([x], [y], [est.pose[2]], s=40, c="red")
+    ax.set_xlim(x - 4, x + 4)
+    ax.set_ylim(y - 4, y + 4)
+    ax.set_zlim(est.pose[2] - 1.5, est.pose[2] + 2.0)
+    ax.set_box_aspect((8, 8, 3.5))
+    ax.view_init(elev=35, azim=np.degrees(est.pose[5]) - 150)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    fig.tight_layout()
+    return atomic_write(path, lambda f: fig.savefig(f, format="png"))
 
 
 def _write_index(out: Path, summary: dict[str, Any], snaps: Sequence[dict], plan: dict,

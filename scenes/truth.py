@@ -136,6 +136,42 @@ class GroundTruthModel:
             cols.top_atom[np.arange(cols.hi.shape[0]),
                           np.argmax(np.where(np.isnan(cols.hi), -np.inf, cols.hi), axis=1)])
         self._build_graph()
+        self._precompute_cells(slopes)
+
+    def _precompute_cells(self, slopes: np.ndarray) -> None:
+        """Centre-independent per-cell values: median top surface height / slope (the
+        drop-off reference and the height of unreached cells), the sample -> cell map and
+        the plane group of every atom."""
+        ny, nx = self.grid.shape
+        ss = self.supersample
+
+        def cell_view(v):
+            return v.reshape(ny, ss, nx, ss).transpose(0, 2, 1, 3).reshape(ny, nx, ss * ss)
+
+        top_slope = np.where(self.top_atom >= 0, slopes[np.maximum(self.top_atom, 0)], np.nan)
+        with np.errstate(all="ignore"), _quiet():
+            self._g = np.nanmedian(cell_view(self.top_h), axis=2)
+            self._g_slope = np.nanmedian(cell_view(top_slope), axis=2)
+        atoms = self.world.atoms
+        group = np.full(len(atoms) + 1, -1, dtype=np.int64)
+        names, coeffs = [], []
+        for i, a in enumerate(atoms):
+            if not a.walkable:
+                continue
+            p = a.top_plane()
+            if p is None:
+                continue
+            nm = "floor" if a.name.startswith("floor/") else a.name
+            if nm in names:
+                group[i] = names.index(nm)
+                continue
+            group[i] = len(names)
+            names.append(nm)
+            coeffs.append(p)
+        group[group < 0] = len(names)  # "no plane"
+        self._group = group
+        self._plane_names = names
+        self._plane_coeffs = coeffs
 
     # ------------------------------------------------------------------ graph
     def _build_graph(self) -> None:
@@ -234,79 +270,98 @@ class GroundTruthModel:
         ss = self.supersample
         ny, nx = self.grid.shape
         Sy, Sx = self.shape_s
+        res = self.resolution
+        x0, y0 = self.grid.origin
+        # cell window holding every cell whose centre can be within the radius
         if radius is None:
-            in_s = np.ones(Sy * Sx, dtype=bool)
-            in_cell = np.ones((ny, nx), dtype=bool)
+            iy0, iy1, ix0, ix1 = 0, ny, 0, nx
         else:
-            dxs = self.sx[None, :] - center[0]
-            dys = self.sy[:, None] - center[1]
-            in_s = ((dxs ** 2 + dys ** 2) <= radius ** 2).ravel()
-            in_cell = self.grid.distance_from(center[:2]) <= radius
-        allowed = in_s[self.node_sample]
+            ix0 = max(0, math.floor((center[0] - radius - x0) / res))
+            ix1 = min(nx, math.ceil((center[0] + radius - x0) / res))
+            iy0 = max(0, math.floor((center[1] - radius - y0) / res))
+            iy1 = min(ny, math.ceil((center[1] + radius - y0) / res))
+            ix1, iy1 = max(ix1, ix0), max(iy1, iy0)
+        wy, wx = iy1 - iy0, ix1 - ix0
+        rows = np.arange(iy0 * ss, iy1 * ss)
+        cols = np.arange(ix0 * ss, ix1 * ss)
+        S_idx = (rows[:, None] * Sx + cols[None, :]).ravel()
+        if radius is None:
+            in_s = np.ones(S_idx.shape, dtype=bool)
+        else:
+            in_s = ((self.sx[cols][None, :] - center[0]) ** 2
+                    + (self.sy[rows][:, None] - center[1]) ** 2 <= radius ** 2).ravel()
+        in_full = np.zeros(Sy * Sx, dtype=bool)
+        in_full[S_idx] = in_s
+        allowed = in_full[self.node_sample]
         start = self._start_node(center)
         seen = _bfs(self.indptr, self.indices, allowed, start)
-        # per-sample reached height / slope / atom (highest reached layer)
+        # per-sample reached height / slope / atom (highest reached layer), window only
         kc = self.H.shape[1]
-        reached_layer = np.zeros((Sy * Sx, kc), dtype=bool)
-        reached_layer[self.node_sample[seen], self.node_layer[seen]] = True
-        rh = np.where(reached_layer, self.H, -np.inf)
-        rk = np.argmax(rh, axis=1)
-        reached = reached_layer.any(axis=1)
-        idx = np.arange(Sy * Sx)
-        h_s = np.where(reached, self.H[idx, rk], np.nan)
-        s_s = np.where(reached, self.S[idx, rk], np.nan)
-        a_s = np.where(reached, self.A[idx, rk], self.top_atom)
+        rl_full = np.zeros((Sy * Sx, kc), dtype=bool)
+        rl_full[self.node_sample[seen], self.node_layer[seen]] = True
+        rl = rl_full[S_idx]
+        Hw, Sw, Aw = self.H[S_idx], self.S[S_idx], self.A[S_idx]
+        rk = np.argmax(np.where(rl, Hw, -np.inf), axis=1)
+        reached = rl.any(axis=1)
+        idx = np.arange(S_idx.shape[0])
+        h_s = np.where(reached, Hw[idx, rk], np.nan)
+        s_s = np.where(reached, Sw[idx, rk], np.nan)
+        a_s = np.where(reached, Aw[idx, rk], self.top_atom[S_idx])
         level = reached & (s_s <= self.level_slope + 1e-9)
         incl = reached & ~level
         unsafe = in_s & ~reached
 
         def per_cell(v):
-            return v.reshape(ny, ss, nx, ss).sum(axis=(1, 3))
+            return v.reshape(wy, ss, wx, ss).sum(axis=(1, 3))
 
         n_level = per_cell(level & in_s)
         n_incl = per_cell(incl & in_s)
         n_bad = per_cell(unsafe)
         n_safe = n_level + n_incl
-        labels = np.full((ny, nx), NON_GROUND, dtype=np.uint8)
-        safe_cell = n_safe > n_bad
+        safe_w = n_safe > n_bad
+        n_r = np.maximum(n_safe, 1)
+        with np.errstate(invalid="ignore"):
+            h_mean = per_cell(np.where(reached & in_s, h_s, 0.0)) / n_r
+            s_mean = per_cell(np.where(reached & in_s, s_s, 0.0)) / n_r
         if self.obstacle_samples is not None:
             # obstacles: unreached samples with solid above the cell's reached surface
-            with np.errstate(invalid="ignore", divide="ignore"):
-                h_cell = per_cell(np.where(reached & in_s, h_s, 0.0)) / np.maximum(n_safe, 1)
-            h_up = np.repeat(np.repeat(h_cell, ss, axis=0), ss, axis=1).ravel()
+            h_up = np.repeat(np.repeat(h_mean, ss, axis=0), ss, axis=1).ravel()
             with np.errstate(invalid="ignore"):
-                obst = unsafe & (self.top_h > h_up + scene.robot.max_step + 1e-9)
-            safe_cell &= per_cell(obst) < self.obstacle_samples
-        labels[safe_cell & (n_level > n_incl)] = LEVEL
-        labels[safe_cell & (n_level <= n_incl)] = INCLINED
-        # heights
-        def cell_view(v):
-            return v.reshape(ny, ss, nx, ss).transpose(0, 2, 1, 3).reshape(ny, nx, ss * ss)
-
-        rh_c = cell_view(np.where(reached & in_s, h_s, np.nan))
-        rs_c = cell_view(np.where(reached & in_s, s_s, np.nan))
-        top_c = cell_view(self.top_h)
-        top_slope = np.where(self.top_atom >= 0,
-                             atom_slopes(self.world.atoms)[np.maximum(self.top_atom, 0)], np.nan)
-        with np.errstate(all="ignore"), _quiet():
-            g = np.nanmedian(top_c, axis=2)
-            height = np.where(safe_cell, np.nanmean(rh_c, axis=2), g)
-            slope = np.where(safe_cell, np.nanmean(rs_c, axis=2),
-                             np.nanmedian(cell_view(top_slope), axis=2))
+                obst = unsafe & (self.top_h[S_idx] > h_up + scene.robot.max_step + 1e-9)
+            safe_w &= per_cell(obst) < self.obstacle_samples
+        win = (slice(iy0, iy1), slice(ix0, ix1))
+        in_cell = np.zeros((ny, nx), dtype=bool)
+        if radius is None:
+            in_cell[:] = True
+        else:
+            in_cell[win] = self.grid.distance_from(center[:2])[win] <= radius
+        safe_cell = np.zeros((ny, nx), dtype=bool)
+        safe_cell[win] = safe_w
+        labels = np.full((ny, nx), NON_GROUND, dtype=np.uint8)
+        lab_w = labels[win]
+        lab_w[safe_w & (n_level > n_incl)] = LEVEL
+        lab_w[safe_w & (n_level <= n_incl)] = INCLINED
+        # heights: mean of the reached samples, else the median top surface
+        g = self._g
+        height = g.copy()
+        slope = self._g_slope.copy()
+        height[win] = np.where(safe_w, h_mean, g[win])
+        slope[win] = np.where(safe_w, s_mean, self._g_slope[win])
         # drop-offs: reached cell with an 8-neighbour whose surface is lower by > max_step
         gp = np.pad(g, 1, constant_values=np.nan)
-        lower = np.zeros((ny, nx), dtype=bool)
+        lower = np.zeros((wy, wx), dtype=bool)
         thr = scene.robot.max_step + 1e-9
+        hw = height[win]
         for dy in (-1, 0, 1):
             for dx in (-1, 0, 1):
                 if dy == 0 and dx == 0:
                     continue
-                nb = gp[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
+                nb = gp[1 + iy0 + dy:1 + iy1 + dy, 1 + ix0 + dx:1 + ix1 + dx]
                 with np.errstate(invalid="ignore"):
-                    lower |= (height - nb) > thr
-        labels[safe_cell & lower] |= DROP_OFF
+                    lower |= (hw - nb) > thr
+        lab_w[safe_w & lower] |= DROP_OFF
         labels[~in_cell] = UNEXAMINED
-        planes = self._planes(a_s, safe_cell, in_cell)
+        planes = self._planes(a_s, safe_w, in_cell[win], (iy0, ix0), (wy, wx))
         z0 = np.nan
         iy, ix = self.grid.world_to_cell(np.array(center[:2]))
         if self.grid.contains_cell(iy, ix):
@@ -320,35 +375,23 @@ class GroundTruthModel:
                     "center": list(center), "scene": scene.name},
             height=height, slope=slope, planes=planes)
 
-    def _planes(self, a_s, safe_cell, in_cell) -> list[Plane]:
+    def _planes(self, a_s, safe_cell, in_cell, offset, wshape) -> list[Plane]:
         """Exact planes of the walkable surfaces (floor, platform tops, ramps, treads)
-        with the examined cells where they are the majority surface."""
-        ny, nx = self.grid.shape
+        with the examined cells where they are the majority surface (the reached
+        surface of reached samples, the top surface of the others). Arrays are those of
+        the cell window at ``offset`` of shape ``wshape``."""
+        ny, nx = wshape
         ss = self.supersample
-        atoms = self.world.atoms
-        group = np.full(len(atoms) + 1, -1, dtype=np.int64)
-        names, coeffs = [], []
-        for i, a in enumerate(atoms):
-            if not a.walkable:
-                continue
-            p = a.top_plane()
-            if p is None:
-                continue
-            nm = "floor" if a.name.startswith("floor/") else a.name
-            if nm in names:
-                group[i] = names.index(nm)
-                continue
-            group[i] = len(names)
-            names.append(nm)
-            coeffs.append(p)
+        names, coeffs = self._plane_names, self._plane_coeffs
         if not names:
             return []
-        g_s = group[np.where(a_s >= 0, a_s, len(atoms))]
-        gc = g_s.reshape(ny, ss, nx, ss).transpose(0, 2, 1, 3).reshape(ny * nx, ss * ss)
-        # majority group per cell
         G = len(names)
-        counts = np.zeros((ny * nx, G + 1), dtype=np.int64)
-        np.add.at(counts, (np.repeat(np.arange(ny * nx), ss * ss), np.where(gc >= 0, gc, G).ravel()), 1)
+        g_s = self._group[np.where(a_s >= 0, a_s, len(self._group) - 1)]
+        iy = np.repeat(np.arange(ny), ss)[:, None]
+        ix = np.repeat(np.arange(nx), ss)[None, :]
+        cell = (iy * nx + ix).ravel()
+        counts = np.bincount(cell * (G + 1) + g_s,
+                             minlength=ny * nx * (G + 1)).reshape(ny * nx, G + 1)
         maj = np.argmax(counts, axis=1)
         maj[counts[np.arange(ny * nx), maj] * 2 < ss * ss] = G  # no majority
         maj = maj.reshape(ny, nx)
@@ -364,7 +407,8 @@ class GroundTruthModel:
                 lab = NON_GROUND
             else:
                 lab = LEVEL if sl <= self.level_slope + 1e-9 else INCLINED
-            out.append(Plane(tuple(float(v) for v in c), lab, cells.astype(np.int64), nm))
+            cells = cells.astype(np.int64) + np.array(offset, dtype=np.int64)
+            out.append(Plane(tuple(float(v) for v in c), lab, cells, nm))
         return out
 
 

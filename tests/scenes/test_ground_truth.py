@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -168,19 +167,27 @@ def test_majority_and_tie_rules():
     assert (gt.labels[cell_of(gt, 3.05, 0.0)] & BASE) == LEVEL
 
 
-def test_model_map_matches_function_and_is_cheap_per_frame():
+def test_model_map_matches_function_and_window_is_exact():
     s = library.load("aces-ramp")
     model = GroundTruthModel(s)
     a = model.map(center=(2.0, 0.0), radius=4.0)
     b = ground_truth(s, center=(2.0, 0.0), radius=4.0)
     assert np.array_equal(a.labels, b.labels)
     assert a.grid.shape == (100, 160)
-    model.map(center=(3.0, 0.0), radius=4.0)  # warm
-    t = time.perf_counter()
-    for k in range(5):
-        model.map(center=(2.0 + 0.5 * k, 0.0), radius=4.0)
-    per_frame = (time.perf_counter() - t) / 5
-    assert per_frame < 1.0  # generous bound on a loaded 2-core machine; bench has the real figure
+    # the per-frame window is exact: a radius covering everything equals no radius
+    full = model.map(center=(2.0, 0.0), radius=None)
+    huge = model.map(center=(2.0, 0.0), radius=100.0)
+    assert np.array_equal(full.labels, huge.labels)
+    np.testing.assert_array_equal(full.height, huge.height)
+    assert [p.name for p in full.planes] == [p.name for p in huge.planes]
+    for p, q in zip(full.planes, huge.planes, strict=True):
+        assert np.array_equal(p.cells, q.cells)
+    # inside a radius, cells reached both ways agree (the radius only removes ground)
+    inside = (a.labels & BASE) != UNEXAMINED
+    safe_a = ((a.labels & BASE) == LEVEL) | ((a.labels & BASE) == INCLINED)
+    safe_f = ((full.labels & BASE) == LEVEL) | ((full.labels & BASE) == INCLINED)
+    assert np.all(safe_f[inside & safe_a])
+    assert inside.sum() == pytest.approx(math.pi * 40 ** 2, rel=0.02)
 
 
 def test_planes_are_exact_and_cover_cells():

@@ -56,6 +56,7 @@ def test_evaluate_a_scene_file_and_a_recorded_sequence(tmp_path, capsys):
     assert b["counts"] == a["counts"]
 
 
+@pytest.mark.slow
 def test_evaluate_exact_disparity_and_human_table(capsys):
     rc = main(["evaluate", "aces-ramp", "--exact-disparity", *ARGS])
     out = capsys.readouterr().out

@@ -11,9 +11,11 @@ The robot's own body is never modelled, so it can never appear in the images.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -174,6 +176,29 @@ def set_clip_planes(model, znear: float = ZNEAR, zfar: float = ZFAR) -> None:
     model.vis.map.zfar = zfar / extent
 
 
+_MJCF_CACHE: OrderedDict[str, tuple[str, dict[str, bytes]]] = OrderedDict()
+_MJCF_CACHE_SIZE = 4
+
+
+def scene_mjcf(scene) -> tuple[str, dict[str, bytes]]:
+    """``scenes.to_mjcf(scene)`` as ``(xml, assets)``, cached for the last few scenes
+    (keyed by the scene's content), since generating the procedural textures takes
+    about a second and renderers of one scene are made at several sizes."""
+    from scenes import scene_to_dict, to_mjcf
+
+    key = json.dumps(scene_to_dict(scene), sort_keys=True, default=str)
+    hit = _MJCF_CACHE.get(key)
+    if hit is None:
+        mj = to_mjcf(scene)
+        hit = (mj.xml, dict(mj.assets or {}))
+        _MJCF_CACHE[key] = hit
+        while len(_MJCF_CACHE) > _MJCF_CACHE_SIZE:
+            _MJCF_CACHE.popitem(last=False)
+    else:
+        _MJCF_CACHE.move_to_end(key)
+    return hit
+
+
 # ---------------------------------------------------------------------- renderer
 class StereoRenderer:
     """Off-screen stereo renderer for one scene, reused across frames.
@@ -208,12 +233,10 @@ class StereoRenderer:
     def __init__(self, scene, width: int | None = None, height: int | None = None, *,
                  znear: float = ZNEAR, zfar: float = ZFAR, samples: int = SAMPLES) -> None:
         import_mujoco()  # before scenes touches mujoco: GL back-end errors name MUJOCO_GL
-        from scenes import to_mjcf
-
         intr = Intrinsics.from_scene(scene.camera, width, height)
-        mj = to_mjcf(scene)
+        xml, assets = scene_mjcf(scene)
         self.scene = scene
-        self._setup(mj.xml, dict(mj.assets or {}), intr, znear, zfar, samples)
+        self._setup(xml, assets, intr, znear, zfar, samples)
 
     @classmethod
     def from_mjcf(cls, xml: str, intrinsics: Intrinsics, assets: dict[str, bytes] | None = None,

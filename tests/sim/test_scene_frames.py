@@ -96,6 +96,40 @@ def test_back_projected_points_lie_on_the_surfaces(first_frames, name):
     assert np.mean(on_top) >= 0.3          # the vertical check alone covers the ground
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["aces-ramp", "os-cafe"])
+def test_right_image_warped_by_exact_disparity_reproduces_left(first_frames, name):
+    import cv2
+
+    scene, T, intr, left, right, depth = first_frames[name]
+    disp = depth_to_disparity(depth, intr)
+    dirs, norm = unit_pixel_rays(intr, T)
+    pts = T[:3, 3] + dirs * (depth * norm)[..., None]
+    # non-occluded: nothing lies between the point and the right camera
+    o_r = points_to_world(np.array([[0.0, -intr.baseline, 0.0]]), T)[0]
+    ray = (pts - o_r).reshape(-1, 3)
+    dist = np.linalg.norm(ray, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = raycast(scene, np.broadcast_to(o_r, ray.shape), ray / dist[:, None])
+    visible = (np.abs(t - dist) < 1e-3).reshape(H, W) & np.isfinite(depth)
+    grey_l = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    grey_r = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    textured = np.abs(cv2.Sobel(grey_l, cv2.CV_32F, 1, 0)) > 20
+    rows, cols = np.mgrid[0:H, 0:W].astype(np.float32)
+
+    def mad(shift):
+        map_x = cols - (disp + shift)
+        warped = cv2.remap(grey_r, map_x, rows, cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        ok = visible & textured & np.isfinite(warped) & (map_x > 1) & (map_x < W - 2)
+        assert ok.sum() > 500
+        return float(np.mean(np.abs(warped[ok] - grey_l[ok])))
+
+    exact = mad(0.0)
+    assert exact < 4.0
+    assert mad(1.0) > 2.0 * exact and mad(-1.0) > 2.0 * exact
+
+
 def _ramps(scene):
     return [o for o in scene.objects if o.TYPE == "ramp"]
 
@@ -220,3 +254,13 @@ def test_camera_pan_is_not_stationary():
     yaw_cam = np.arctan2(plan.T_world_camera[:, 1, 0], plan.T_world_camera[:, 0, 0])
     np.testing.assert_allclose(yaw_cam, np.radians(20.0) * np.sin(2 * np.pi * plan.t / 4.0),
                                atol=1e-9)
+
+
+def test_mjcf_cache_keys_on_scene_content():
+    from sim.render import scene_mjcf
+
+    a = scene_mjcf(library.load("latency-board"))
+    assert scene_mjcf(library.load("latency-board")) is a        # equal content: reused
+    moved = library.latency_board(3.0, "plain")
+    b = scene_mjcf(moved)
+    assert b is not a and b[0] != a[0]

@@ -96,7 +96,7 @@ class MotionDropoffDetector:
         Segment, search-region, histogram-band and feature settings (see
         :func:`~.occluding_edges.detect_occluding_edges`); all pixel sizes given here
         are for a 480-row image and are scaled by ``intr.height / 480``.
-    max_features : int, default 2000
+    max_features : int, default 8000
         Corner features per image pair (scaled by the image area ratio).
 
     Notes
@@ -116,7 +116,7 @@ class MotionDropoffDetector:
                  search_across: float = 40.0, search_along: float = 40.0,
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
                  bin_width: float = 2.0, lk_window: int = 15,
-                 min_distance: float = 4.0, max_features: int = 2000) -> None:
+                 min_distance: float = 4.0, max_features: int = 8000) -> None:
         for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
             if int(v) != v or int(v) < 1:
                 raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")

@@ -89,7 +89,8 @@ def edge_histograms(gray: np.ndarray, segs: np.ndarray, band: float = 10.0, gap:
 def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: np.ndarray, *,
                 threshold: float = 0.1, search_across: float = 40.0, search_along: float = 40.0,
                 overlap: float = 0.5, band: float = 10.0, gap: float = 2.0, bins: int = 32,
-                min_pixels: int = 20, hist1=None, hist2=None) -> tuple[np.ndarray, np.ndarray]:
+                min_pixels: int = 20, hist1=None, hist2=None, shift=None
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 4: match the segments of ``I1`` with those of ``I2``.
 
     Parameters
@@ -100,7 +101,7 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
         ``E1``, ``E2``.
     threshold : float, nats
         ``T``: largest accepted ``D = D_JS(above) + D_JS(below)`` (dissertation: 0.1).
-    search_across, search_along : float, pixels
+    search_across, search_along : float (or (K1,) array for ``search_across``), pixels
         Half-height of the search rectangle across the segment and its extension beyond
         each end ("based on the maximum expected amount of edge movement").
     overlap : float
@@ -109,6 +110,12 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
     band, gap, bins, min_pixels
         Histogram regions, see :func:`edge_histograms`.
     hist1, hist2 : optional precomputed :func:`edge_histograms` of ``segs1`` / ``segs2``.
+    shift : (K1, 2) ndarray or None, pixels
+        Expected ``(col, row)`` displacement of each segment from ``I1`` to ``I2``; the
+        search rectangle is centred on the displaced segment (NaN rows: no shift).
+        Algorithm 4 centres it on the segment itself (``None``); a prediction from the
+        tracked features lets a small rectangle tell apart repeated edges (tile joints)
+        whose histograms are alike.
 
     Returns
     -------
@@ -134,10 +141,16 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
     mid1, u1, n1, L1 = segment_frames(segs1)
     w = np.linspace(0.0, 1.0, 17)
     P2 = segs2[:, None, :2] + w[None, :, None] * (segs2[:, None, 2:] - segs2[:, None, :2])  # (K2,S,2)
-    rel = P2[None, :, :, :] - mid1[:, None, None, :]                                       # (K1,K2,S,2)
+    centre = mid1.copy()
+    if shift is not None:
+        sh = np.asarray(shift, dtype=np.float64).reshape(K1, 2)
+        ok_sh = np.all(np.isfinite(sh), axis=1)
+        centre[ok_sh] += sh[ok_sh]
+    rel = P2[None, :, :, :] - centre[:, None, None, :]                                     # (K1,K2,S,2)
     s = (rel * u1[:, None, None, :]).sum(-1)
     t = (rel * n1[:, None, None, :]).sum(-1)
-    inside = (np.abs(s) <= L1[:, None, None] / 2 + search_along) & (np.abs(t) <= search_across)
+    across = np.broadcast_to(np.asarray(search_across, dtype=np.float64), (K1,))[:, None, None]
+    inside = (np.abs(s) <= L1[:, None, None] / 2 + search_along) & (np.abs(t) <= across)
     cand = inside.mean(axis=2) >= overlap                                                  # (K1,K2)
     # D = JS(above) + JS(below) for every pair (NaN histograms never match)
     D = (js_divergence(h1[:, None, 0, :], h2[None, :, 0, :])

@@ -126,6 +126,28 @@ def edge_feature_motion(seg1, seg2, p1: np.ndarray, p2: np.ndarray, *, band: flo
     return da, db, n_a, n_b
 
 
+def _predicted_shift(segs: np.ndarray, p1: np.ndarray, p2: np.ndarray, band: float,
+                     gap: float, min_features: int) -> tuple[np.ndarray, np.ndarray]:
+    """Median ``(col, row)`` displacement ``I1 -> I2`` of the tracked features in the
+    band below each segment; ``ok`` where at least ``min_features`` were there."""
+    K = len(segs)
+    shift = np.full((K, 2), np.nan)
+    ok = np.zeros(K, dtype=bool)
+    if len(p1) == 0:
+        return shift, ok
+    mid, u, n, L = segment_frames(segs)
+    rel = p1[None, :, :] - mid[:, None, :]                       # (K, M, 2)
+    s = (rel * u[:, None, :]).sum(-1)
+    t = (rel * n[:, None, :]).sum(-1)
+    below = (np.abs(s) <= L[:, None] / 2.0) & (t <= -gap) & (t >= -gap - band)
+    disp = p2 - p1
+    cnt = below.sum(1)
+    ok = cnt >= min_features
+    for k in np.nonzero(ok)[0]:                                  # per segment
+        shift[k] = np.median(disp[below[k]], axis=0)
+    return shift, ok
+
+
 @dataclass
 class OcclusionResult:
     """What Algorithm 3 found for the segments ``E1`` of ``I1``.
@@ -176,7 +198,8 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                            feature_band: float = 30.0, feature_gap: float = 10.0,
                            bin_width: float = 2.0, min_features: int = 3,
                            max_features: int = 2000, min_distance: float = 4.0,
-                           lk_window: int = 15, feature_quality: float = 0.001
+                           lk_window: int = 15, feature_quality: float = 0.001,
+                           predict: bool = True, predicted_across: float = 8.0
                            ) -> OcclusionResult:
     """Algorithm 3: the occluding edges of ``I1`` given ``I2`` (``N`` frames earlier).
 
@@ -208,6 +231,14 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
     feature_quality : float
         Shi-Tomasi quality level relative to the strongest corner (low: drop-off
         edges are strong, the texture beyond them weak).
+    predict : bool
+        Centre each edge's search rectangle (Algorithm 4, step 4) on where the median
+        motion of the tracked features just below the edge (on the near surface, which
+        moves almost with the edge) takes it, with half-height ``predicted_across``
+        pixels, instead of on the edge itself with ``search_across``. Repeated parallel
+        edges with alike histograms (tile joints, stair nosings) are otherwise matched to
+        their neighbours, and the neighbour's offset swamps ``delta_a``, ``delta_b``.
+        Edges with fewer than ``min_features`` such features use the plain rectangle.
 
     Returns
     -------
@@ -220,24 +251,28 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
     segs1 = np.asarray(segs1, dtype=np.float64).reshape(-1, 4)
     segs2 = np.asarray(segs2, dtype=np.float64).reshape(-1, 4)
     K = len(segs1)
-    match, div = match_edges(gray1, segs1, gray2, segs2, threshold=js_threshold,
-                             search_across=search_across, search_along=search_along,
-                             overlap=overlap, band=hist_band, gap=hist_gap, bins=bins)
     da = np.full(K, np.nan)
     db = np.full(K, np.nan)
     na = np.zeros(K, dtype=np.int64)
     nb = np.zeros(K, dtype=np.int64)
-    matched = np.nonzero(match >= 0)[0]
     p1 = p2 = np.zeros((0, 2))
-    if len(matched):
-        mask = _band_mask(gray1.shape, segs1[matched], feature_band, feature_gap)
+    shift = across = None
+    if K and len(segs2):
+        mask = _band_mask(gray1.shape, segs1, feature_band, feature_gap)
         p1, p2 = track_features(gray1, gray2, mask, max_features=max_features,
                                 min_distance=min_distance, window=lk_window,
                                 quality=feature_quality)
-        for i in matched:                          # per matched edge
-            da[i], db[i], na[i], nb[i] = edge_feature_motion(
-                segs1[i], segs2[match[i]], p1, p2, band=feature_band, gap=feature_gap,
-                bin_width=bin_width, min_features=min_features)
+        if predict:
+            shift, ok = _predicted_shift(segs1, p1, p2, feature_band, feature_gap, min_features)
+            across = np.where(ok, predicted_across, search_across)
+    match, div = match_edges(gray1, segs1, gray2, segs2, threshold=js_threshold,
+                             search_across=search_across if across is None else across,
+                             search_along=search_along, overlap=overlap, band=hist_band,
+                             gap=hist_gap, bins=bins, shift=shift)
+    for i in np.nonzero(match >= 0)[0]:                   # per matched edge
+        da[i], db[i], na[i], nb[i] = edge_feature_motion(
+            segs1[i], segs2[match[i]], p1, p2, band=feature_band, gap=feature_gap,
+            bin_width=bin_width, min_features=min_features)
     with np.errstate(invalid="ignore"):
         occ = np.abs(da - db) > delta_t
     occ &= np.isfinite(da) & np.isfinite(db)

@@ -1,0 +1,255 @@
+"""Motion-and-occlusion drop-off detection on the library scenes (dissertation §7.4).
+
+For each library scene with a drop-off the robot drives its route; every frame goes
+through
+
+* the motion method (:class:`safetymap.motion_dropoffs.MotionDropoffDetector`:
+  Algorithms 3 and 4, Eqs. 7.2-7.3, the vote-counting motion grid), and
+* the stereo pipeline ``cs+og+pf``, whose per-frame safety map is scored against the
+  analytic ground truth alone and combined with the motion grid of that moment (§7.3).
+
+Measured, per scene:
+
+* **per-drop-off detection** (as §7.4 reports it): the ground-truth drop-off edges
+  (8-connected groups of GT ``DROP_OFF`` cells over the whole reachable map), which of
+  them are *frontal* (see below), which were found (a motion-grid drop-off cell within
+  ``tolerance`` = 0.3 m of the edge), and the *false-positive drop-offs*: motion-grid
+  detections (8-connected groups of drop-off cells) with no GT drop-off cell within
+  the tolerance;
+* **drop-off recall and FP rate of the stereo map alone and combined** (SPEC §8:
+  ``n_dropoff_hit / n_dropoff_gt`` and ``n_fp / n_gt_safe`` pooled over the scored,
+  non-stationary frames). Combining can raise recall and can never add an FP cell: the
+  combination only flags LEVEL / INCLINED cells, which stay safe.
+
+Frontal drop-off (a choice; the dissertation does not define it): a GT drop-off edge
+that the camera approached head-on: at some frame the robot is within 8 m of the edge,
+the edge's nearest cell lies within half the horizontal field of view of the heading,
+and the edge's principal direction makes at least 45 deg with the heading. Lateral
+edges (parallel to the drive) are reported but not counted; the motion method is not
+meant to find them (§7.6).
+
+Outputs (``out_dir``): ``results.jsonl`` (one record per scene), ``summary.json``,
+``motion_dropoffs.md`` (the table), ``motion_grid_<scene>.png`` (motion grid drop-off
+cells over the GT map). ``quick=True`` renders 320x240 and at most 160 frames per
+scene.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+NAME = "motion-dropoffs"
+
+SCENES = ("aces-2302", "aces-ramp", "nano-ramp", "os-cafe")
+TOLERANCE = 0.3
+FRONTAL_RANGE = 8.0
+FRONTAL_MIN_ANGLE_DEG = 45.0
+
+
+def _components(mask: np.ndarray) -> list[np.ndarray]:
+    """8-connected groups of ``mask`` as ``(K, 2)`` ``(iy, ix)`` arrays."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        return []
+    iy, ix = np.nonzero(lab)
+    ids = lab[iy, ix]
+    order = np.argsort(ids, kind="stable")
+    iy, ix, ids = iy[order], ix[order], ids[order]
+    splits = np.nonzero(np.diff(ids))[0] + 1
+    return [np.stack([a, b], 1) for a, b in zip(np.split(iy, splits), np.split(ix, splits),
+                                                strict=True)]
+
+
+def _frontal(cells_xy: np.ndarray, poses: np.ndarray, half_fov: float) -> bool:
+    """Whether the robot approached the edge ``cells_xy`` ((K, 2) world metres) head-on
+    at some pose (see the module docstring)."""
+    if len(cells_xy) >= 2:
+        c = cells_xy - cells_xy.mean(0)
+        _, _, vt = np.linalg.svd(c, full_matrices=False)
+        axis = vt[0]
+    else:
+        axis = None
+    for p in poses:
+        d = cells_xy - p[:2]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        k = int(np.argmin(dist))
+        if dist[k] > FRONTAL_RANGE:
+            continue
+        heading = np.array([math.cos(p[5]), math.sin(p[5])])
+        bearing = math.acos(max(-1.0, min(1.0, float(d[k] @ heading) / max(dist[k], 1e-9))))
+        if bearing > half_fov:
+            continue
+        if axis is None:
+            return True
+        ang = math.degrees(math.acos(min(1.0, abs(float(axis @ heading)))))
+        if ang >= FRONTAL_MIN_ANGLE_DEG:
+            return True
+    return False
+
+
+def _near(a_xy: np.ndarray, b_xy: np.ndarray, tol: float) -> bool:
+    if len(a_xy) == 0 or len(b_xy) == 0:
+        return False
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(b_xy).query(a_xy, k=1, distance_upper_bound=tol + 1e-9)
+    return bool(np.isfinite(d).any())
+
+
+def scene_task(task: dict[str, Any]) -> dict[str, Any]:
+    """One scene: run the motion method and ``cs+og+pf`` over the drive; see the module
+    docstring. ``task``: ``scene``, ``width``, ``height``, ``frames`` (None = whole
+    drive), ``method``, ``tolerance``, ``out_dir`` (for the PNG, optional)."""
+    from safetygrid import DROP_OFF, GridSpec
+    from safetymap.evaluation.metrics import score_frame
+    from safetymap.motion_dropoffs import MotionDropoffDetector, combine
+    from safetymap.pipeline import Pipeline
+    from scenes import GroundTruthModel, library
+    from sim import frames as sim_frames
+
+    scene = library.load(task["scene"])
+    tol = float(task.get("tolerance", TOLERANCE))
+    pipe = Pipeline.from_method(task.get("method", "cs+og+pf"), scene=scene)
+    gt_model = GroundTruthModel(scene, resolution=pipe.map_resolution)
+    lattice = GridSpec.from_bounds(scene.bounds, pipe.map_resolution)
+    det = None
+    poses = []
+    keys = ("n_dropoff_hit", "n_dropoff_gt", "n_fp", "n_gt_safe", "n_fn", "n_gt_unsafe")
+    alone = dict.fromkeys(keys, 0)
+    comb = dict.fromkeys(keys, 0)
+    n_frames = n_scored = 0
+    for frame in sim_frames(scene, frames=task.get("frames"), width=task.get("width"),
+                            height=task.get("height")):
+        if det is None:
+            det = MotionDropoffDetector(lattice, frame.intrinsics)
+        n_frames += 1
+        det.update(frame.left, frame.T_world_camera, frame.pose, frame.stationary)
+        est = pipe.process(frame)
+        if frame.stationary:
+            continue
+        poses.append(np.asarray(frame.pose, dtype=np.float64))
+        xy = (float(frame.pose[0]), float(frame.pose[1]))
+        gt = gt_model.map(center=xy, radius=4.0)
+        s_alone = score_frame(est, gt, center=xy, radius=4.0).counts
+        s_comb = score_frame(combine(est, det.motion_grid), gt, center=xy, radius=4.0).counts
+        for k in keys:
+            alone[k] += int(s_alone.get(k, 0))
+            comb[k] += int(s_comb.get(k, 0))
+        n_scored += 1
+    if det is None:
+        raise RuntimeError(f"{task['scene']}: the drive produced no frames")
+    poses_arr = np.array(poses) if poses else np.zeros((0, 6))
+    # --- per drop-off detection (§7.4)
+    gt_full = gt_model.map(center=None, radius=None)
+    gt_drop = (gt_full.labels & DROP_OFF) != 0
+    gt_xy_all = lattice.cell_to_world(*np.nonzero(gt_drop))
+    half_fov = math.radians(scene.camera.hfov_deg) / 2.0
+    motion_mask = det.motion_grid.dropoff_mask()
+    motion_xy = lattice.cell_to_world(*np.nonzero(motion_mask))
+    edges = []
+    for cells in _components(gt_drop):
+        xy = lattice.cell_to_world(cells[:, 0], cells[:, 1])
+        edges.append({"cells": int(len(cells)),
+                      "centroid": [round(float(v), 2) for v in xy.mean(0)],
+                      "frontal": _frontal(xy, poses_arr, half_fov),
+                      "found": _near(xy, motion_xy, tol)})
+    detections = det.motion_grid.detections()
+    fps = [d for d in detections
+           if not _near(lattice.cell_to_world(d.cells[:, 0], d.cells[:, 1]), gt_xy_all, tol)]
+
+    def rate(c, num, den):
+        return c[num] / c[den] if c[den] else None
+
+    out = {
+        "scene": task["scene"],
+        "frames": n_frames, "scored_frames": n_scored,
+        "gt_dropoff_edges": edges,
+        "frontal_dropoffs": sum(e["frontal"] for e in edges),
+        "frontal_found": sum(e["frontal"] and e["found"] for e in edges),
+        "all_found": sum(e["found"] for e in edges),
+        "motion_detections": len(detections),
+        "false_positive_dropoffs": len(fps),
+        "false_positive_centroids": [[round(float(v), 2) for v in d.centroid] for d in fps],
+        "motion_dropoff_cells": int(motion_mask.sum()),
+        "stereo": alone, "combined": comb,
+        "dropoff_recall_stereo": rate(alone, "n_dropoff_hit", "n_dropoff_gt"),
+        "dropoff_recall_combined": rate(comb, "n_dropoff_hit", "n_dropoff_gt"),
+        "fp_rate_stereo": rate(alone, "n_fp", "n_gt_safe"),
+        "fp_rate_combined": rate(comb, "n_fp", "n_gt_safe"),
+        "fn_rate_stereo": rate(alone, "n_fn", "n_gt_unsafe"),
+        "fn_rate_combined": rate(comb, "n_fn", "n_gt_unsafe"),
+    }
+    if task.get("out_dir"):
+        vis = gt_full.copy()
+        vis.labels[motion_mask] = (vis.labels[motion_mask] & 0x0F) | DROP_OFF
+        vis.save_png(Path(task["out_dir"]) / f"motion_grid_{task['scene']}.png")
+    return out
+
+
+def _table(rows: list[dict[str, Any]]) -> str:
+    from experiments.report import markdown_table
+
+    body = [[r["scene"], r["frames"], f"{r['frontal_found']}/{r['frontal_dropoffs']}",
+             r["false_positive_dropoffs"], r["dropoff_recall_stereo"],
+             r["dropoff_recall_combined"], r["fp_rate_stereo"], r["fp_rate_combined"]]
+            for r in rows]
+    head = ["scene", "frames", "frontal drop-offs found", "FP drop-offs",
+            "drop-off recall cs+og+pf", "combined", "FP rate cs+og+pf", "combined"]
+    return markdown_table(head, body, digits=3)
+
+
+def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
+        address: str | None = None, workers: int | None = None,
+        scenes: list[str] | None = None, frames: int | None = None) -> dict:
+    """Run the experiment (see the module docstring); returns the summary it writes.
+
+    ``scenes`` (default :data:`SCENES`) and ``frames`` (frames per drive; default the
+    whole drive, 160 with ``quick``) narrow the run; ``workers`` goes to the runner."""
+    from experiments.report import write_markdown, write_summary
+    from experiments.runner import run_tasks
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    size = (320, 240) if quick else (None, None)
+    names = list(scenes) if scenes else list(SCENES)
+    n_frames = frames if frames is not None else (160 if quick else None)
+    tasks = [{"scene": s, "width": size[0], "height": size[1], "frames": n_frames,
+              "method": "cs+og+pf", "tolerance": TOLERANCE, "out_dir": str(out_dir)}
+             for s in names]
+    records = run_tasks(scene_task, tasks, out_dir, backend=backend, address=address,
+                        workers=workers, desc=NAME)
+    rows = [r["result"] for r in records]
+    tot = {k: sum(r[k] for r in rows) for k in
+           ("frontal_dropoffs", "frontal_found", "false_positive_dropoffs")}
+
+    def pooled(which, num, den):
+        n = sum(r[which][num] for r in rows)
+        d = sum(r[which][den] for r in rows)
+        return n / d if d else None
+
+    summary = {
+        "experiment": NAME, "quick": quick, "scenes": names,
+        "frontal_dropoffs": tot["frontal_dropoffs"], "frontal_found": tot["frontal_found"],
+        "false_positive_dropoffs": tot["false_positive_dropoffs"],
+        "false_positives_per_scene": tot["false_positive_dropoffs"] / max(len(rows), 1),
+        "dropoff_recall_stereo": pooled("stereo", "n_dropoff_hit", "n_dropoff_gt"),
+        "dropoff_recall_combined": pooled("combined", "n_dropoff_hit", "n_dropoff_gt"),
+        "fp_rate_stereo": pooled("stereo", "n_fp", "n_gt_safe"),
+        "fp_rate_combined": pooled("combined", "n_fp", "n_gt_safe"),
+        "reference": {"frontal_found": "5/5", "false_positives_per_scene": 1.75},
+        "per_scene": rows,
+    }
+    write_summary(out_dir, summary)
+    write_markdown(out_dir / "motion_dropoffs.md",
+                   "# Motion-based drop-off detection (§7.4)\n\n" + _table(rows)
+                   + f"\n\nFrontal drop-offs found: {tot['frontal_found']}/"
+                     f"{tot['frontal_dropoffs']} (dissertation: 5/5); false-positive "
+                     f"drop-offs per scene: {summary['false_positives_per_scene']:.2f} "
+                     "(dissertation: 1.75).\n")
+    return summary

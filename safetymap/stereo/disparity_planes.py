@@ -29,7 +29,12 @@ import math
 import numba
 import numpy as np
 
+from safetygrid.errors import InputError
 from sim.camera import Intrinsics
+
+
+class PlaneFitError(InputError):
+    """Mismatched inputs to the plane steps (the message names the argument)."""
 
 
 # --------------------------------------------------------------------- evaluation
@@ -106,7 +111,7 @@ def fit_segment_planes(
     seg = np.asarray(segments)
     disp = np.asarray(disparity, dtype=np.float64)
     if seg.shape != disp.shape:
-        raise ValueError(f"segments {seg.shape} and disparity {disp.shape} differ in shape")
+        raise PlaneFitError(f"disparity: shape {disp.shape} differs from segments {seg.shape}")
     n = int(seg.max()) + 1 if seg.size else 0
     planes = np.full((max(n, 0), 3), np.nan)
     if n <= 0:

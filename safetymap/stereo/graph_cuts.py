@@ -311,7 +311,8 @@ class ExpansionResult:
 
 
 def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: float = 30.0,
-                    init: np.ndarray | None = None, max_sweeps: int = 5) -> ExpansionResult:
+                    init: np.ndarray | None = None, max_sweeps: int = 5,
+                    callback=None) -> ExpansionResult:
     """Minimise Eq. 4.13 over segment -> plane labellings by alpha-expansion.
 
     Parameters
@@ -327,6 +328,9 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
     max_sweeps : int
         Maximum cycles over the labels; stops earlier when no label is "dirty" (see
         Notes), i.e. at a local minimum with respect to every expansion move.
+    callback : callable, optional
+        ``callback(alpha, labelling, energy)`` after every expansion move tried
+        (``labelling`` is the live array: copy it to keep it).
 
     Returns
     -------
@@ -383,6 +387,8 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
             move = f[segs] != alpha
             if not move.any():
                 history.append(e)
+                if callback is not None:
+                    callback(alpha, f, e)
                 continue
             segs = segs[move]
             c_alpha = cst[ent][move]
@@ -400,6 +406,8 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
             x = g.get_grid_segments(nodes).astype(np.bool_)
             if not x.any():
                 history.append(e)
+                if callback is not None:
+                    callback(alpha, f, e)
                 continue
             chg = segs[x]
             d_e = _move_delta(alpha, chg, c_alpha[x], f, cur_cost, inc, gi, gj, gw)
@@ -409,6 +417,9 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
                 e = e + d_e
                 _mark_dirty(chg, nb_ptr, nb, costs.indptr, labs, dirty)
             history.append(e)
+            if callback is not None:
+                callback(alpha, f, e)
+            continue
     # recompute exactly (the running value accumulates round-off)
     e = float(cur_cost.sum() + gw[f[gi] != f[gj]].sum())
     return ExpansionResult(f, e, history, sweeps)

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from safetymap.stereo.disparity_planes import (
+    PlaneFitError,
     cluster_planes,
     fit_segment_planes,
     horizontal_planes,
@@ -153,5 +154,5 @@ def test_support_counts_matching_pixels_and_refine_picks_best():
 
 
 def test_fit_shape_mismatch():
-    with pytest.raises(ValueError, match="differ in shape"):
+    with pytest.raises(PlaneFitError, match="disparity: shape"):
         fit_segment_planes(np.zeros((3, 3), np.int64), np.zeros((3, 4)))

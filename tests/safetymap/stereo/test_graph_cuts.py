@@ -67,7 +67,15 @@ def test_alpha_expansion_never_raises_the_energy(seed):
     graph = _grid_graph(5, 6, rng)
     f0 = costs.argmin()
     e0 = energy(f0, costs, graph, 30.0)
-    res = alpha_expansion(costs, graph, smoothness=30.0)
+    exact = [e0]
+
+    def check(alpha, f, e):            # after every expansion move: recompute Eq. 4.13
+        exact.append(energy(f, costs, graph, 30.0))
+        assert exact[-1] == pytest.approx(e, rel=1e-12, abs=1e-9)
+
+    res = alpha_expansion(costs, graph, smoothness=30.0, callback=check)
+    assert len(exact) == len(res.history) > 6
+    assert np.all(np.diff(exact) <= 1e-9)                   # never up, move by move
     h = np.array(res.history)
     assert h[0] == pytest.approx(e0)
     assert np.all(np.diff(h) <= 1e-9 * max(1.0, abs(e0)))   # per move: never up

@@ -168,3 +168,23 @@ def test_z_reference_follows_the_surface_under_an_overhang():
     tr = planar_trajectory((0, 0, 0), [(1, 0)], speed=1, fps=10)
     poses = surface_poses(tr, two, radius=0.3, z_start=0.0, tolerance=0.1)
     assert np.all(poses[:, 2] == 0.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(start=st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-180, 180)),
+       route=st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=1, max_size=4),
+       speed=st.floats(0.1, 2.0), fps=st.sampled_from([5.0, 10.0, 30.0]),
+       rate=st.floats(10.0, 120.0))
+def test_trajectory_respects_speed_and_turn_rate(start, route, speed, fps, rate):
+    tr = planar_trajectory(start, route, speed, fps, yaw_rate_deg=rate)
+    step = np.linalg.norm(np.diff(tr.xy, axis=0), axis=1)
+    assert np.all(step <= speed / fps + 1e-9)
+    dyaw = np.abs((np.diff(tr.yaw) + np.pi) % (2 * np.pi) - np.pi)
+    assert np.all(dyaw <= math.radians(rate) / fps + 1e-9)
+    # never turning and moving at full speed at once: a frame either turns or drives
+    # (up to the one frame that straddles a phase change)
+    both = (step > 1e-9) & (dyaw > 1e-9)
+    assert both.sum() <= 2 * len(route)
+    # the drive ends within one frame of the last waypoint
+    assert np.linalg.norm(tr.xy[-1] - np.asarray(route[-1])) <= speed / fps + 1e-9
+    np.testing.assert_allclose(tr.xy[0], start[:2])

@@ -35,7 +35,7 @@ def load(name: str) -> Scene:
 
 
 def latency_board(distance: float = 4.0, material: str = "wood", *,
-                  drive: float = 0.0) -> Scene:
+                  drive: float | None = None) -> Scene:
     """The latency-board scene with the board's front face ``distance`` m ahead of the
     robot's start (§8.3.2).
 
@@ -46,10 +46,14 @@ def latency_board(distance: float = 4.0, material: str = "wood", *,
         in view and outside the robot's footprint).
     material : str
         Face material: a textured one (``"wood"``, ``"brick"``, ...) or ``"plain"``.
-    drive : float, metres
-        How far the robot drives toward the board after the start (its route); 0 keeps
-        it in place (a single waypoint at the start, i.e. stationary frames).
+    drive : float, metres, optional
+        How far the robot drives toward the board (its route), as in §8.3.2 ("we drive
+        the robot towards two boards ... placed at various initial distances"); default
+        ``distance - 1.0`` (it stops 1 m before the board). 0 keeps it in place (only
+        stationary frames, which the occupancy grid skips).
     """
+    if drive is None:
+        drive = max(0.0, float(distance) - 1.0)
     if not distance > 0.5:
         raise SceneError(f"distance: must be > 0.5 m (got {distance})")
     if not 0.0 <= drive < distance - 0.5:

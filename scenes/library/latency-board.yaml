@@ -1,7 +1,8 @@
 # Latency board (§8.3.2, Fig. 8.9): a 1.2 m x 1.0 m board standing on the floor
 # straight ahead of the robot. `scenes.library.latency_board(distance, material)`
 # moves it (distance from the robot's start to the board's front face) and switches
-# between a textured and a `plain` (untextured) face.
+# between a textured and a `plain` (untextured) face. The robot drives toward the
+# board and stops 1 m before it (§8.3.2).
 format: safetymap-scene/1
 name: latency-board
 seed: 5
@@ -9,7 +10,7 @@ bounds: [-2.0, -4.0, 10.0, 4.0]
 floor: {height: 0.0, material: concrete}
 robot:
   start: [0.0, 0.0, 0.0]
-  route: [[1.0, 0.0]]
+  route: [[3.0, 0.0]]
   speed: 0.2
   radius: 0.3
   height: 1.4

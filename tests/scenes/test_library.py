@@ -89,7 +89,11 @@ def test_latency_board_variants(mat):
 
     t = raycast(s, [[0.0, 0.0, 0.5]], [[1.0, 0.0, 0.0]])
     assert t[0] == pytest.approx(2.5)
+    assert s.robot.route == [(1.5, 0.0)]  # drives toward it, stopping 1 m before
+    assert library.latency_board(2.5, mat, drive=0.5).robot.route == [(0.5, 0.0)]
     far = library.latency_board(7.0, mat)
     assert far.bounds[2] >= 9.0
+    with pytest.raises(SceneError, match="drive"):
+        library.latency_board(2.5, mat, drive=2.4)
     with pytest.raises(SceneError, match="distance"):
         library.latency_board(0.2, mat)

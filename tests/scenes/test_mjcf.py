@@ -98,6 +98,7 @@ def test_rendered_depth_matches_raycast(name, pose):
     assert np.median(err[both]) < 1e-4
 
 
+@pytest.mark.slow
 def test_textures_match_in_stereo_plain_does_not():
     """StereoBM density on a textured vs a plain board 3 m ahead (640x480, image noise
     sigma 2 grey levels as the scene default)."""

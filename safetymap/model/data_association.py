@@ -297,11 +297,15 @@ class DataAssociation:
         nearest landmarks within ``search_radius``.
     search_radius : float, metres, default 0.5
         Radius of that preselection (the dissertation's "cuboidal region").
-    stride : int, default 2
+    stride : int or None, default None
         Use every ``stride``-th pixel in rows and columns (needs
-        ``FrameReadings.pixels``; otherwise every ``stride**2``-th reading). 1 = all.
-        The dissertation's frames gave "on the order of thousands" of points (§5.1.1);
-        a dense 640x480 disparity gives up to ~300k, so by default a quarter is used.
+        ``FrameReadings.pixels``; otherwise every ``stride**2``-th reading). ``None``:
+        the smallest stride that leaves at most ``max_readings`` valid readings (1 for
+        a 320x240 frame, 2 for a dense 640x480 one). The dissertation's frames gave "on
+        the order of thousands" of points (§5.1.1); a dense 640x480 disparity gives up
+        to ~300k.
+    max_readings : int, default 60_000
+        Target of the automatic stride.
     skip_stationary : bool, default True
         Ignore frames flagged stationary (a still camera repeats its false readings,
         which would make them permanent; §5.2 does the same for OG).
@@ -337,7 +341,8 @@ class DataAssociation:
                  resolution: float = 0.1, size=(10.0, 10.0, 3.0), z_min: float | None = None,
                  anchor=(0.0, 0.0), scroll: bool = True, use_features: bool = True,
                  color_sigma: float = 20.0, n_features: int = 4, candidates: int = 4,
-                 search_radius: float = 0.5, stride: int = 2, skip_stationary: bool = True,
+                 search_radius: float = 0.5, stride: int | None = None,
+                 max_readings: int = 60_000, skip_stationary: bool = True,
                  max_landmarks: int = 500_000, min_sigma: float = 1e-3,
                  default_sigma: float | None = None) -> None:
         def positive(name, value, integer=False):
@@ -382,7 +387,8 @@ class DataAssociation:
         self.n_features = positive("n_features", n_features, integer=True)
         self.candidates = positive("candidates", candidates, integer=True)
         self.search_radius = positive("search_radius", search_radius)
-        self.stride = positive("stride", stride, integer=True)
+        self.stride = None if stride is None else positive("stride", stride, integer=True)
+        self.max_readings = positive("max_readings", max_readings, integer=True)
         self.skip_stationary = bool(skip_stationary)
         self.max_landmarks = positive("max_landmarks", max_landmarks, integer=True)
         self.min_sigma = float(min_sigma)
@@ -405,6 +411,8 @@ class DataAssociation:
         self._dirs = np.zeros((0, K, 3), dtype=np.float32)
         self._frame = 0
         self._center: np.ndarray | None = None
+        #: stride used by the last :meth:`insert` (see ``stride``)
+        self.last_stride: int | None = None
         #: per-frame counters of the last :meth:`insert` (readings, matched, new, promoted, removed)
         self.last_stats: dict[str, int] = {}
 
@@ -481,16 +489,20 @@ class DataAssociation:
             colors = np.asarray(r.colors)
             if colors.shape != (n, 3):
                 raise DataAssociationInputError(f"readings.colors: expected ({n}, 3), got shape {colors.shape}")
-        sel = np.ones(n, dtype=bool)
-        if self.stride > 1:
+        finite = np.all(np.isfinite(pts), axis=1)
+        stride = self.stride
+        if stride is None:
+            stride = max(1, math.ceil(math.sqrt(int(finite.sum()) / self.max_readings)))
+        sel = finite.copy()
+        if stride > 1:
             if r.pixels is not None:
                 px = np.asarray(r.pixels)
                 if px.shape != (n, 2):
                     raise DataAssociationInputError(f"readings.pixels: expected ({n}, 2), got shape {px.shape}")
-                sel &= (px[:, 0] % self.stride == 0) & (px[:, 1] % self.stride == 0)
+                sel &= (px[:, 0] % stride == 0) & (px[:, 1] % stride == 0)
             else:
-                sel &= (np.arange(n) % (self.stride * self.stride)) == 0
-        sel &= np.all(np.isfinite(pts), axis=1)
+                sel &= (np.arange(n) % (stride * stride)) == 0
+        self.last_stride = stride
         sel &= np.all(np.isfinite(cov.reshape(n, 9)), axis=1)
         sel &= (cov[:, 0, 0] >= 0) & (cov[:, 1, 1] >= 0) & (cov[:, 2, 2] >= 0)
         lo, hi = self._window()

@@ -294,6 +294,17 @@ def test_recenter_drops_landmarks_outside_window_and_reset_forgets():
     assert len(da) == 0 and len(da.occupied()) == 0
 
 
+def test_automatic_stride_targets_max_readings():
+    pts = np.column_stack([np.linspace(1, 2, 400), np.zeros(400), np.zeros(400)])
+    px = np.stack(np.divmod(np.arange(400), 20), 1)
+    da = DataAssociation(cmin=1, max_readings=100, min_sigma=0.0)
+    da.insert(_readings(pts, sigma=1e-4, pixels=px))
+    assert da.last_stride == 2 and da.n_permanent == 100
+    db = DataAssociation(cmin=1)
+    db.insert(_readings(pts[:50], sigma=1e-4, pixels=px[:50]))
+    assert db.last_stride == 1 and db.n_permanent == 50
+
+
 def test_stride_uses_pixels():
     da = _da(cmin=1, stride=2)
     pts = np.array([[1.0, 0, 0], [1.2, 0, 0], [1.4, 0, 0], [1.6, 0, 0]])

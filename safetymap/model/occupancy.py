@@ -28,7 +28,8 @@ Choices where the dissertation is silent (all parameters)
   does not depend on the order of the rays.
 * Readings outside the grid, farther than ``max_range`` from the camera, or with
   NaN/inf coordinates are ignored altogether (they change nothing, not even the free
-  voxels along their ray). The camera may be outside the grid (fixed model): rays
+  voxels along their ray) unless ``clip_rays=True``, with which readings outside the
+  grid update the part of their ray inside it. The camera may be outside the grid (fixed model): rays
   are walked from where they enter it.
 * Lattice: horizontally, voxel edges lie on ``anchor + k * resolution`` (use the
   scene's ``bounds[:2]`` so that the voxel columns coincide with the 2D map cells of
@@ -72,8 +73,8 @@ class OccupancyInputError(InputError):
 # ---------------------------------------------------------------------- kernel
 @nb.njit(cache=True, nogil=True)
 def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
-                  frame_id, incr1, incr2, decr, max_range2, slot, pool_pts, pool_dist,
-                  pool_cnt, free, n_free, buf):
+                  frame_id, incr1, incr2, decr, max_range2, clip_rays, slot, pool_pts,
+                  pool_dist, pool_cnt, free, n_free, buf):
     """Cast every first-in-its-voxel reading from ``points[start:]``.
 
     ``log_odds`` (V,) int32, ``stamp`` (V,) int32 and ``slot`` (V,) int32 (point-list
@@ -81,6 +82,9 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
     ``(i * n1 + j) * n2 + k``); the point lists live in a pool: ``pool_pts``
     (P, K, 3) float32, ``pool_dist`` (P, K) float32, ``pool_cnt`` (P,) int32, with the
     free slots on the stack ``free[:n_free[0]]``. ``buf`` is scratch for one walk.
+    With ``clip_rays`` a reading outside the grid still updates the part of its ray
+    inside the grid (``decr``; ``incr2`` for the last voxel when the end point's voxel
+    is its neighbour).
 
     Returns ``(rays, stop)``: rays cast, and the index of the first point not
     processed (``len(points)`` when done; earlier when the pool ran out of slots, so
@@ -101,6 +105,18 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         f1 = math.floor((p1 - g1) / res)
         f2 = math.floor((p2 - g2) / res)
         if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
+            if clip_rays:
+                count, _ = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
+                                 False, buf)
+                if count > 0:
+                    rays += 1
+                for k in range(count):
+                    v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
+                    if (k == count - 1 and abs(buf[k, 0] - f0) <= 1
+                            and abs(buf[k, 1] - f1) <= 1 and abs(buf[k, 2] - f2) <= 1):
+                        log_odds[v] += incr2
+                    else:
+                        log_odds[v] += decr
             continue
         lin = (int(f0) * n1 + int(f1)) * n2 + int(f2)
         if stamp[lin] == frame_id:
@@ -219,6 +235,11 @@ class OccupancyGrid:
         inserted frame's camera position.
     log_odds_limits : (2,) ints
         Saturation bounds of the stored log-odds (int32).
+    clip_rays : bool
+        Readings outside the grid (but within ``max_range``) still clear the part of
+        their ray inside the grid. Off by default: such readings then change nothing.
+        There is no one-per-voxel limit for them (they have no voxel), so every such
+        reading casts a ray: slower on wide views.
 
     Notes
     -----
@@ -233,7 +254,7 @@ class OccupancyGrid:
                  decr: int = -1, threshold: float = 100, max_points: int = 8,
                  scroll: bool = True, skip_stationary: bool = True,
                  max_range: float | None = None, anchor=(0.0, 0.0), center=None,
-                 log_odds_limits=(-30000, 30000)) -> None:
+                 log_odds_limits=(-30000, 30000), clip_rays: bool = False) -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
             raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
@@ -264,6 +285,7 @@ class OccupancyGrid:
             raise OccupancyInputError(f"max_points: must be in [1, 1024], got {max_points!r}")
         self.scroll = bool(scroll)
         self.skip_stationary = bool(skip_stationary)
+        self.clip_rays = bool(clip_rays)
         if max_range is not None:
             max_range = float(max_range)
             if not (max_range > 0):
@@ -372,7 +394,7 @@ class OccupancyGrid:
                 pts, start, o[0], o[1], o[2], g[0], g[1], g[2], self.resolution, n0, n1, n2,
                 self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
                 np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
-                self._slot.reshape(V), self._pool_pts, self._pool_dist, self._pool_cnt,
+                self.clip_rays, self._slot.reshape(V), self._pool_pts, self._pool_dist, self._pool_cnt,
                 self._free, self._n_free, self._buf)
             rays += r
             if start >= len(pts):

@@ -40,7 +40,7 @@ def test_round_trip_disparity_point_pixel_is_exact():
     np.testing.assert_allclose(fr.origin, T[:3, 3])
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(r=st.integers(0, INTR.height - 1), c=st.integers(0, INTR.width - 1),
        d=st.floats(0.05, 100.0), yaw=st.floats(-math.pi, math.pi),
        pitch=st.floats(-0.5, 0.5), roll=st.floats(-0.5, 0.5))

@@ -147,6 +147,22 @@ def test_camera_outside_a_fixed_grid():
     assert og.log_odds[:, 0, 0].tolist() == [-1, -1, 4, 10, 4, 0, 0, 0, 0, 0]
 
 
+def test_clip_rays_clears_the_inside_part_of_outside_readings():
+    og = _line_grid(clip_rays=True)
+    og.insert(_fr([[25.5, 0.5, 0.5]]))            # far beyond the grid's x = 10 end
+    assert og.log_odds[:, 0, 0].tolist() == [-1] * 10
+    assert len(og.occupied()) == 0 and og.rays_cast == 1
+    og = _line_grid(clip_rays=True)
+    og.insert(_fr([[10.5, 0.5, 0.5]]))            # just outside: last voxel "just before"
+    assert og.log_odds[:, 0, 0].tolist() == [-1] * 9 + [4]
+    og = _line_grid(clip_rays=True)
+    og.insert(_fr([[np.nan, 0.5, 0.5], [np.inf, 0.5, 0.5]]))   # still nothing
+    assert not og.log_odds.any()
+    og = _line_grid(clip_rays=True, max_range=12.0)
+    og.insert(_fr([[25.5, 0.5, 0.5]]))            # beyond max_range: ignored
+    assert not og.log_odds.any()
+
+
 def test_log_odds_saturate():
     og = _line_grid(log_odds_limits=(-3, 25))
     for _ in range(5):

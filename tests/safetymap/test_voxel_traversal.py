@@ -26,14 +26,14 @@ coord = st.floats(-1.0, 8.0, allow_nan=False, allow_infinity=False, allow_subnor
 res_st = st.sampled_from([0.1, 0.25, 0.5, 1.0, 0.3])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(o=st.tuples(coord, coord, coord), e=st.tuples(coord, coord, coord), res=res_st,
        g=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
 def test_random_segments_match_brute_force(o, e, g, res):
     _check(np.array(o), np.array(e), np.array(g), res)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(o=st.tuples(coord, coord, coord), e=st.tuples(coord, coord, coord), res=res_st,
        axes=st.lists(st.integers(0, 2), min_size=1, max_size=2, unique=True))
 def test_axis_parallel_segments(o, e, res, axes):
@@ -43,7 +43,7 @@ def test_axis_parallel_segments(o, e, res, axes):
     _check(o, e, np.zeros(3), res)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(ko=st.tuples(*[st.integers(-1, 8)] * 3), ke=st.tuples(*[st.integers(-1, 8)] * 3),
        res=res_st, g=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5),
                                st.floats(-0.5, 0.5)))

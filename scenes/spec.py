@@ -150,7 +150,7 @@ def scene_from_dict(data: Any, *, check_geometry: bool = True) -> Scene:
         t = raw.get("type")
         if t is None:
             raise SceneError(f"{path}.type: missing")
-        if t not in TYPES:
+        if not isinstance(t, str) or t not in TYPES:
             raise SceneError(f"{path}.type: unknown type {t!r} (one of {', '.join(TYPES)})")
         objs.append(parse_dataclass(TYPES[t], raw, path, _NESTED, skip=("type",)))
     scene.objects = objs

@@ -136,3 +136,47 @@ def test_spec_example_parses():
     assert s.object_name(2) == "ramp_2"
     out = scene_to_dict(s)["objects"][6]
     assert out["from"] == [0.0, 4.0] and out["to"] == [12.0, 4.0]
+
+
+# ---------------------------------------------------------------------- fuzzing
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_JUNK = st.one_of(st.none(), st.booleans(), st.integers(-5, 5), st.floats(allow_nan=True),
+                  st.text(max_size=5), st.lists(st.floats(-3, 3), max_size=4),
+                  st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+def _paths(d, prefix=()):
+    if isinstance(d, dict):
+        for k, v in d.items():
+            yield prefix + (k,)
+            yield from _paths(v, prefix + (k,))
+    elif isinstance(d, list):
+        for i, v in enumerate(d):
+            yield prefix + (i,)
+            yield from _paths(v, prefix + (i,))
+
+
+def _set(d, path, value):
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_fuzzed_fields_raise_scene_error_naming_a_path(data):
+    """Any single field replaced by junk either still parses or raises SceneError
+    (never another exception), and the message starts with a field path."""
+    d = scene_to_dict(library.load("aces-2302"))
+    paths = list(_paths(d))
+    path = data.draw(st.sampled_from(paths))
+    _set(d, path, data.draw(_JUNK))
+    try:
+        scene_from_dict(d)
+    except SceneError as exc:
+        msg = str(exc)
+        assert "\n" not in msg
+        head = msg.split(":")[0]
+        assert head.split("[")[0].split(".")[0] in d or head in ("scene", "format")

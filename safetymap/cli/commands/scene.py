@@ -71,6 +71,11 @@ def _gt(args: argparse.Namespace) -> int:
     if args.center is not None and not all(math.isfinite(c) for c in args.center):
         raise InputError("--center: must be finite")
     s = resolve_scene(args.file)
+    if args.center is not None:
+        xmin, ymin, xmax, ymax = s.bounds
+        if not (xmin <= args.center[0] <= xmax and ymin <= args.center[1] <= ymax):
+            raise InputError(f"--center: ({args.center[0]:g}, {args.center[1]:g}) is outside "
+                             f"the scene bounds {list(s.bounds)}")
     gt = ground_truth(s, resolution=args.resolution, center=args.center, radius=args.radius,
                       supersample=args.supersample)
     out = Path(args.out)

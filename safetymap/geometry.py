@@ -22,6 +22,7 @@ stereo navigation.
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from safetygrid.errors import InputError
@@ -33,6 +34,53 @@ __all__ = ["GeometryInputError", "camera_covariances", "frame_readings", "map_co
 
 class GeometryInputError(InputError):
     """A disparity image, colour image or pose that does not fit the camera model."""
+
+
+@nb.njit(cache=True, nogil=True)
+def _camera_cov_kernel(r, c, d, fx, fy, cx, cy, b, vr, vc, vd):
+    """``J diag(vr, vc, vd) J^T`` per point, J the Jacobian of Eq. 4.1.
+
+    J has five non-zero entries: ``x = b fx / d`` gives ``J[0,2] = ja``;
+    ``y = (cx - c) b / d`` gives ``J[1,1] = jb``, ``J[1,2] = je``;
+    ``z = (cy - r) (fx / fy) b / d`` gives ``J[2,0] = jg``, ``J[2,2] = jh``.
+    """
+    n = d.shape[0]
+    out = np.empty((n, 3, 3))
+    k = fx / fy
+    for i in range(n):
+        inv_d = 1.0 / d[i]
+        inv_d2 = inv_d * inv_d
+        ja = -b * fx * inv_d2
+        jb = -b * inv_d
+        je = -(cx - c[i]) * b * inv_d2
+        jg = -k * b * inv_d
+        jh = -(cy - r[i]) * k * b * inv_d2
+        out[i, 0, 0] = ja * ja * vd
+        out[i, 0, 1] = ja * je * vd
+        out[i, 0, 2] = ja * jh * vd
+        out[i, 1, 0] = out[i, 0, 1]
+        out[i, 1, 1] = jb * jb * vc + je * je * vd
+        out[i, 1, 2] = je * jh * vd
+        out[i, 2, 0] = out[i, 0, 2]
+        out[i, 2, 1] = out[i, 1, 2]
+        out[i, 2, 2] = jg * jg * vr + jh * jh * vd
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _rotate_cov_kernel(cov, R):
+    """``R S R^T`` for every ``S`` of ``cov`` (N, 3, 3)."""
+    n = cov.shape[0]
+    out = np.empty((n, 3, 3))
+    tmp = np.empty((3, 3))
+    for i in range(n):
+        for a in range(3):
+            for q in range(3):
+                tmp[a, q] = R[a, 0] * cov[i, 0, q] + R[a, 1] * cov[i, 1, q] + R[a, 2] * cov[i, 2, q]
+        for a in range(3):
+            for q in range(3):
+                out[i, a, q] = tmp[a, 0] * R[q, 0] + tmp[a, 1] * R[q, 1] + tmp[a, 2] * R[q, 2]
+    return out
 
 
 def _check_pose(T_world_camera) -> np.ndarray:
@@ -51,8 +99,8 @@ def camera_covariances(r, c, d, intr: Intrinsics, sigma_r: float = 1.0,
     ``Sigma_cam = J Sigma J^T`` with ``Sigma = diag(sigma_r^2, sigma_c^2, sigma_d^2)``
     and ``J = d lambda / d (r, c, d)`` the Jacobian of Eq. 4.1 (as implemented by
     :func:`sim.camera.image_to_camera`, i.e. ``x = b fx / d``,
-    ``y = (cx - c) b / d``, ``z = (cy - r) (fx / fy) b / d``), evaluated in closed
-    form for all points at once.
+    ``y = (cx - c) b / d``, ``z = (cy - r) (fx / fy) b / d``), in closed form, one
+    compiled pass over the points (numba).
 
     Parameters
     ----------
@@ -83,24 +131,9 @@ def camera_covariances(r, c, d, intr: Intrinsics, sigma_r: float = 1.0,
     for name, s in (("sigma_r", sigma_r), ("sigma_c", sigma_c), ("sigma_d", sigma_d)):
         if not (np.isfinite(s) and s >= 0):
             raise GeometryInputError(f"{name}: must be a finite number >= 0, got {s}")
-    b = intr.baseline
-    k = intr.fx / intr.fy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_d = 1.0 / d
-        inv_d2 = inv_d * inv_d
-    n = len(d)
-    J = np.zeros((n, 3, 3), dtype=np.float64)
-    # x = b fx / d
-    J[:, 0, 2] = -b * intr.fx * inv_d2
-    # y = (cx - c) b / d
-    J[:, 1, 1] = -b * inv_d
-    J[:, 1, 2] = -(intr.cx - c) * b * inv_d2
-    # z = (cy - r) k b / d
-    J[:, 2, 0] = -k * b * inv_d
-    J[:, 2, 2] = -(intr.cy - r) * k * b * inv_d2
-    var = np.array([sigma_r ** 2, sigma_c ** 2, sigma_d ** 2], dtype=np.float64)
-    # J diag(var) J^T
-    return np.einsum("nik,k,njk->nij", J, var, J)
+    vr, vc, vd = float(sigma_r) ** 2, float(sigma_c) ** 2, float(sigma_d) ** 2
+    return _camera_cov_kernel(r, c, d, float(intr.fx), float(intr.fy), float(intr.cx),
+                              float(intr.cy), float(intr.baseline), vr, vc, vd)
 
 
 def map_covariances(cov_cam, T_world_camera) -> np.ndarray:
@@ -128,8 +161,7 @@ def map_covariances(cov_cam, T_world_camera) -> np.ndarray:
     cov = np.asarray(cov_cam, dtype=np.float64)
     if cov.ndim != 3 or cov.shape[1:] != (3, 3):
         raise GeometryInputError(f"cov_cam: expected shape (N, 3, 3), got {cov.shape}")
-    R = T[:3, :3]
-    return np.einsum("ij,njk,lk->nil", R, cov, R)
+    return _rotate_cov_kernel(np.ascontiguousarray(cov), np.ascontiguousarray(T[:3, :3]))
 
 
 def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -56,24 +55,9 @@ def frame_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
 
 
-#: Resolution of the noise quantile table: 16-bit uniform draws (tails beyond
-#: |n| > 4.3 sigma are cut, a probability of 1.5e-5).
-_LUT_BITS = 16
-
-
-@functools.lru_cache(maxsize=16)
-def _noise_table(pixel_sigma: float) -> np.ndarray:
-    """``round(sigma * Phi^-1((u + 0.5) / 2^16))`` for every 16-bit ``u`` (int16, clipped
-    to +-256 grey levels, beyond which the result saturates anyway)."""
-    from scipy.special import ndtri
-
-    q = ndtri((np.arange(2 ** _LUT_BITS, dtype=np.float64) + 0.5) / 2 ** _LUT_BITS)
-    return np.clip(np.rint(pixel_sigma * q), -256, 256).astype(np.int16)
-
-
 def add_image_noise(image: np.ndarray, pixel_sigma: float,
                     rng: np.random.Generator) -> np.ndarray:
-    """Additive Gaussian image noise, rounded to grey levels.
+    """Additive Gaussian image noise.
 
     Parameters
     ----------
@@ -85,26 +69,17 @@ def add_image_noise(image: np.ndarray, pixel_sigma: float,
     Returns
     -------
     (H, W, 3) uint8 ndarray
-        ``clip(image + round(N(0, pixel_sigma^2)), 0, 255)``, independent per pixel and
-        channel.
-
-    Notes
-    -----
-    Since the image is integer, ``round(image + n) = image + round(n)``; the rounded
-    Gaussian is drawn by inverse CDF from a 2^16-entry quantile table indexed by random
-    16-bit words (the generator's raw 64-bit output), several times faster than ``standard_normal`` plus
-    rounding and identical in distribution up to the table's resolution (tails beyond
-    4.3 sigma are cut).
+        ``clip(round(image + N(0, pixel_sigma^2)), 0, 255)``, independent per pixel and
+        channel (float32 ``standard_normal`` draws).
     """
     if pixel_sigma == 0:
         return image
-    table = _noise_table(float(pixel_sigma))
-    n = image.size
-    u = rng.bit_generator.random_raw((n + 3) // 4).view(np.uint16)[:n]
-    out = image.astype(np.int16)
-    out += np.take(table, u).reshape(image.shape)
-    np.clip(out, 0, 255, out=out)
-    return out.astype(np.uint8)
+    noise = rng.standard_normal(image.shape, dtype=np.float32)
+    noise *= np.float32(pixel_sigma)
+    noise += image
+    np.rint(noise, out=noise)
+    np.clip(noise, 0, 255, out=noise)
+    return noise.astype(np.uint8)
 
 
 def noise_settings(scene, seed: int | None, pixel_sigma: float | None) -> tuple[int, float]:

@@ -21,12 +21,15 @@ Measured, per scene:
   non-stationary frames). Combining can raise recall and can never add an FP cell: the
   combination only flags LEVEL / INCLINED cells, which stay safe.
 
-Frontal drop-off (a choice; the dissertation does not define it): a GT drop-off edge
-that the camera approached head-on: at some frame the robot is within 8 m of the edge,
-the edge's nearest cell lies within half the horizontal field of view of the heading,
-and the edge's principal direction makes at least 45 deg with the heading. Lateral
-edges (parallel to the drive) are reported but not counted; the motion method is not
-meant to find them (§7.6).
+Drop-off edges and frontal ones (choices; the dissertation does not define them): GT
+``DROP_OFF`` cells are split by the direction in which they drop (the 4-neighbour with
+the largest fall) and each connected run of one direction is an edge. An edge is
+*frontal* when the camera approached it head-on: at some frame the robot is within 8 m
+of it, its nearest cell lies within half the horizontal field of view of the heading,
+and the heading is within 45 deg of the drop direction. Runs of fewer than 3 cells
+(corners) are not counted as edges. Lateral edges (parallel to the
+drive) are reported but not counted; the motion method is not meant to find them
+(§7.6).
 
 Outputs (``out_dir``): ``results.jsonl`` (one record per scene), ``summary.json``,
 ``motion_dropoffs.md`` (the table), ``motion_grid_<scene>.png`` (motion grid drop-off
@@ -48,6 +51,8 @@ SCENES = ("aces-2302", "aces-ramp", "nano-ramp", "os-cafe")
 TOLERANCE = 0.3
 FRONTAL_RANGE = 8.0
 FRONTAL_MIN_ANGLE_DEG = 45.0
+RULES = {"votes": 0.0, "votes+fraction": 0.25}   # motion-grid min_fraction per rule
+MIN_EDGE_CELLS = 3        # shorter GT drop-off runs (corner cells) are not counted as edges
 
 
 def _components(mask: np.ndarray) -> list[np.ndarray]:
@@ -66,15 +71,31 @@ def _components(mask: np.ndarray) -> list[np.ndarray]:
                                                 strict=True)]
 
 
-def _frontal(cells_xy: np.ndarray, poses: np.ndarray, half_fov: float) -> bool:
-    """Whether the robot approached the edge ``cells_xy`` ((K, 2) world metres) head-on
-    at some pose (see the module docstring)."""
-    if len(cells_xy) >= 2:
-        c = cells_xy - cells_xy.mean(0)
-        _, _, vt = np.linalg.svd(c, full_matrices=False)
-        axis = vt[0]
-    else:
-        axis = None
+def _drop_directions(height: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """For each cell of ``mask``: index 0..3 of the 4-neighbour (+x, +y, -x, -y) with the
+    largest height drop (a neighbour without a surface counts as the largest)."""
+    h = np.where(np.isfinite(height), height, -np.inf)
+    pad = np.pad(h, 1, constant_values=-np.inf)
+    ny, nx = h.shape
+    nb = np.stack([pad[1:-1, 2:], pad[2:, 1:-1], pad[1:-1, :-2], pad[:-2, 1:-1]])  # +x +y -x -y
+    with np.errstate(invalid="ignore"):
+        drop = np.where(np.isfinite(h)[None], h[None] - nb, np.inf)
+    drop = np.nan_to_num(drop, nan=np.inf, posinf=1e9)
+    out = np.full(h.shape, -1, dtype=np.int64)
+    out[mask] = np.argmax(drop[:, mask], axis=0)
+    return out
+
+
+_DIRS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+
+
+def _frontal(cells_xy: np.ndarray, direction: int, poses: np.ndarray, half_fov: float) -> bool:
+    """Whether the robot approached the edge ``cells_xy`` ((K, 2) world metres, dropping
+    towards ``_DIRS[direction]``) head-on at some pose: the nearest cell within
+    ``FRONTAL_RANGE`` and inside the horizontal field of view, and the heading within
+    ``90 - FRONTAL_MIN_ANGLE_DEG`` degrees of the drop direction."""
+    max_off = math.radians(90.0 - FRONTAL_MIN_ANGLE_DEG)
+    dvec = _DIRS[direction]
     for p in poses:
         d = cells_xy - p[:2]
         dist = np.hypot(d[:, 0], d[:, 1])
@@ -85,10 +106,7 @@ def _frontal(cells_xy: np.ndarray, poses: np.ndarray, half_fov: float) -> bool:
         bearing = math.acos(max(-1.0, min(1.0, float(d[k] @ heading) / max(dist[k], 1e-9))))
         if bearing > half_fov:
             continue
-        if axis is None:
-            return True
-        ang = math.degrees(math.acos(min(1.0, abs(float(axis @ heading)))))
-        if ang >= FRONTAL_MIN_ANGLE_DEG:
+        if math.acos(max(-1.0, min(1.0, float(dvec @ heading)))) <= max_off:
             return True
     return False
 
@@ -106,7 +124,7 @@ def scene_task(task: dict[str, Any]) -> dict[str, Any]:
     """One scene: run the motion method and ``cs+og+pf`` over the drive; see the module
     docstring. ``task``: ``scene``, ``width``, ``height``, ``frames`` (None = whole
     drive), ``method``, ``tolerance``, ``out_dir`` (for the PNG, optional)."""
-    from safetygrid import DROP_OFF, GridSpec
+    from safetygrid import DROP_OFF, POTENTIAL_DROP_OFF, GridSpec
     from safetymap.evaluation.metrics import score_frame
     from safetymap.motion_dropoffs import MotionDropoffDetector, combine
     from safetymap.pipeline import Pipeline
@@ -122,7 +140,7 @@ def scene_task(task: dict[str, Any]) -> dict[str, Any]:
     poses = []
     keys = ("n_dropoff_hit", "n_dropoff_gt", "n_fp", "n_gt_safe", "n_fn", "n_gt_unsafe")
     alone = dict.fromkeys(keys, 0)
-    comb = dict.fromkeys(keys, 0)
+    comb = {rule: dict.fromkeys(keys, 0) for rule in RULES}
     n_frames = n_scored = 0
     for frame in sim_frames(scene, frames=task.get("frames"), width=task.get("width"),
                             height=task.get("height")):
@@ -137,10 +155,13 @@ def scene_task(task: dict[str, Any]) -> dict[str, Any]:
         xy = (float(frame.pose[0]), float(frame.pose[1]))
         gt = gt_model.map(center=xy, radius=4.0)
         s_alone = score_frame(est, gt, center=xy, radius=4.0).counts
-        s_comb = score_frame(combine(est, det.motion_grid), gt, center=xy, radius=4.0).counts
         for k in keys:
             alone[k] += int(s_alone.get(k, 0))
-            comb[k] += int(s_comb.get(k, 0))
+        for rule, frac in RULES.items():
+            grid = det.motion_grid.with_rule(min_fraction=frac)
+            s_comb = score_frame(combine(est, grid), gt, center=xy, radius=4.0).counts
+            for k in keys:
+                comb[rule][k] += int(s_comb.get(k, 0))
         n_scored += 1
     if det is None:
         raise RuntimeError(f"{task['scene']}: the drive produced no frames")
@@ -150,44 +171,55 @@ def scene_task(task: dict[str, Any]) -> dict[str, Any]:
     gt_drop = (gt_full.labels & DROP_OFF) != 0
     gt_xy_all = lattice.cell_to_world(*np.nonzero(gt_drop))
     half_fov = math.radians(scene.camera.hfov_deg) / 2.0
-    motion_mask = det.motion_grid.dropoff_mask()
-    motion_xy = lattice.cell_to_world(*np.nonzero(motion_mask))
     edges = []
-    for cells in _components(gt_drop):
-        xy = lattice.cell_to_world(cells[:, 0], cells[:, 1])
-        edges.append({"cells": int(len(cells)),
-                      "centroid": [round(float(v), 2) for v in xy.mean(0)],
-                      "frontal": _frontal(xy, poses_arr, half_fov),
-                      "found": _near(xy, motion_xy, tol)})
-    detections = det.motion_grid.detections()
-    fps = [d for d in detections
-           if not _near(lattice.cell_to_world(d.cells[:, 0], d.cells[:, 1]), gt_xy_all, tol)]
+    height = gt_full.height if gt_full.height is not None else np.zeros(gt_drop.shape)
+    dirs = _drop_directions(height, gt_drop)
+    for direction in range(4):          # one edge per connected run of one drop direction
+        for cells in _components(gt_drop & (dirs == direction)):
+            if len(cells) < MIN_EDGE_CELLS:
+                continue
+            xy = lattice.cell_to_world(cells[:, 0], cells[:, 1])
+            edges.append({"cells": int(len(cells)), "drop_direction": _DIRS[direction].tolist(),
+                          "centroid": [round(float(v), 2) for v in xy.mean(0)],
+                          "frontal": _frontal(xy, direction, poses_arr, half_fov),
+                          "xy": xy})
 
     def rate(c, num, den):
         return c[num] / c[den] if c[den] else None
 
-    out = {
-        "scene": task["scene"],
-        "frames": n_frames, "scored_frames": n_scored,
-        "gt_dropoff_edges": edges,
-        "frontal_dropoffs": sum(e["frontal"] for e in edges),
-        "frontal_found": sum(e["frontal"] and e["found"] for e in edges),
-        "all_found": sum(e["found"] for e in edges),
-        "motion_detections": len(detections),
-        "false_positive_dropoffs": len(fps),
-        "false_positive_centroids": [[round(float(v), 2) for v in d.centroid] for d in fps],
-        "motion_dropoff_cells": int(motion_mask.sum()),
-        "stereo": alone, "combined": comb,
-        "dropoff_recall_stereo": rate(alone, "n_dropoff_hit", "n_dropoff_gt"),
-        "dropoff_recall_combined": rate(comb, "n_dropoff_hit", "n_dropoff_gt"),
-        "fp_rate_stereo": rate(alone, "n_fp", "n_gt_safe"),
-        "fp_rate_combined": rate(comb, "n_fp", "n_gt_safe"),
-        "fn_rate_stereo": rate(alone, "n_fn", "n_gt_unsafe"),
-        "fn_rate_combined": rate(comb, "n_fn", "n_gt_unsafe"),
-    }
+    out = {"scene": task["scene"], "frames": n_frames, "scored_frames": n_scored,
+           "frontal_dropoffs": sum(e["frontal"] for e in edges), "stereo": alone,
+           "dropoff_recall_stereo": rate(alone, "n_dropoff_hit", "n_dropoff_gt"),
+           "fp_rate_stereo": rate(alone, "n_fp", "n_gt_safe"),
+           "fn_rate_stereo": rate(alone, "n_fn", "n_gt_unsafe"), "rules": {}}
+    for rule, frac in RULES.items():
+        grid = det.motion_grid.with_rule(min_fraction=frac)
+        mask = grid.dropoff_mask()
+        motion_xy = lattice.cell_to_world(*np.nonzero(mask))
+        found = [_near(e["xy"], motion_xy, tol) for e in edges]
+        detections = grid.detections()
+        fps = [d for d in detections
+               if not _near(lattice.cell_to_world(d.cells[:, 0], d.cells[:, 1]), gt_xy_all, tol)]
+        c = comb[rule]
+        out["rules"][rule] = {
+            "min_fraction": frac,
+            "frontal_found": sum(e["frontal"] and f for e, f in zip(edges, found, strict=True)),
+            "all_found": sum(found),
+            "found": found,
+            "motion_detections": len(detections),
+            "false_positive_dropoffs": len(fps),
+            "false_positive_centroids": [[round(float(v), 2) for v in d.centroid] for d in fps],
+            "motion_dropoff_cells": int(mask.sum()),
+            "combined": c,
+            "dropoff_recall_combined": rate(c, "n_dropoff_hit", "n_dropoff_gt"),
+            "fp_rate_combined": rate(c, "n_fp", "n_gt_safe"),
+            "fn_rate_combined": rate(c, "n_fn", "n_gt_unsafe"),
+        }
+    out["gt_dropoff_edges"] = [{k: v for k, v in e.items() if k != "xy"} for e in edges]
+    motion_mask = det.motion_grid.dropoff_mask()
     if task.get("out_dir"):
-        vis = gt_full.copy()
-        vis.labels[motion_mask] = (vis.labels[motion_mask] & 0x0F) | DROP_OFF
+        vis = gt_full.copy()           # GT drop-offs blue, motion drop-offs light blue
+        vis.labels[motion_mask] = (vis.labels[motion_mask] & 0x0F) | POTENTIAL_DROP_OFF
         vis.save_png(Path(task["out_dir"]) / f"motion_grid_{task['scene']}.png")
     return out
 
@@ -195,12 +227,14 @@ def scene_task(task: dict[str, Any]) -> dict[str, Any]:
 def _table(rows: list[dict[str, Any]]) -> str:
     from experiments.report import markdown_table
 
-    body = [[r["scene"], r["frames"], f"{r['frontal_found']}/{r['frontal_dropoffs']}",
-             r["false_positive_dropoffs"], r["dropoff_recall_stereo"],
-             r["dropoff_recall_combined"], r["fp_rate_stereo"], r["fp_rate_combined"]]
-            for r in rows]
-    head = ["scene", "frames", "frontal drop-offs found", "FP drop-offs",
-            "drop-off recall cs+og+pf", "combined", "FP rate cs+og+pf", "combined"]
+    body, head = [], ["scene", "rule", "frontal drop-offs found", "FP drop-offs",
+                      "drop-off recall cs+og+pf", "combined", "FP rate cs+og+pf", "combined"]
+    for r in rows:
+        for rule, v in r["rules"].items():
+            body.append([r["scene"], rule, f"{v['frontal_found']}/{r['frontal_dropoffs']}",
+                         v["false_positive_dropoffs"], r["dropoff_recall_stereo"],
+                         v["dropoff_recall_combined"], r["fp_rate_stereo"],
+                         v["fp_rate_combined"]])
     return markdown_table(head, body, digits=3)
 
 
@@ -225,31 +259,42 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     records = run_tasks(scene_task, tasks, out_dir, backend=backend, address=address,
                         workers=workers, desc=NAME)
     rows = [r["result"] for r in records]
-    tot = {k: sum(r[k] for r in rows) for k in
-           ("frontal_dropoffs", "frontal_found", "false_positive_dropoffs")}
 
-    def pooled(which, num, den):
-        n = sum(r[which][num] for r in rows)
-        d = sum(r[which][den] for r in rows)
+    def pooled(counts, num, den):
+        n = sum(c[num] for c in counts)
+        d = sum(c[den] for c in counts)
         return n / d if d else None
 
+    frontal = sum(r["frontal_dropoffs"] for r in rows)
+    per_rule = {}
+    for rule in RULES:
+        v = [r["rules"][rule] for r in rows]
+        fp = sum(x["false_positive_dropoffs"] for x in v)
+        per_rule[rule] = {
+            "min_fraction": RULES[rule],
+            "frontal_found": sum(x["frontal_found"] for x in v),
+            "false_positive_dropoffs": fp,
+            "false_positives_per_scene": fp / max(len(rows), 1),
+            "dropoff_recall_combined": pooled([x["combined"] for x in v],
+                                              "n_dropoff_hit", "n_dropoff_gt"),
+            "fp_rate_combined": pooled([x["combined"] for x in v], "n_fp", "n_gt_safe"),
+        }
+    stereo = [r["stereo"] for r in rows]
     summary = {
-        "experiment": NAME, "quick": quick, "scenes": names,
-        "frontal_dropoffs": tot["frontal_dropoffs"], "frontal_found": tot["frontal_found"],
-        "false_positive_dropoffs": tot["false_positive_dropoffs"],
-        "false_positives_per_scene": tot["false_positive_dropoffs"] / max(len(rows), 1),
-        "dropoff_recall_stereo": pooled("stereo", "n_dropoff_hit", "n_dropoff_gt"),
-        "dropoff_recall_combined": pooled("combined", "n_dropoff_hit", "n_dropoff_gt"),
-        "fp_rate_stereo": pooled("stereo", "n_fp", "n_gt_safe"),
-        "fp_rate_combined": pooled("combined", "n_fp", "n_gt_safe"),
+        "experiment": NAME, "quick": quick, "scenes": names, "frontal_dropoffs": frontal,
+        "dropoff_recall_stereo": pooled(stereo, "n_dropoff_hit", "n_dropoff_gt"),
+        "fp_rate_stereo": pooled(stereo, "n_fp", "n_gt_safe"),
+        "rules": per_rule,
         "reference": {"frontal_found": "5/5", "false_positives_per_scene": 1.75},
         "per_scene": rows,
     }
     write_summary(out_dir, summary)
+    lines = [f"- rule `{rule}`: frontal drop-offs found {v['frontal_found']}/{frontal}, "
+             f"false-positive drop-offs per scene {v['false_positives_per_scene']:.2f}"
+             for rule, v in per_rule.items()]
     write_markdown(out_dir / "motion_dropoffs.md",
-                   "# Motion-based drop-off detection (§7.4)\n\n" + _table(rows)
-                   + f"\n\nFrontal drop-offs found: {tot['frontal_found']}/"
-                     f"{tot['frontal_dropoffs']} (dissertation: 5/5); false-positive "
-                     f"drop-offs per scene: {summary['false_positives_per_scene']:.2f} "
-                     "(dissertation: 1.75).\n")
+                   "# Motion-based drop-off detection (§7.4)\n\n" + _table(rows) + "\n"
+                   + "\n".join(lines)
+                   + "\n\nDissertation: 5/5 frontal drop-offs, 1.75 false positives per "
+                     "environment.\n")
     return summary

@@ -98,6 +98,9 @@ class MotionDropoffDetector:
         are for a 480-row image and are scaled by ``intr.height / 480``.
     max_features : int, default 8000
         Corner features per image pair (scaled by the image area ratio).
+    min_fraction : float, default 0.0
+        Motion-grid rule (see :class:`~.motion_grid.MotionGrid`); 0 = votes only, as
+        the dissertation.
 
     Notes
     -----
@@ -116,7 +119,8 @@ class MotionDropoffDetector:
                  search_across: float = 40.0, search_along: float = 40.0,
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
                  bin_width: float = 2.0, lk_window: int = 15,
-                 min_distance: float = 4.0, max_features: int = 8000) -> None:
+                 min_distance: float = 4.0, max_features: int = 8000,
+                 min_fraction: float = 0.0) -> None:
         for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
             if int(v) != v or int(v) < 1:
                 raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")
@@ -142,7 +146,7 @@ class MotionDropoffDetector:
                            bin_width=bin_width * s, min_distance=max(2.0, min_distance * s),
                            max_features=max(100, int(max_features * s * s)),
                            lk_window=max(5, int(round(lk_window * s)) | 1))
-        self.motion_grid = MotionGrid(grid, min_votes=min_votes)
+        self.motion_grid = MotionGrid(grid, min_votes=min_votes, min_fraction=min_fraction)
         self._history: deque = deque(maxlen=self.frame_gap)
         self._count = 0
 
@@ -192,6 +196,9 @@ class MotionDropoffDetector:
             occ = detect_occluding_edges(gray, gray2, segs, segs2, **self.params)
             ground = edge_ground_points(occ.occluding_segments, self.intr, Twc, Twr,
                                         max_range=self.max_range)
+            decided = np.isfinite(occ.delta_a) & np.isfinite(occ.delta_b)
+            self.motion_grid.observe(edge_ground_points(
+                occ.segments[decided], self.intr, Twc, Twr, max_range=self.max_range))
             voted = self.motion_grid.vote(ground)
             result = FrameResult(self._count, occ, ground, voted)
         self._history.append((gray, segs))

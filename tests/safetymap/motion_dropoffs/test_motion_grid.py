@@ -46,3 +46,18 @@ def test_detections_group_connected_cells():
 def test_min_votes_must_be_positive():
     with pytest.raises(ValueError):
         MotionGrid(GridSpec((0.0, 0.0), 0.1, (2, 2)), min_votes=0)
+
+
+def test_min_fraction_uses_non_occluding_observations():
+    g = MotionGrid(GridSpec((0.0, 0.0), 0.1, (10, 20)), min_votes=2, min_fraction=0.5)
+    a, b = np.array([[0.55, 0.25]]), np.array([[1.05, 0.25]])
+    for k in range(4):                        # a: occluding 4 of 4 frames; b: 2 of 4
+        g.observe(np.concatenate([a, b]))
+        g.vote(a if k % 2 else np.concatenate([a, b]))
+    assert g.votes[2, 5] == 4 and g.votes[2, 10] == 2 and g.seen[2, 10] == 4
+    assert g.dropoff_mask()[2, 5] and g.dropoff_mask()[2, 10]      # 2 >= 0.5 * 4
+    strict = g.with_rule(min_fraction=0.75)
+    assert strict.dropoff_mask()[2, 5] and not strict.dropoff_mask()[2, 10]
+    assert strict.votes is g.votes and not g.with_rule(min_votes=5).dropoff_mask().any()
+    with pytest.raises(ValueError):
+        MotionGrid(GridSpec((0.0, 0.0), 0.1, (2, 2)), min_fraction=1.5)

@@ -13,6 +13,7 @@ images" asks. ``plain`` has no texture: a uniform colour, the hard case for ster
 
 from __future__ import annotations
 
+import functools
 import io
 
 import numpy as np
@@ -92,8 +93,9 @@ def texture_image(material: str, seed: int = 0, size: int = TEXTURE_PX) -> np.nd
     return val.astype(np.uint8)
 
 
+@functools.lru_cache(maxsize=64)
 def texture_png(material: str, seed: int = 0, size: int = TEXTURE_PX) -> bytes:
-    """PNG bytes of :func:`texture_image`."""
+    """PNG bytes of :func:`texture_image` (cached per material, seed and size)."""
     from PIL import Image
 
     buf = io.BytesIO()

@@ -46,6 +46,8 @@ from safetygrid import DROP_OFF, INCLINED, LEVEL, NON_GROUND, UNEXAMINED, GridSp
 from scenes.columns import atom_slopes, solid_columns
 from scenes.world import build_world
 
+MAX_SAMPLES = 20_000_000  # sample points per model (about 1-2 GB of working memory)
+
 
 @numba.njit(cache=True)
 def _bfs(indptr, indices, allowed, start):  # pragma: no cover - compiled
@@ -109,9 +111,12 @@ class GroundTruthModel:
         self.level_slope = math.radians(level_slope_deg)
         self.obstacle_samples = obstacle_samples
         self.grid = GridSpec.from_bounds(scene.bounds, resolution)
-        self.world = build_world(scene)
         ny, nx = self.grid.shape
         ss = supersample
+        if ny * nx * ss * ss > MAX_SAMPLES:
+            raise ValueError(f"{ny}x{nx} cells x {ss}^2 samples is more than {MAX_SAMPLES:.0e} "
+                             "samples: use a coarser resolution or a smaller supersample")
+        self.world = build_world(scene)
         step = self.resolution / ss
         x0, y0 = self.grid.origin
         self.sx = x0 + (np.arange(nx * ss) + 0.5) * step

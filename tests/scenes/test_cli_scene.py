@@ -64,6 +64,7 @@ def test_gt_writes_npz_and_png(tmp_path):
     assert np.isfinite(m.height[m.grid.world_to_cell((0.0, 1.5))])
     assert run("scene", "gt", "nano-ramp", "--radius", "-1", "--out", str(out)) == 2
     assert run("scene", "gt", "nano-ramp", "--center", "99", "0", "--out", str(out)) == 2
+    assert run("scene", "gt", "nano-ramp", "--resolution", "0.001", "--out", str(out)) == 2
 
 
 def test_export_xml_glb_obj(tmp_path):

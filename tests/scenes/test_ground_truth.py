@@ -208,6 +208,8 @@ def test_bad_arguments():
     s = library.load("bio-ramp")
     with pytest.raises(ValueError, match="resolution"):
         GroundTruthModel(s, resolution=0.0)
+    with pytest.raises(ValueError, match="samples"):
+        GroundTruthModel(s, resolution=0.001, supersample=4)
     model = GroundTruthModel(s, resolution=0.2, supersample=2)
     with pytest.raises(ValueError, match="center"):
         model.map(center=(np.nan, 0.0))

@@ -76,8 +76,11 @@ def _gt(args: argparse.Namespace) -> int:
         if not (xmin <= args.center[0] <= xmax and ymin <= args.center[1] <= ymax):
             raise InputError(f"--center: ({args.center[0]:g}, {args.center[1]:g}) is outside "
                              f"the scene bounds {list(s.bounds)}")
-    gt = ground_truth(s, resolution=args.resolution, center=args.center, radius=args.radius,
-                      supersample=args.supersample)
+    try:
+        gt = ground_truth(s, resolution=args.resolution, center=args.center,
+                          radius=args.radius, supersample=args.supersample)
+    except ValueError as exc:  # e.g. too many samples for the resolution asked
+        raise InputError(f"--resolution/--supersample: {exc}") from None
     out = Path(args.out)
     if out.suffix in (".npz", ".png"):
         out = out.with_suffix("")

@@ -159,3 +159,43 @@ def jsonable(params: dict[str, Any]) -> dict[str, Any]:
         else:
             out[k] = v
     return out
+
+
+def connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Connected components of the undirected graph on nodes ``0 .. n-1`` with edges
+    ``(a[i], b[i])``: returns ``(n,)`` int64, each node labelled by the smallest node
+    of its component.
+
+    Min-label propagation with pointer jumping, vectorised over the edges (a few
+    rounds for the graphs here: segment adjacency, grid cells); falls back to
+    :func:`scipy.sparse.csgraph.connected_components` after 64 rounds. Much cheaper
+    than building a sparse matrix for small graphs.
+    """
+    lab = np.arange(n, dtype=np.int64)
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
+    if len(a) == 0:
+        return lab
+    for _ in range(64):
+        la, lb = lab[a], lab[b]
+        m = np.minimum(la, lb)
+        changed = la != lb
+        if not changed.any():
+            return lab
+        np.minimum.at(lab, la[changed], m[changed])
+        np.minimum.at(lab, lb[changed], m[changed])
+        # pointer jumping: follow labels to their roots
+        while True:
+            nxt = lab[lab]
+            if np.array_equal(nxt, lab):
+                break
+            lab = nxt
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
+    _, comp = connected_components(g, directed=False)
+    # relabel by the smallest node of each component
+    first = np.full(int(comp.max()) + 1, n, dtype=np.int64)
+    np.minimum.at(first, comp, np.arange(n))
+    return first[comp]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from safetygrid import GridSpec
@@ -79,6 +80,34 @@ class HeightMap:
                         + 1e-9).astype(np.int64)
 
 
+@nb.njit(cache=True, nogil=True)
+def _columns(cell, w, pv, pz, n_cells):  # pragma: no cover - compiled
+    """Per-column top index, point count and z sum, top-voxel point count and z sum,
+    and each point's cell, in one pass over voxels and one over points."""
+    top = np.full(n_cells, NO_DATA, dtype=np.int64)
+    for i in range(cell.shape[0]):
+        c = cell[i]
+        if c >= 0 and w[i] > top[c]:
+            top[c] = w[i]
+    n_points = np.zeros(n_cells, dtype=np.int64)
+    sum_z = np.zeros(n_cells)
+    n_top = np.zeros(n_cells, dtype=np.int64)
+    s_top = np.zeros(n_cells)
+    point_cell = np.full(pv.shape[0], -1, dtype=np.int64)
+    for k in range(pv.shape[0]):
+        v = pv[k]
+        c = cell[v]
+        if c < 0:
+            continue
+        point_cell[k] = c
+        n_points[c] += 1
+        sum_z[c] += pz[k]
+        if w[v] == top[c]:
+            n_top[c] += 1
+            s_top[c] += pz[k]
+    return top, n_points, sum_z, n_top, s_top, point_cell
+
+
 def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
                examined: np.ndarray | None = None) -> HeightMap:
     """Build the height map of §6.1 from an occupied-voxel snapshot.
@@ -123,32 +152,20 @@ def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
         ok &= np.asarray(examined, dtype=bool).reshape(-1)[np.clip(cell, 0, n_cells - 1)]
         cell = np.where(ok, cell, -1)
 
-    top = np.full(n_cells, NO_DATA, dtype=np.int64)
-    np.maximum.at(top, cell[ok], w[ok])
+    pv = np.ascontiguousarray(np.asarray(voxels.point_voxel, dtype=np.int64))
+    pz = np.ascontiguousarray(np.asarray(voxels.points, dtype=np.float64).reshape(-1, 3)[:, 2])
+    top, n_points, sum_z, n_top, s_top, point_cell = _columns(
+        np.ascontiguousarray(cell), w, pv, pz, n_cells)
     has = top != NO_DATA
     top_z = np.full(n_cells, np.nan)
     top_z[has] = oz + (top[has] + 0.5) * res
-
-    pv = np.asarray(voxels.point_voxel, dtype=np.int64)
-    pts = np.asarray(voxels.points, dtype=np.float64).reshape(-1, 3)
-    pcell = cell[pv] if len(pv) else np.zeros(0, dtype=np.int64)
-    pok = pcell >= 0
-    zc = pts[pok, 2]
-    pc = pcell[pok]
-    n_points = np.bincount(pc, minlength=n_cells).astype(np.int64)
-    sum_z = np.bincount(pc, weights=zc, minlength=n_cells)
     mean_z = np.full(n_cells, np.nan)
     np.divide(sum_z, n_points, out=mean_z, where=n_points > 0)
-    in_top = w[pv[pok]] == top[pc]
-    n_top = np.bincount(pc[in_top], minlength=n_cells)
-    s_top = np.bincount(pc[in_top], weights=zc[in_top], minlength=n_cells)
     surface_z = top_z.copy()
     np.divide(s_top, n_top, out=surface_z, where=n_top > 0)
     mean_index = top.copy()
     havep = n_points > 0
     mean_index[havep] = np.floor((mean_z[havep] - oz) / res + 1e-9).astype(np.int64)
-    point_cell = np.full(len(pv), -1, dtype=np.int64)
-    point_cell[pok] = pc
 
     shp = (ny, nx)
     return HeightMap(grid=grid, voxel_size=res, origin_z=oz, top=top.reshape(shp),

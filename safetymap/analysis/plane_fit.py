@@ -2,7 +2,7 @@
 §6.3, Eq. 6.1), all segments at once.
 
 The fit is the standard linear least squares of §6.3 on each segment's points, solved
-from per-segment sums (``numpy.bincount``) as a batch of 3x3 normal equations in
+from per-segment sums (one compiled numba pass) as a batch of 3x3 normal equations in
 coordinates centred on each segment's mean (well conditioned far from the origin).
 Optionally it is made robust by iteratively reweighted least squares with Huber
 weights (an extension, off by default), which keeps a few stray stereo readings from
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 
@@ -51,20 +52,34 @@ class PlaneFits:
         return len(self.coeffs)
 
 
-def _moments(x, y, z, g, n, w):
-    """Weighted raw moments per group: n, x, y, z, xx, xy, yy, xz, yz, zz -> (10, n)."""
-    return np.stack([
-        np.bincount(g, weights=w, minlength=n),
-        np.bincount(g, weights=w * x, minlength=n),
-        np.bincount(g, weights=w * y, minlength=n),
-        np.bincount(g, weights=w * z, minlength=n),
-        np.bincount(g, weights=w * x * x, minlength=n),
-        np.bincount(g, weights=w * x * y, minlength=n),
-        np.bincount(g, weights=w * y * y, minlength=n),
-        np.bincount(g, weights=w * x * z, minlength=n),
-        np.bincount(g, weights=w * y * z, minlength=n),
-        np.bincount(g, weights=w * z * z, minlength=n),
-    ])
+@nb.njit(cache=True, nogil=True)
+def _moments_kernel(pts, g, w, n, rx, ry, rz):  # pragma: no cover - compiled
+    M = np.zeros((10, n))
+    for i in range(g.shape[0]):
+        k = g[i]
+        if k < 0 or k >= n:
+            continue
+        wi = w[i]
+        x = pts[i, 0] - rx
+        y = pts[i, 1] - ry
+        z = pts[i, 2] - rz
+        M[0, k] += wi
+        M[1, k] += wi * x
+        M[2, k] += wi * y
+        M[3, k] += wi * z
+        M[4, k] += wi * x * x
+        M[5, k] += wi * x * y
+        M[6, k] += wi * y * y
+        M[7, k] += wi * x * z
+        M[8, k] += wi * y * z
+        M[9, k] += wi * z * z
+    return M
+
+
+def _moments(pts, g, n, w, ref):
+    """Weighted raw moments per group around ``ref`` (3,): n, x, y, z, xx, xy, yy, xz,
+    yz, zz -> (10, n). One compiled pass over the points."""
+    return _moments_kernel(pts, g, w, n, float(ref[0]), float(ref[1]), float(ref[2]))
 
 
 def _solve(M):
@@ -103,6 +118,7 @@ def fit_planes(points: np.ndarray, groups: np.ndarray, n_groups: int, *,
     Parameters
     ----------
     points : (K, 3) float ndarray, m, world frame
+        Non-finite rows are ignored.
     groups : (K,) int ndarray
         Group (segment) of each point in ``0 .. n_groups - 1``; negative entries are
         ignored.
@@ -132,40 +148,45 @@ def fit_planes(points: np.ndarray, groups: np.ndarray, n_groups: int, *,
     -----
     ``coeffs[s]`` is the dissertation's ``b_S = (b_S1, b_S2, b_S3)``. Vertical residuals
     are minimised (the model is a height function), as in Eq. 6.1. The normal
-    equations are solved from per-group moments (one ``bincount`` pass each), centred
-    per group, so no per-segment Python loop is needed.
+    equations are solved from per-group moments (one compiled pass over the points),
+    centred per group, so no per-segment Python loop is needed.
     """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    g = np.asarray(groups, dtype=np.int64).reshape(-1)
-    keep = (g >= 0) & (g < n_groups)
-    if not keep.all():
-        pts, g = pts[keep], g[keep]
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    g = np.ascontiguousarray(np.asarray(groups, dtype=np.int64).reshape(-1))
     n = int(n_groups)
+    finite = np.isfinite(pts)
+    if not finite.all():                          # ignore non-finite points
+        bad = ~finite.all(axis=1)
+        g = np.where(bad, -1, g)
+        pts = np.where(bad[:, None], 0.0, pts)
+    used = (g >= 0) & (g < n)
     if reference is None:
-        reference = pts[:, :2].mean(axis=0) if len(pts) else np.zeros(2)
-    rx, ry = float(reference[0]), float(reference[1])
-    rz = float(pts[:, 2].mean()) if len(pts) else 0.0
-    x, y, z = pts[:, 0] - rx, pts[:, 1] - ry, pts[:, 2] - rz
+        reference = pts[used, :2].mean(axis=0) if used.any() else np.zeros(2)
+    rz = float(pts[used, 2].mean()) if used.any() else 0.0
+    ref = (float(reference[0]), float(reference[1]), rz)
     w = np.ones(len(g))
-    M = _moments(x, y, z, g, n, w)
+    M = _moments(pts, g, n, w, ref)
     counts = np.rint(M[0]).astype(np.int64)
     coeffs, ok, sse = _solve(M)
     if robust and len(g):
+        valid = (g >= 0) & (g < n)
+        gv = np.where(valid, g, 0)
+        x, y, z = pts[:, 0] - ref[0], pts[:, 1] - ref[1], pts[:, 2] - ref[2]
         for _ in range(int(iterations)):
-            c = np.where(np.isfinite(coeffs), coeffs, 0.0)[g]
+            c = np.where(np.isfinite(coeffs), coeffs, 0.0)[gv]
             r = np.abs(z - (c[:, 0] * x + c[:, 1] * y + c[:, 2]))
             w = np.minimum(1.0, huber_delta / np.maximum(r, 1e-12))
-            new, ok2, _ = _solve(_moments(x, y, z, g, n, w))
+            new, ok2, _ = _solve(_moments(pts, g, n, w, ref))
             coeffs = np.where(ok2[:, None], new, coeffs)
-        c = np.where(np.isfinite(coeffs), coeffs, 0.0)[g]
+        c = np.where(np.isfinite(coeffs), coeffs, 0.0)[gv]
         r = z - (c[:, 0] * x + c[:, 1] * y + c[:, 2])
-        sse = np.bincount(g, weights=r * r, minlength=n)
+        sse = np.bincount(gv[valid], weights=(r * r)[valid], minlength=n)
     ok = ok & (counts >= min_points)
     coeffs[~ok] = np.nan
     rms = np.full(n, np.nan)
     rms[ok] = np.sqrt(sse[ok] / counts[ok])
     # back to world coordinates: z = b1 (x - rx) + b2 (y - ry) + b3
-    coeffs[:, 2] = coeffs[:, 2] + rz - coeffs[:, 0] * rx - coeffs[:, 1] * ry
+    coeffs[:, 2] = coeffs[:, 2] + ref[2] - coeffs[:, 0] * ref[0] - coeffs[:, 1] * ref[1]
     return PlaneFits(coeffs=coeffs, ok=ok, n_points=counts, rms=rms)
 
 

@@ -18,8 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from safetygrid import (
     INCLINED,
@@ -42,6 +40,7 @@ from safetymap.analysis.common import (
     check_pose,
     check_positive,
     clean_voxels,
+    connected_labels,
     examined_mask,
     jsonable,
     shifted_pairs,
@@ -237,8 +236,7 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
     if start >= 0:
         a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T, measured=measured)
         e = (num >= num_T) & valid[a] & valid[b]
-        g = coo_matrix((np.ones(int(e.sum()), dtype=np.int8), (a[e], b[e])), shape=(S, S))
-        _, comp = connected_components(g, directed=False)
+        comp = connected_labels(S, a[e], b[e])
         status[valid & (comp == comp[start])] = _SAFE
     status[status == UNEXAMINED] = NON_GROUND                          # step 27
     safe = status == _SAFE                                             # step 28

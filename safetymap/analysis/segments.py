@@ -13,8 +13,10 @@ flood fill from the robot; the result is the same as this order-free formulation
 2. segments = nodes, joined when two adjacent cells differ by ``<= w_T`` -> the
    connected component containing the robot's segment = the traversable segments.
 
-Both graphs are solved with :func:`scipy.sparse.csgraph.connected_components`, so
-nothing loops over cells in Python.
+Both graphs are solved as connected components (equal-value labelling by
+:func:`skimage.measure.label`, graph components by
+:func:`safetymap.analysis.common.connected_labels`), so nothing loops over cells in
+Python.
 """
 
 from __future__ import annotations
@@ -23,11 +25,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from skimage import measure
 
-from safetymap.analysis.common import HALF_OFFSETS_8, shifted_pairs
+from safetymap.analysis.common import HALF_OFFSETS_8, connected_labels, shifted_pairs
 from safetymap.analysis.height_map import HeightMap
 
 
@@ -123,9 +123,7 @@ def segment_cells(hm: HeightMap, *, w_T: int = 1, mean_height: bool = False) -> 
     join = dw == 0
     mi = hm.mean_index.ravel()
     join |= (dw <= w_T) & (mi[a] == mi[b])
-    g = coo_matrix((np.ones(int(join.sum()), dtype=np.int8), (a[join], b[join])), shape=(n, n))
-    _, comp = connected_components(g, directed=False)
-    comp = comp.astype(np.int64)
+    comp = connected_labels(n, a[join], b[join])
     comp[~has] = -1
     return comp.reshape(ny, nx)
 
@@ -169,15 +167,13 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     if start is None:
         return Segmentation(labels, 0, None, -1)
     comp = segment_cells(hm, w_T=w_T, mean_height=mean_height).ravel()
-    ncomp = int(comp.max()) + 1
+    ncomp = int(comp.max()) + 1 if comp.size else 0
     top = hm.top.ravel()
     a, b = shifted_pairs((ny, nx), HALF_OFFSETS_8)
     ok = (comp[a] >= 0) & (comp[b] >= 0)
     a, b = a[ok], b[ok]
     link = (comp[a] != comp[b]) & (np.abs(top[a] - top[b]) <= w_T)
-    g = coo_matrix((np.ones(int(link.sum()), dtype=np.int8), (comp[a[link]], comp[b[link]])),
-                   shape=(ncomp, ncomp))
-    _, group = connected_components(g, directed=False)
+    group = connected_labels(ncomp, comp[a[link]], comp[b[link]])
     start_comp = comp[start[0] * nx + start[1]]
     reach_comp = np.flatnonzero(group == group[start_comp])
     in_reach = np.zeros(ncomp, dtype=bool)

@@ -23,6 +23,16 @@ def test_exact_planes_many_groups_away_from_origin():
     assert np.allclose(fits.slope[:3], np.arctan(np.hypot(truth[:, 0], truth[:, 1])))
 
 
+def test_non_finite_points_ignored():
+    xy = np.random.default_rng(2).uniform(0, 1, size=(50, 2))
+    pts = np.column_stack([xy, 0.2 * xy[:, 0] + 1.0])
+    pts[::5, 2] = np.nan
+    pts[1, 0] = np.inf
+    fits = fit_planes(pts, np.zeros(50, dtype=int), 1)
+    assert fits.ok[0] and fits.n_points[0] == 39
+    assert np.allclose(fits.coeffs[0], [0.2, 0.0, 1.0])
+
+
 def test_degenerate_groups_fail():
     line = np.column_stack([np.linspace(0, 1, 10), np.zeros(10), np.zeros(10)])
     two = np.array([[0, 0, 0], [1, 1, 0]], dtype=float)

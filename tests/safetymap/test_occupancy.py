@@ -283,9 +283,11 @@ def test_bad_readings_name_the_field():
 @pytest.mark.slow
 def test_rendered_aces_ramp_floor_ramp_wall_occupied_air_free():
     """Exact depth of aces-ramp (160x120) from 12 poses approaching the ramp top: the
-    floor, the ramp surface and the ramp wall become occupied, the air above free."""
+    floor, the ramp surface and the ramp wall become occupied, the air above free.
+    Surfaces come from the scene itself (a vertical ray cast from above), so the test
+    follows the library scene's geometry."""
     from safetymap.geometry import frame_readings
-    from scenes import library
+    from scenes import library, raycast
     from sim import StereoRenderer
     from sim.camera import camera_pose, depth_to_disparity
 
@@ -303,29 +305,44 @@ def test_rendered_aces_ramp_floor_ramp_wall_occupied_air_free():
     occ = og.occupied_mask()
 
     def at(points):
-        i = np.unique(og.voxel_index(np.asarray(points, dtype=np.float64)), axis=0)
+        i = og.voxel_index(np.asarray(points, dtype=np.float64).reshape(-1, 3))
         return i[:, 0], i[:, 1], i[:, 2]
 
+    def top(xs, ys):
+        """Columns (x, y) and the height of the first surface seen from above."""
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        xy = np.stack([X.ravel(), Y.ravel()], 1)
+        dist = raycast(scene, np.c_[xy, np.full(len(xy), 3.0)],
+                       np.tile([0.0, 0.0, -1.0], (len(xy), 1)))
+        return xy, 3.0 - dist
+
     ys = np.arange(-0.45, 0.5, 0.1)
-    # floor (z = 0) before the ramp top at x = 6
-    assert occ[at([[x, y, 0.0] for x in np.arange(5.05, 5.9, 0.1) for y in ys])].mean() > 0.95
-    # ramp surface z = -(x - 6) / 10 for x in [6, 11]: the voxel holding the surface
-    # (or the one below or above it) is occupied in most columns; the columns where
-    # the surface leaves a voxel layer (x = 6.5, 7.5, ...) are weak because the rays
-    # to the next, lower layer graze through them (the "long low steps" of §5.2.1)
-    cols = [occ[at([[x, y, -(x - 6.0) / 10.0 + dz] for dz in (-0.05, 0.0, 0.05)])].any()
-            for x in np.arange(6.55, 8.0, 0.1) for y in ys]
-    assert np.mean(cols) > 0.8
-    # ramp wall face (y = 0.75..0.95) beside the ramp
-    assert occ[at([[x, 0.76, z] for x in np.arange(6.55, 8.0, 0.1)
-                   for z in np.arange(0.05, 0.9, 0.1)])].mean() > 0.95
-    # the air above floor and ramp: nothing occupied; free where rays crossed it
-    air = at([[x, y, z] for x in np.arange(4.55, 9.0, 0.1) for y in ys[1:-1]
-              for z in np.arange(0.35, 0.9, 0.1)])
-    assert not occ[air].any()
-    near_air = at([[x, y, z] for x in np.arange(4.55, 6.0, 0.1) for y in ys[1:-1]
-                   for z in np.arange(0.35, 0.9, 0.1)])
-    assert (og.log_odds[near_air] < 0).mean() > 0.95
+    # floor before the ramp (x < 6) and the ramp surface beyond it: the voxel holding
+    # the surface (or the one below or above it) is occupied; the columns where the
+    # sloped ramp leaves a voxel layer are weak because the rays to the next, lower
+    # layer graze through them (the "long low steps" of §5.2.1)
+    xy, z = top(np.arange(5.05, 5.9, 0.1), ys)
+    assert np.all(np.abs(z) < 1e-6)                          # level floor here
+    assert occ[at(np.c_[xy, z])].mean() > 0.95
+    xy, z = top(np.arange(6.55, 8.0, 0.1), ys)
+    assert np.ptp(z) > 0.1                                   # sloped: the ramp
+    near = np.zeros(len(xy), dtype=bool)
+    for dz in (-0.05, 0.0, 0.05):
+        near |= occ[at(np.c_[xy, z + dz])]
+    assert near.mean() > 0.8
+    # the wall beside the ramp: its visible face, from its base up to 0.9 m
+    wall = next(o for o in scene.objects if o.name == "ramp_wall")
+    y_face = wall.start[1] - wall.thickness / 2 + 0.01
+    face = [[x, y_face, zz] for x in np.arange(6.55, 8.0, 0.1)
+            for zz in np.arange(0.05, 0.9, 0.1)]
+    assert occ[at(face)].mean() > 0.95
+    # the air 0.35..0.85 m above floor and ramp: never occupied; free wherever the
+    # rays crossed it densely (up to x = 6)
+    xy, z = top(np.arange(4.55, 9.0, 0.1), ys[1:-1])
+    air = np.concatenate([np.c_[xy, z + h] for h in np.arange(0.35, 0.9, 0.1)])
+    assert not occ[at(air)].any()
+    near_air = air[air[:, 0] < 6.0]
+    assert (og.log_odds[at(near_air)] < 0).mean() > 0.95
 
 
 def test_point_pool_grows_and_slots_are_recycled_when_scrolling():

@@ -6,7 +6,7 @@ with ``texuniform``), i.e. about 2 mm per texel. The pattern is band-limited pin
 (periods from 1 cm to 50 cm) plus a stronger fine band (periods of 2-8 texels, i.e.
 4-16 mm, which block matching at 640x480 needs from 1 m to 6 m) blended with the material's structure (brick courses, tile
 grout, wood grain), mapped around a bright mean grey level (about 120-170) with a
-standard deviation of roughly ``contrast`` grey levels, as NOTES.md "Stereo on rendered
+standard deviation of about 26-32 grey levels (``contrast`` scales it), as NOTES.md "Stereo on rendered
 images" asks. ``plain`` has no texture: a uniform colour, the hard case for stereo
 (§4.4, §8.3.2).
 """

@@ -153,6 +153,19 @@ def test_descending_stairs_are_a_drop_off():
     gt2 = ground_truth(s2)
     assert (gt2.labels[cell_of(gt2, 3.85, 0.0)] & BASE) == LEVEL
     assert gt2.height[cell_of(gt2, 3.85, 0.0)] == pytest.approx(0.12)
+    # shallow steps down (into a pit at their foot) are reachable step by step
+    s3 = scene([{"type": "stairs", "start": [3.0, 0.0], "width": 2.0, "steps": 3, "rise": -0.04,
+                 "run": 0.3},
+                {"type": "platform", "center": [4.9, 0.0], "size": [2.0, 2.0], "top": -0.12}])
+    gt3 = ground_truth(s3)
+    assert (gt3.labels[cell_of(gt3, 3.45, 0.0)] & BASE) == LEVEL
+    assert gt3.height[cell_of(gt3, 3.45, 0.0)] == pytest.approx(-0.08)
+    assert (gt3.labels[cell_of(gt3, 5.0, 0.0)] & BASE) == LEVEL  # the pit floor, reached
+    assert gt3.height[cell_of(gt3, 5.0, 0.0)] == pytest.approx(-0.12)
+    assert not gt3.labels[cell_of(gt3, 3.45, 0.0)] & DROP_OFF  # steps within max_step
+    # the floor beside the pit is its higher side: a drop-off (0.12 m > max_step)
+    assert gt3.labels[cell_of(gt3, 5.0, 1.05)] & DROP_OFF
+    assert gt3.labels[cell_of(gt3, 5.0, 1.05)] & BASE == LEVEL
 
 
 def test_majority_and_tie_rules():

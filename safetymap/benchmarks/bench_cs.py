@@ -64,7 +64,6 @@ def _synthetic_frame(source: str) -> dict:
     rng = np.random.default_rng(0)
     h, w = 480, 640
     # floor z=0 seen from 1.2 m: disparity per row, a box face at 3 m in the middle
-    rows = np.arange(h, dtype=np.float64)
     disp = np.zeros((h, w), np.float32)
     for r in range(h):
         ray = np.array([1.0, 0.0, (intr.cy - r) / intr.fy])
@@ -77,10 +76,11 @@ def _synthetic_frame(source: str) -> dict:
     tex = cv2.GaussianBlur(rng.integers(0, 256, (h, w + 128)).astype(np.float32), (0, 0), 1.0)
     tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     left = tex[:, 64:64 + w]
-    cols = np.arange(w)[None, :] + 64 - np.rint(disp).astype(int)
+    # right[r, c] sees what left shows at column c + d (disparity taken at c: an
+    # approximation that is exact on the floor rows and inside the box)
+    cols = np.arange(w)[None, :] + 64 + np.rint(disp).astype(int)
     right_src = np.clip(cols, 0, tex.shape[1] - 1)
     right = np.take_along_axis(tex, right_src, axis=1)
-    del rows
     rgb = lambda g: np.repeat(g[..., None], 3, axis=2)  # noqa: E731
     return dict(left=rgb(left), right=rgb(right), disparity=disp, T_world_camera=T,
                 intr=intr, pose=np.array(ROBOT_POSE), source=source)

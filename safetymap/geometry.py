@@ -128,6 +128,9 @@ def camera_covariances(r, c, d, intr: Intrinsics, sigma_r: float = 1.0,
     d = np.asarray(d, dtype=np.float64).ravel()
     if not (len(r) == len(c) == len(d)):
         raise GeometryInputError("camera_covariances: r, c and d must have the same length")
+    if not np.all(np.isfinite(d) & (d > 0)):
+        raise GeometryInputError("d: disparities must be finite and > 0 (invalid readings "
+                                 "have no covariance)")
     for name, s in (("sigma_r", sigma_r), ("sigma_c", sigma_c), ("sigma_d", sigma_d)):
         if not (np.isfinite(s) and s >= 0):
             raise GeometryInputError(f"{name}: must be a finite number >= 0, got {s}")

@@ -169,3 +169,10 @@ def test_bad_input_names_the_field(kwargs, field):
     args.update(kwargs)
     with pytest.raises(InputError, match=field):
         frame_readings(**args)
+
+
+def test_camera_covariances_rejects_invalid_disparity():
+    with pytest.raises(InputError, match="d:"):
+        camera_covariances([1.0, 2.0], [3.0, 4.0], [5.0, 0.0], INTR)
+    with pytest.raises(InputError, match="sigma_d"):
+        camera_covariances([1.0], [3.0], [5.0], INTR, sigma_d=-1.0)

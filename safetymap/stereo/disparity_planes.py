@@ -436,7 +436,8 @@ def plane_support(planes: np.ndarray, left: np.ndarray, right: np.ndarray, *,
 
 def refine_planes(planes: np.ndarray, left: np.ndarray, right: np.ndarray, *,
                   angle_deg: float = 0.25, distance: float = 0.5,
-                  support_threshold: float = 20.0, support_stride: int = 2
+                  support_threshold: float = 20.0, support_stride: int = 2,
+                  priority: np.ndarray | None = None, max_members: int | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Cluster candidate planes and keep the best-supported plane of each cluster
     (§4.3.1 v).
@@ -448,6 +449,11 @@ def refine_planes(planes: np.ndarray, left: np.ndarray, right: np.ndarray, *,
     left, right : images, see :func:`plane_support`
     angle_deg, distance : see :func:`cluster_planes`
     support_threshold, support_stride : see :func:`plane_support`
+    priority : (K,) float ndarray, optional
+        With ``max_members``: only the ``max_members`` members of highest priority of a
+        larger cluster compete (e.g. the number of disparities a plane was fitted to;
+        ``inf`` for the geometric horizontal planes). Default: all members compete.
+    max_members : int, optional
 
     Returns
     -------
@@ -472,6 +478,16 @@ def refine_planes(planes: np.ndarray, left: np.ndarray, right: np.ndarray, *,
     counts = np.bincount(lab, minlength=n_cl)
     multi = counts[lab] > 1
     support = np.zeros(gi.size, dtype=np.float64)
+    if max_members is not None and priority is not None and multi.any():
+        pr = np.asarray(priority, dtype=np.float64)[gi]
+        # rank within the cluster by decreasing priority (ties: lower index first)
+        o = np.lexsort((np.arange(gi.size), -pr, lab))
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        rank = np.empty(gi.size, dtype=np.int64)
+        rank[o] = np.arange(gi.size) - start[lab[o]]
+        competing = rank < int(max_members)
+        support[multi & ~competing] = -1.0      # never chosen
+        multi &= competing
     if multi.any():
         support[multi] = plane_support(p[gi[multi]], left, right,
                                        threshold=support_threshold, stride=support_stride)

@@ -318,7 +318,8 @@ class EdgeSegmentationStereo(SegmentationStereo):
                  camera_pitch: float = math.radians(-20.0), min_size: int = 100,
                  min_valid: int = 50, irls_iterations: int = 10, horizontal: bool = True,
                  cluster_angle_deg: float = 0.25, cluster_distance: float = 0.5,
-                 support_threshold: float = 20.0, support_stride: int = 8,
+                 support_threshold: float = 20.0, support_stride: int | None = None,
+                 max_cluster_members: int = 16,
                  neighbour_rings: int = 2, cost_truncation: float = 60.0,
                  out_of_view_cost: float = 20.0, smoothness: float = 30.0,
                  max_sweeps: int = 3,
@@ -334,6 +335,7 @@ class EdgeSegmentationStereo(SegmentationStereo):
                          cluster_angle_deg=cluster_angle_deg,
                          cluster_distance=cluster_distance,
                          support_threshold=support_threshold, support_stride=support_stride,
+                         max_cluster_members=max_cluster_members,
                          neighbour_rings=neighbour_rings, cost_truncation=cost_truncation,
                          out_of_view_cost=out_of_view_cost, smoothness=smoothness, max_sweeps=max_sweeps,
                          max_disparity=max_disparity)

@@ -370,7 +370,8 @@ def segment_stereo(
     cluster_angle_deg: float = 0.25,
     cluster_distance: float = 0.5,
     support_threshold: float = 20.0,
-    support_stride: int = 8,
+    support_stride: int | None = None,
+    max_cluster_members: int = 16,
     neighbour_rings: int = 2,
     cost_truncation: float = 60.0,
     out_of_view_cost: float = 20.0,
@@ -406,8 +407,13 @@ def segment_stereo(
         Cluster tolerances (dissertation: 0.25 deg, 0.5 px).
     support_threshold : float, grey levels (sum over channels)
         ``T`` of Eq. 4.11.
-    support_stride : int
-        Pixel stride for Eq. 4.11 (1 = all pixels).
+    support_stride : int, optional
+        Pixel stride for Eq. 4.11 (1 = all pixels); default: the stride that samples
+        about 8000 pixels (6 at 640 x 480).
+    max_cluster_members : int
+        Within a cluster, only this many planes compete on support: the horizontal
+        planes and the planes fitted to the most disparities (for speed; the ground
+        cluster of a street scene holds hundreds of near-identical fits).
     neighbour_rings : int
         Candidate restriction (see Notes).
     cost_truncation : float, grey levels (sum over channels)
@@ -468,9 +474,14 @@ def segment_stereo(
     fit_ids = np.flatnonzero(has_plane)
     allp = np.concatenate([fitted[fit_ids], hplanes], axis=0)
     # (v) clusters
+    if support_stride is None:
+        support_stride = max(1, int(round(math.sqrt(h * w / 8000.0))))
+    nv = np.bincount(seg.ravel()[np.isfinite(base.ravel())], minlength=n).astype(np.float64)
+    priority = np.concatenate([nv[fit_ids], np.full(len(hplanes), np.inf)])
     cand, rep = refine_planes(allp, left, right, angle_deg=cluster_angle_deg,
                               distance=cluster_distance, support_threshold=support_threshold,
-                              support_stride=support_stride)
+                              support_stride=support_stride, priority=priority,
+                              max_members=max_cluster_members)
     graph = segment_adjacency(seg)
     indptr, labels = _candidate_lists(seg, graph, fit_ids, rep[:fit_ids.size],
                                       hplanes, rep[fit_ids.size:], neighbour_rings,
@@ -601,7 +612,8 @@ class SegmentationStereo:
                  min_size: int = 100, min_valid: int = 50, irls_iterations: int = 10,
                  horizontal: bool = True, cluster_angle_deg: float = 0.25,
                  cluster_distance: float = 0.5, support_threshold: float = 20.0,
-                 support_stride: int = 8, neighbour_rings: int = 2,
+                 support_stride: int | None = None, max_cluster_members: int = 16,
+                 neighbour_rings: int = 2,
                  cost_truncation: float = 60.0, out_of_view_cost: float = 20.0,
                  smoothness: float = 30.0, max_sweeps: int = 3,
                  max_disparity: float | None = None) -> None:
@@ -632,7 +644,9 @@ class SegmentationStereo:
             irls_iterations=int(irls_iterations), horizontal=bool(horizontal),
             camera_height=float(camera_height), camera_pitch=float(camera_pitch),
             cluster_angle_deg=float(cluster_angle_deg), cluster_distance=float(cluster_distance),
-            support_threshold=float(support_threshold), support_stride=int(support_stride),
+            support_threshold=float(support_threshold),
+            support_stride=None if support_stride is None else int(support_stride),
+            max_cluster_members=int(max_cluster_members),
             neighbour_rings=int(neighbour_rings), cost_truncation=float(cost_truncation),
             out_of_view_cost=float(out_of_view_cost), smoothness=float(smoothness), max_sweeps=int(max_sweeps),
             max_disparity=None if max_disparity is None else float(max_disparity))

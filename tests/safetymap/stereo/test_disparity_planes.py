@@ -156,3 +156,24 @@ def test_support_counts_matching_pixels_and_refine_picks_best():
 def test_fit_shape_mismatch():
     with pytest.raises(PlaneFitError, match="disparity: shape"):
         fit_segment_planes(np.zeros((3, 3), np.int64), np.zeros((3, 4)))
+
+
+def test_refine_max_members_keeps_priority_planes_competing():
+    rng = np.random.default_rng(4)
+    h, w = 30, 80
+    right = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    left = np.zeros_like(right)
+    left[:, 8:] = right[:, :-8]
+    # one cluster: the exact plane (lowest priority) and two slightly-off ones
+    planes = np.array([[0, 0, 8.0], [0, 0, 8.2], [0, 0, 8.3]])
+    cand, rep = refine_planes(planes, left, right, support_threshold=1.0, support_stride=1)
+    np.testing.assert_allclose(cand[rep[0]], (0, 0, 8.0))
+    pr = np.array([1.0, 5.0, 9.0])
+    cand, rep = refine_planes(planes, left, right, support_threshold=1.0, support_stride=1,
+                              priority=pr, max_members=2)
+    assert len(cand) == 1 and rep.tolist() == [0, 0, 0]
+    np.testing.assert_allclose(cand[0], (0, 0, 8.2))      # the exact one did not compete
+    pr[0] = np.inf
+    cand, _ = refine_planes(planes, left, right, support_threshold=1.0, support_stride=1,
+                            priority=pr, max_members=2)
+    np.testing.assert_allclose(cand[0], (0, 0, 8.0))

@@ -101,9 +101,14 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
         if r2 > max_range2:
             continue
-        f0 = math.floor((p0 - g0) / res)
-        f1 = math.floor((p1 - g1) / res)
-        f2 = math.floor((p2 - g2) / res)
+        u0 = (p0 - g0) / res
+        u1 = (p1 - g1) / res
+        u2 = (p2 - g2) / res
+        if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
+            continue  # absurdly far: no int voxel index (and no ray, see _walk)
+        f0 = math.floor(u0)
+        f1 = math.floor(u1)
+        f2 = math.floor(u2)
         if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
             if clip_rays:
                 count, _ = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,

@@ -46,20 +46,26 @@ def _walk(o0, o1, o2, e0, e1, e2, g0, g1, g2, res, n0, n1, n2, extend, out):
     records voxels inside the grid (so a start outside the grid needs no clipping
     arithmetic and stays exact); it stops once it has left the grid again.
     """
-    f0 = math.floor((o0 - g0) / res)
-    f1 = math.floor((o1 - g1) / res)
-    f2 = math.floor((o2 - g2) / res)
-    h0 = math.floor((e0 - g0) / res)
-    h1 = math.floor((e1 - g1) / res)
-    h2 = math.floor((e2 - g2) / res)
+    u0 = (o0 - g0) / res
+    u1 = (o1 - g1) / res
+    u2 = (o2 - g2) / res
+    w0 = (e0 - g0) / res
+    w1 = (e1 - g1) / res
+    w2 = (e2 - g2) / res
+    big = 1e9  # voxel-index magnitude beyond which we refuse (also catches NaN/inf)
+    if not (abs(u0) < big and abs(u1) < big and abs(u2) < big and abs(w0) < big
+            and abs(w1) < big and abs(w2) < big):
+        return 0, -1
+    f0 = math.floor(u0)
+    f1 = math.floor(u1)
+    f2 = math.floor(u2)
+    h0 = math.floor(w0)
+    h1 = math.floor(w1)
+    h2 = math.floor(w2)
     # quick reject, in voxel indices (the same floor as the walk): the segment's
     # index range misses the grid on some axis
     if (max(f0, h0) < 0 or min(f0, h0) >= n0 or max(f1, h1) < 0 or min(f1, h1) >= n1
             or max(f2, h2) < 0 or min(f2, h2) >= n2):
-        return 0, -1
-    big = 1e9
-    if (abs(f0) > big or abs(f1) > big or abs(f2) > big or abs(h0) > big
-            or abs(h1) > big or abs(h2) > big):
         return 0, -1
     i0, i1, i2 = int(f0), int(f1), int(f2)
     q0, q1, q2 = int(h0), int(h1), int(h2)

@@ -97,7 +97,8 @@ def test_invalid_and_outside_readings_change_nothing():
     before_lo = og.log_odds.copy()
     before_occ = og.occupied()
     bad = [[np.nan, 1.0, 0.0], [np.inf, 0.0, 0.0], [2.0, -np.inf, 0.0],
-           [50.0, 0.0, 0.0], [2.0, 0.0, -5.0], [2.0, 0.0, 7.0], [-30.0, 2.0, 0.0]]
+           [50.0, 0.0, 0.0], [2.0, 0.0, -5.0], [2.0, 0.0, 7.0], [-30.0, 2.0, 0.0],
+           [1e300, 0.0, 0.0], [0.0, -1e300, 0.5]]
     og.insert(_fr(bad, origin=(0.0, 0.0, 1.2)))
     og.insert(_fr(np.zeros((0, 3)), origin=(0.0, 0.0, 1.2)))
     np.testing.assert_array_equal(og.log_odds, before_lo)

@@ -377,11 +377,13 @@ def plot(summary: dict[str, Any], path: Path) -> Path:
     labels = None
     for rk, rows in summary["rows"].items():
         rows = [r for r in rows if r["source"] == "dissertation"] or rows
-        labels = [f"{r['group'].replace('_', ' ')}\n{r['label']}" for r in rows]
+        labels = [f"{r['group'].replace('_', ' ')}: {r['label']}" for r in rows]
         series[f"NF r={rk} (ours)"] = [r["nf"] for r in rows]
         if rows[0].get("dissertation"):
             series[f"NF r={rk} (diss.)"] = [r["dissertation"]["nf"] for r in rows]
         series[f"UF x10 r={rk} (ours)"] = [10 * r["uf"] for r in rows]
+        if rows[0].get("dissertation"):
+            series[f"UF x10 r={rk} (diss.)"] = [10 * r["dissertation"]["uf"] for r in rows]
     return grouped_bars(path, labels or [], series, ylabel="% of start/goal pairs",
                         title="Path safety vs boundary error rates (§8.4)")
 

@@ -78,9 +78,10 @@ def save_figure(fig, path: str | os.PathLike) -> Path:
 
 
 def grouped_bars(path: str | os.PathLike, labels: Sequence[str], series: dict[str, Sequence[float]],
-                 ylabel: str = "", title: str = "") -> Path:
-    """Grouped bar chart: one group per label, one bar per series."""
-    fig = _figure(max(8.0, 0.9 * len(labels) + 2), 4.8)
+                 ylabel: str = "", title: str = "", rotate: float = 30.0) -> Path:
+    """Grouped bar chart: one group per label, one bar per series (tick labels rotated by
+    ``rotate`` degrees)."""
+    fig = _figure(max(8.0, 0.9 * len(labels) + 2), 5.5)
     ax = fig.add_subplot(1, 1, 1)
     n = max(len(series), 1)
     x = np.arange(len(labels))
@@ -88,7 +89,7 @@ def grouped_bars(path: str | os.PathLike, labels: Sequence[str], series: dict[st
     for k, (name, vals) in enumerate(series.items()):
         ax.bar(x - 0.4 + w * (k + 0.5), np.asarray(vals, dtype=float), w, label=name)
     ax.set_xticks(x)
-    ax.set_xticklabels(labels, fontsize=7)
+    ax.set_xticklabels(labels, fontsize=7, rotation=rotate, ha="right" if rotate else "center")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(fontsize=7)

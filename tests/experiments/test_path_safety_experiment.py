@@ -92,16 +92,20 @@ def test_rows_and_rates_file(tmp_path):
 
 
 @pytest.mark.slow
-def test_quick_run_structure(tmp_path):
+def test_quick_run_structure(tmp_path, capsys):
+    from safetymap.cli import main
+
     out = tmp_path / "ps"
-    summary = ps.run(out, quick=True, progress=False, maps_per_scene=4)
+    assert main(["experiment", "path-safety", "--quick", "--out", str(out)]) == 0
+    assert "Table 8.6" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
     for name in ("results.jsonl", "summary.json", "table.md", "path_safety.png"):
         assert (out / name).exists()
     assert set(summary["rows"]) == {"0.2", "0.3"}
     for rows in summary["rows"].values():
         assert len(rows) == 9
         for r in rows:
-            assert r["pairs"] == 4 * 25
+            assert r["pairs"] == 10 * 25
             for k in ("uf", "nf", "sf"):
                 assert 0.0 <= r[k] <= 100.0
             assert r["uf"] + r["nf"] + r["sf"] == pytest.approx(100.0)
@@ -114,5 +118,7 @@ def test_quick_run_structure(tmp_path):
     text = (out / "table.md").read_text()
     assert "Table 8.5" in text and "Table 8.6" in text and "(96.38)" in text
     # resume: a rerun finds every task done and gives the same summary rows
-    again = ps.run(out, quick=True, progress=False, maps_per_scene=4)
-    assert again["rows"] == summary["rows"]
+    before = (out / "results.jsonl").read_bytes()
+    again = ps.run(out, quick=True, progress=False)
+    assert (out / "results.jsonl").read_bytes() == before
+    assert json.loads(json.dumps(again["rows"], allow_nan=False)) == summary["rows"]

@@ -254,6 +254,11 @@ class ConfigurationSpace:
     centre; the margin (one cell by default) absorbs that. Dissertation symbols: the
     robot size used to "grow" the unsafe space (§2.1.1) is ``radius``; the "10 cm margin
     of safety" of §8.4 is ``margin``.
+
+    References
+    ----------
+    Murarka 2009, §2.1.1 (configuration space from the grown safety map), §8.4 (robot
+    radii 0.2 / 0.3 m with a 0.1 m margin); SPEC §9.
     """
 
     def __init__(

@@ -91,6 +91,10 @@ class DijkstraPlanner:
     >>> planner.find_costs((0.5, 0.5))              # doctest: +SKIP
     >>> result = planner.path_to((4.5, 2.5))        # doctest: +SKIP
 
+    References
+    ----------
+    Murarka 2009, §8.4 (Dijkstra's algorithm for the path-safety analysis); SPEC §9.
+
     Notes
     -----
     Paths run between cell centres, with the exact start and goal points as the first

@@ -224,5 +224,15 @@ def plan_ompl(
     -------
     PlanResult
         ``found`` is True only for an exact solution.
+
+    References
+    ----------
+    Kuffner and LaValle 2000 (RRT-Connect); Murarka 2009, §2.1.1, §8.5.1 (RRT on the
+    safety map); OMPL (Sucan, Moll, Kavraki 2012).
+
+    Notes
+    -----
+    The dissertation's "configuration space obtained by growing the safe space by the
+    size of the robot" is ``cspace``; ``time_limit`` and ``range`` are OMPL's.
     """
     return OmplProblem(cspace).solve(start, goal, planner, time_limit, seed, simplify, range)

@@ -267,6 +267,10 @@ def classify_path(path, gt_map: SafetyMap, radius: float, *, max_step: float | N
     Returns
     -------
     PathSafety
+
+    References
+    ----------
+    SPEC §9 (unsafe path definition); Murarka 2009, §8.4 (unsafe paths found, UF).
     """
     return PathClassifier(gt_map, radius, max_step, step, outside_unsafe)(path)
 

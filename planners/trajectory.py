@@ -142,6 +142,11 @@ def smooth_trajectory(
     -------
     Trajectory
         Starts and ends at rest; ``|dv/dt| <= a_max`` between points.
+
+    References
+    ----------
+    Murarka 2009, §2.1.1 (drive slowly on "Inclined" regions), §8.5.1 (trajectory
+    generator of Gulati et al. 2009: smoothed path with velocity/acceleration profiles).
     """
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     if len(path) == 0 or not np.all(np.isfinite(path)):

@@ -128,10 +128,17 @@ def remove_outliers(disp16: np.ndarray, window: int = 3, max_diff: float = 1.0,
     keep = cv2.compare(diff, float(max_diff) * _DISP_SCALE, cv2.CMP_LE)
     keep = cv2.bitwise_and(keep, valid)
     if min_neighbours > 0:
-        cnt = cv2.boxFilter(valid, cv2.CV_16U, (window, window), normalize=False,
-                            borderType=cv2.BORDER_CONSTANT)
-        # the pixel itself is valid wherever it matters, so count it in the threshold
-        enough = cv2.compare(cnt, float((min_neighbours + 1) * 255), cv2.CMP_GE)
+        if min_neighbours + 1 == (window * window + 1) // 2 and window == 3:
+            # "a majority of the 3x3 window valid" is the median of the valid mask
+            # (fast 8-bit median); the border (replicated by medianBlur) may differ
+            # from the zero-padded count below only on the outermost pixel ring,
+            # which StereoBM never fills anyway
+            enough = cv2.medianBlur(valid, window)
+        else:
+            cnt = cv2.boxFilter(valid, cv2.CV_16U, (window, window), normalize=False,
+                                borderType=cv2.BORDER_CONSTANT)
+            # the pixel itself is valid wherever it matters, so count it in the threshold
+            enough = cv2.compare(cnt, float((min_neighbours + 1) * 255), cv2.CMP_GE)
         keep = cv2.bitwise_and(keep, enough)
     return keep
 

@@ -154,3 +154,21 @@ def test_bad_images_name_the_side():
         cs(np.zeros((120, 20, 3), np.uint8), np.zeros((120, 20, 3), np.uint8), INTR)
     with pytest.raises(InputError, match="mode"):
         SemiGlobalStereo(mode="fast")
+
+
+@pytest.mark.parametrize("window, min_neighbours", [(3, 4), (3, 2), (3, 7), (5, 12), (5, 3)])
+def test_remove_outliers_matches_a_plain_numpy_reference(window, min_neighbours):
+    rng = np.random.default_rng(window * 10 + min_neighbours)
+    d16 = rng.integers(0, 400, (40, 50)).astype(np.int16)
+    d16[rng.random(d16.shape) < 0.35] = -16
+    keep = remove_outliers(d16, window, 2.0, min_neighbours)
+    h = window // 2
+    pos = np.maximum(d16, 0).astype(np.int64)
+    valid = d16 > 0
+    for r in range(h, 40 - h):          # interior: no border convention involved
+        for c in range(h, 50 - h):
+            win = pos[r - h:r + h + 1, c - h:c + h + 1]
+            n_valid = valid[r - h:r + h + 1, c - h:c + h + 1].sum() - valid[r, c]
+            ok = (valid[r, c] and abs(pos[r, c] - np.median(win)) <= 32
+                  and n_valid >= min_neighbours)
+            assert (keep[r, c] == 255) == ok, (r, c)

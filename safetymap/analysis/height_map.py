@@ -45,8 +45,9 @@ class HeightMap:
     top_z : float64 ndarray, m
         Centre z of the top voxel (NaN: no data).
     surface_z : float64 ndarray, m
-        Mean z of the points in the top voxel, the best estimate of the column's top
-        surface (the top voxel's centre when it holds no point; NaN: no data).
+        Mean z of the points in the column's top ``surface_layers`` voxels (default 2),
+        the estimate of the column's top surface (the top voxel's centre when they hold
+        no point; NaN: no data).
     mean_z : float64 ndarray, m
         ``m`` of §6.2: mean z of all points of the column's considered voxels (NaN:
         none).
@@ -81,9 +82,10 @@ class HeightMap:
 
 
 @nb.njit(cache=True, nogil=True)
-def _columns(cell, w, pv, pz, n_cells):  # pragma: no cover - compiled
-    """Per-column top index, point count and z sum, top-voxel point count and z sum,
-    and each point's cell, in one pass over voxels and one over points."""
+def _columns(cell, w, pv, pz, n_cells, layers):  # pragma: no cover - compiled
+    """Per-column top index, point count and z sum, point count and z sum of the top
+    ``layers`` voxels, and each point's cell, in one pass over voxels and one over
+    points."""
     top = np.full(n_cells, NO_DATA, dtype=np.int64)
     for i in range(cell.shape[0]):
         c = cell[i]
@@ -102,14 +104,14 @@ def _columns(cell, w, pv, pz, n_cells):  # pragma: no cover - compiled
         point_cell[k] = c
         n_points[c] += 1
         sum_z[c] += pz[k]
-        if w[v] == top[c]:
+        if w[v] > top[c] - layers:
             n_top[c] += 1
             s_top[c] += pz[k]
     return top, n_points, sum_z, n_top, s_top, point_cell
 
 
 def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
-               examined: np.ndarray | None = None) -> HeightMap:
+               examined: np.ndarray | None = None, surface_layers: int = 2) -> HeightMap:
     """Build the height map of §6.1 from an occupied-voxel snapshot.
 
     Parameters
@@ -124,6 +126,11 @@ def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
         lower face is at or above it are overhanging and ignored.
     examined : (ny, nx) bool ndarray, optional
         Cells to consider (the planning radius); voxels of other cells are ignored.
+    surface_layers : int
+        ``surface_z`` averages the points of the column's top this many voxel layers.
+        Two (default): a surface near a voxel boundary spreads its noisy readings over
+        two layers, and the top layer alone holds only the upper tail of the noise
+        (a ramp read 3-4 cm too high on aces-ramp with stereo).
 
     Returns
     -------
@@ -155,7 +162,7 @@ def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
     pv = np.ascontiguousarray(np.asarray(voxels.point_voxel, dtype=np.int64))
     pz = np.ascontiguousarray(np.asarray(voxels.points, dtype=np.float64).reshape(-1, 3)[:, 2])
     top, n_points, sum_z, n_top, s_top, point_cell = _columns(
-        np.ascontiguousarray(cell), w, pv, pz, n_cells)
+        np.ascontiguousarray(cell), w, pv, pz, n_cells, int(surface_layers))
     has = top != NO_DATA
     top_z = np.full(n_cells, np.nan)
     top_z[has] = oz + (top[has] + 0.5) * res

@@ -342,27 +342,24 @@ def markdown(summary: dict[str, Any]) -> str:
              f"scenes ({', '.join(summary['scenes'])}), {summary['n_starts']} starts x "
              f"{summary['n_goals']} goals, Dijkstra, margin {summary['margin']:g} m. "
              "UF / NF / SF: % of start/goal pairs with an unsafe path found / no path / a "
-             "safe path; dissertation values in parentheses. FN/FP are the map-wide rates the "
+             "safe path, each beside the dissertation's value. FN/FP are the map-wide rates the "
              "row is named after; FNB/FPB the boundary flip probabilities actually used.\n"]
     names = {0.2: "Table 8.5", 0.3: "Table 8.6"}
     for rk, rows in summary["rows"].items():
         r = float(rk)
         parts.append(f"\n## {names.get(r, 'Table')}: {r * 100:.0f} cm radius robot\n")
-        head = ["Comments", "Rates from", "FN", "FP", "FNB", "FPB", "UF", "NF", "SF"]
+        head = ["Comments", "Rates from", "FN", "FP", "FNB", "FPB", "UF", "UF diss.", "NF",
+                "NF diss.", "SF", "SF diss."]
         body = []
         for row in rows:
-            d = row.get("dissertation")
-
-            def cell(k, row=row, d=d):
-                v = f"{row[k]:.2f}"
-                return f"{v} ({d[k]:.2f})" if d else v
+            d = row.get("dissertation") or {}
 
             def rate(v):
                 return "–" if v is None else f"{100 * v:.1f}"
 
             body.append([dict(GROUPS)[row["group"]], row["label"], rate(row["fn"]),
                          rate(row["fp"]), rate(row["fnb"]), rate(row["fpb"]),
-                         cell("uf"), cell("nf"), cell("sf")])
+                         row["uf"], d.get("uf"), row["nf"], d.get("nf"), row["sf"], d.get("sf")])
         parts.append(markdown_table(head, body))
     parts.append(f"\nWall time {summary['elapsed_s']:.1f} s on backend `{summary['backend']}`; "
                  f"{summary['searches']} Dijkstra searches; one search on a scene's GT map takes "

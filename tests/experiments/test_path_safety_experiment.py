@@ -116,7 +116,8 @@ def test_quick_run_structure(tmp_path, capsys):
     for rows in summary["rows"].values():
         assert all(r["nf"] == 0 for r in rows if r["fpb"] == 0)
     text = (out / "table.md").read_text()
-    assert "Table 8.5" in text and "Table 8.6" in text and "(96.38)" in text
+    assert "Table 8.5" in text and "Table 8.6" in text and "| 96.38 |" in text
+    assert text.count("| Only FN errors |") == 6
     # resume: a rerun finds every task done and gives the same summary rows
     before = (out / "results.jsonl").read_bytes()
     again = ps.run(out, quick=True, progress=False)

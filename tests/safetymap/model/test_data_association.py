@@ -364,6 +364,7 @@ def test_floor_model_keeps_true_points_and_drops_false_ones(floor_frames):
     assert occ.point_voxel.max() == len(occ) - 1 and len(occ.points) == len(mu)
 
 
+@pytest.mark.slow
 def test_mahalanobis_gate_removes_more_false_points_than_euclidean(floor_frames):
     """Fig. 5.4: no Euclidean radius reaches the Mahalanobis model's landmark count, and
     at the radii that come within 20 % of it the Euclidean model keeps at least twice as

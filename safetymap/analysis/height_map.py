@@ -45,7 +45,7 @@ class HeightMap:
     top_z : float64 ndarray, m
         Centre z of the top voxel (NaN: no data).
     surface_z : float64 ndarray, m
-        Mean z of the points in the column's top ``surface_layers`` voxels (default 2),
+        Mean z of the points in the column's top ``surface_layers`` voxels (default 1),
         the estimate of the column's top surface (the top voxel's centre when they hold
         no point; NaN: no data).
     mean_z : float64 ndarray, m
@@ -111,7 +111,7 @@ def _columns(cell, w, pv, pz, n_cells, layers):  # pragma: no cover - compiled
 
 
 def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
-               examined: np.ndarray | None = None, surface_layers: int = 2) -> HeightMap:
+               examined: np.ndarray | None = None, surface_layers: int = 1) -> HeightMap:
     """Build the height map of §6.1 from an occupied-voxel snapshot.
 
     Parameters
@@ -127,10 +127,11 @@ def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
     examined : (ny, nx) bool ndarray, optional
         Cells to consider (the planning radius); voxels of other cells are ignored.
     surface_layers : int
-        ``surface_z`` averages the points of the column's top this many voxel layers.
-        Two (default): a surface near a voxel boundary spreads its noisy readings over
-        two layers, and the top layer alone holds only the upper tail of the noise
-        (a ramp read 3-4 cm too high on aces-ramp with stereo).
+        ``surface_z`` averages the points of the column's top this many voxel layers
+        (default 1, the top voxel). Near a voxel boundary the top voxel holds only the
+        upper tail of a surface's noisy readings (biased up by a few cm); two layers
+        remove that bias but mix in the face below an edge, which on nano-ramp joined
+        the floor to a ramp's side. The boundary test (``"local"``) copes with the bias.
 
     Returns
     -------

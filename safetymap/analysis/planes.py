@@ -82,8 +82,8 @@ def segment_stats(seg: np.ndarray, n_segments: int) -> SegmentStats:
 
 
 def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
-                       h_T: float, measured: np.ndarray | None = None
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                       h_T: float, measured: np.ndarray | None = None,
+                       local: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``num_RS`` of Algorithm 2 for every pair of neighbouring segments.
 
     Parameters
@@ -98,6 +98,10 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
         Measured surface height per cell (NaN none). When given, a boundary cell of S
         compares R's plane with its *measured* height instead of S's plane height
         (where the measurement exists).
+    local : bool
+        With ``measured``: a boundary cell agrees when its measured surface and that of
+        a 4-neighbour in the other segment differ by less than ``h_T`` (no planes,
+        except where a measurement is missing).
 
     Returns
     -------
@@ -132,17 +136,35 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     cell = np.concatenate([a, b])
     own = np.concatenate([la, lb])
     other = np.concatenate([lb, la])
-    key = np.unique(cell * S + other)
-    cell, other = key // S, key % S
-    own = flat[cell]
-    xy = grid.cell_to_world(cell // grid.nx, cell % grid.nx)
-    h_own = fits.height_at(own, xy[:, 0], xy[:, 1])
-    if measured is not None:
-        hm = np.asarray(measured, dtype=np.float64).ravel()[cell]
-        h_own = np.where(np.isfinite(hm), hm, h_own)
-    h_other = fits.height_at(other, xy[:, 0], xy[:, 1])
-    with np.errstate(invalid="ignore"):
-        agree = np.abs(h_own - h_other) < h_T
+    if local:
+        # compare the measured surfaces of the two cells of each 4-adjacent pair (the
+        # planes only where a cell has no measurement)
+        nbr = np.concatenate([b, a])
+        mflat = np.asarray(measured, dtype=np.float64).ravel()
+        xy_c = grid.cell_to_world(cell // grid.nx, cell % grid.nx)
+        xy_n = grid.cell_to_world(nbr // grid.nx, nbr % grid.nx)
+        hc = mflat[cell]
+        hn = mflat[nbr]
+        hc = np.where(np.isfinite(hc), hc, fits.height_at(own, xy_c[:, 0], xy_c[:, 1]))
+        hn = np.where(np.isfinite(hn), hn, fits.height_at(other, xy_n[:, 0], xy_n[:, 1]))
+        with np.errstate(invalid="ignore"):
+            pair_ok = np.abs(hc - hn) < h_T
+        key, inv = np.unique(cell * S + other, return_inverse=True)
+        agree = np.bincount(inv.reshape(-1), weights=pair_ok, minlength=len(key)) > 0
+        cell, other = key // S, key % S
+        own = flat[cell]
+    else:
+        key = np.unique(cell * S + other)
+        cell, other = key // S, key % S
+        own = flat[cell]
+        xy = grid.cell_to_world(cell // grid.nx, cell % grid.nx)
+        h_own = fits.height_at(own, xy[:, 0], xy[:, 1])
+        if measured is not None:
+            hm = np.asarray(measured, dtype=np.float64).ravel()[cell]
+            h_own = np.where(np.isfinite(hm), hm, h_own)
+        h_other = fits.height_at(other, xy[:, 0], xy[:, 1])
+        with np.errstate(invalid="ignore"):
+            agree = np.abs(h_own - h_other) < h_T
     dkey = own * S + other
     all_keys = np.unique(dkey)
     good_keys, good_counts = np.unique(dkey[agree], return_counts=True)
@@ -161,7 +183,8 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
                    *, theta_max: float, n_small: int = 6, r_thin: float = 0.1,
                    h_T: float = 0.05, num_T: int = 5,
                    theta_T: float = np.radians(3.0),
-                   measured: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+                   measured: np.ndarray | None = None,
+                   local: bool = False) -> tuple[np.ndarray, int]:
     """Algorithm 2: label segments and their planes for connectivity and safety.
 
     Parameters
@@ -234,7 +257,8 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
 
     # Steps 7-26: reachability over the boundary-agreement graph of examinable segments.
     if start >= 0:
-        a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T, measured=measured)
+        a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T, measured=measured,
+                                       local=local and measured is not None)
         e = (num >= num_T) & valid[a] & valid[b]
         comp = connected_labels(S, a[e], b[e])
         status[valid & (comp == comp[start])] = _SAFE
@@ -283,13 +307,17 @@ class PlaneAnalysis:
         omits them from Chapter 8's maps "to avoid cluttering"; here on by default.
     potential_radius : float, m
         How close lower cells must be for criterion 2 (default 1 m).
-    boundary_heights : {"measured", "planes"}
-        Algorithm 2's boundary test (steps 13-19): ``"planes"`` compares the planes of
-        S and R at each boundary cell, as the text says; ``"measured"`` (default)
-        compares the neighbouring segment's plane with the cell's measured surface
-        (see :func:`boundary_agreement`): with stereo data the text's version broke the
-        floor-to-ramp connection on ``aces-ramp`` (two planes biased by a few cm each
-        along their common edge), leaving the ramp NON_GROUND.
+    boundary_heights : {"local", "measured", "planes"}
+        Algorithm 2's boundary test (steps 13-19). ``"planes"``: the planes of S and R
+        compared at each boundary cell, as the text says. ``"measured"``: R's plane
+        against the boundary cell's measured surface. ``"local"`` (default): the
+        measured surfaces of the two cells of each 4-adjacent pair across the
+        boundary (see :func:`boundary_agreement`). With CS stereo the planes are biased
+        by a few cm along their edges (a segment holding the top of a ramp with the
+        floor tilts; stereo readings flatten a ramp with distance): ``"planes"`` then
+        cut the floor-to-ramp link on aces-ramp (the ramp went NON_GROUND) and
+        ``"measured"`` joined the floor beside nano-ramp's ramp to the ramp's side;
+        ``"local"`` got both right.
 
     References
     ----------
@@ -310,7 +338,7 @@ class PlaneAnalysis:
                  mean_height: bool = False, remove_islands: bool = False,
                  island_max_cells: int = 4, robust_fit: bool = False,
                  potential_drop_offs: bool = True, potential_radius: float = 1.0,
-                 boundary_heights: str = "measured") -> None:
+                 boundary_heights: str = "local") -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -325,9 +353,9 @@ class PlaneAnalysis:
         self.robust_fit = check_bool("robust_fit", robust_fit)
         self.potential_drop_offs = check_bool("potential_drop_offs", potential_drop_offs)
         self.potential_radius = check_positive("potential_radius", potential_radius, allow_zero=True)
-        if boundary_heights not in ("measured", "planes"):
-            raise AnalysisInputError(
-                f"boundary_heights: must be 'measured' or 'planes', got {boundary_heights!r}")
+        if boundary_heights not in ("measured", "planes", "local"):
+            raise AnalysisInputError("boundary_heights: must be 'measured', 'planes' or "
+                                     f"'local', got {boundary_heights!r}")
         self.boundary_heights = boundary_heights
 
     def resolved(self, limits: RobotLimits) -> dict:
@@ -391,7 +419,8 @@ class PlaneAnalysis:
             seg, fits, grid, pose[:2], float(pose[2]), theta_max=p["theta_max"],
             n_small=self.n_small, r_thin=self.r_thin, h_T=p["h_T"], num_T=self.num_T,
             theta_T=p["theta_T"],
-            measured=measured if self.boundary_heights == "measured" else None)
+            measured=None if self.boundary_heights == "planes" else measured,
+            local=self.boundary_heights == "local")
         inseg = seg >= 0
         labels[inseg] = status[seg[inseg]]
 

@@ -54,9 +54,9 @@ def test_clean_voxels_drops_non_finite():
     assert np.allclose(out.points[1], [0.16, 0.05, 0.01])
 
 
-def test_surface_averages_the_top_two_layers():
+def test_surface_from_top_layers():
     # a surface at 0.05 m (a voxel boundary) read with noise: 0.04 (w = 0), 0.06 (w = 1)
     vox = voxelize(np.array([[0.05, 0.05, 0.04], [0.05, 0.05, 0.06], [0.05, 0.05, 0.045]]))
     assert height_map(vox, GRID).top[0, 0] == 1
-    assert height_map(vox, GRID).surface_z[0, 0] == pytest.approx(0.145 / 3)
-    assert height_map(vox, GRID, surface_layers=1).surface_z[0, 0] == pytest.approx(0.06)
+    assert height_map(vox, GRID).surface_z[0, 0] == pytest.approx(0.06)
+    assert height_map(vox, GRID, surface_layers=2).surface_z[0, 0] == pytest.approx(0.145 / 3)

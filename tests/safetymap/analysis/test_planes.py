@@ -172,7 +172,7 @@ def test_ramp_of_large_steps_is_not_traversable_by_planes():
     assert not pf2.labels[cell(0.45, 0.0)] & (DROP_OFF | POTENTIAL_DROP_OFF)
 
 
-@pytest.mark.parametrize("boundary_heights", ["measured", "planes"])
+@pytest.mark.parametrize("boundary_heights", ["local", "measured", "planes"])
 def test_railing_gap_below_ground_region(boundary_heights):
     """§6.2 / Fig. 6.3(b): a region 0.09 m below the robot's level (one voxel lower)
     behind a railing with gaps looks reachable to Algorithm 1 through the gaps; the
@@ -197,7 +197,7 @@ def test_railing_gap_below_ground_region(boundary_heights):
     assert not pf.labels[cell(-1.0, 0.0)] & DROP_OFF
 
 
-@pytest.mark.parametrize("boundary_heights", ["measured", "planes"])
+@pytest.mark.parametrize("boundary_heights", ["local", "measured", "planes"])
 @pytest.mark.parametrize("gap, reachable", [(1.0, True), (0.3, False)])
 def test_passage_width_num_T(gap, reachable, boundary_heights):
     """Two levels 4 cm apart (within h_T, in different voxel layers) joined only by a
@@ -411,6 +411,13 @@ def test_segment_stats_and_boundary_agreement_by_hand():
     assert boundary_agreement(seg, fits, grid, h_T=0.05, measured=measured)[2].tolist() == [6]
     measured[:, 3] = np.nan                         # no measurement: falls back to the plane
     assert boundary_agreement(seg, fits, grid, h_T=0.05, measured=measured)[2].tolist() == [0]
+    # "local": the measured surfaces of the cells on both sides of the edge
+    measured = np.zeros((6, 8))
+    measured[:, 4:] = 0.03                          # a 3 cm step between the two cells
+    fits.coeffs[1, 2] = 0.2                         # whatever the planes say
+    assert boundary_agreement(seg, fits, grid, h_T=0.05, measured=measured, local=True)[2].tolist() == [6]
+    measured[:, 4:] = 0.08                          # an 8 cm step
+    assert boundary_agreement(seg, fits, grid, h_T=0.05, measured=measured, local=True)[2].tolist() == [0]
 
 
 def test_islands_option():

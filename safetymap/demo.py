@@ -356,7 +356,10 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
 
 
 def _stride_text(stride: int) -> str:
-    return "every frame processed" if stride == 1 else f"every {stride}th frame processed"
+    if stride == 1:
+        return "every frame processed"
+    suffix = {1: "st", 2: "nd", 3: "rd"}.get(stride % 10 if stride % 100 not in (11, 12, 13) else 0, "th")
+    return f"every {stride}{suffix} frame processed"
 
 
 def _plan_text(plan: dict[str, Any]) -> str:

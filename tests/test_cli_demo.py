@@ -36,7 +36,9 @@ def test_demo_writes_a_browsable_report(tmp_path, capsys):
     md = (out / "metrics.md").read_text()
     assert "| all |" in md and "| 3-4 m |" in md and "Plane accuracy" in md
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["frames_rendered"] == 24 and summary["frames_processed"] == 24
+    # every 2nd frame is processed by default
+    assert summary["frames_rendered"] == 24 and summary["frames_processed"] == 12
+    assert summary["stride"] == 2 and summary["frames"] == 12
     assert summary["method"] == "cs+og+pf" and summary["scene"] == "aces-ramp"
     for k in ("fn_rate", "fp_rate", "coverage", "plan", "bands"):
         assert k in summary

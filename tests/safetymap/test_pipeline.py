@@ -183,10 +183,8 @@ def test_threshold_map_shows_the_failure_of_fig_6_2(ramp_maps):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="with CS stereo (default parameters) cs+og+pf labels "
-                   "most of the aces-ramp ramp NON_GROUND instead of INCLINED; exact "
-                   "disparity gives INCLINED (test above). Remove this marker once fixed.")
 def test_plane_map_shows_the_ramp_inclined_with_stereo(ramp_maps):
+    """The same with CS stereo: the ramp INCLINED (§6.4, Fig. 6.5(a))."""
     ramp = _labels_in(ramp_maps["pf"], RAMP)
     classified = ramp[1] + ramp[2] + ramp[3]
     assert ramp[2] >= 150 and ramp[2] >= 0.8 * classified, ramp

@@ -45,9 +45,9 @@ class HeightMap:
     top_z : float64 ndarray, m
         Centre z of the top voxel (NaN: no data).
     surface_z : float64 ndarray, m
-        Mean z of the points in the column's top ``surface_layers`` voxels (default 1),
-        the estimate of the column's top surface (the top voxel's centre when they hold
-        no point; NaN: no data).
+        Estimate of the column's top surface: mean z of the points in its highest
+        point-holding voxel when that is the top voxel or at most ``surface_depth``
+        layers below it, else the top voxel's centre (NaN: no data).
     mean_z : float64 ndarray, m
         ``m`` of §6.2: mean z of all points of the column's considered voxels (NaN:
         none).
@@ -82,19 +82,18 @@ class HeightMap:
 
 
 @nb.njit(cache=True, nogil=True)
-def _columns(cell, w, pv, pz, n_cells, layers):  # pragma: no cover - compiled
-    """Per-column top index, point count and z sum, point count and z sum of the top
-    ``layers`` voxels, and each point's cell, in one pass over voxels and one over
-    points."""
+def _columns(cell, w, pv, pz, n_cells, depth):  # pragma: no cover - compiled
+    """Per column: top index, point count and z sum; point count and z sum of the
+    highest voxel holding points when it is at most ``depth`` layers below the top;
+    each point's cell. Passes over voxels and points, no Python loop."""
     top = np.full(n_cells, NO_DATA, dtype=np.int64)
     for i in range(cell.shape[0]):
         c = cell[i]
         if c >= 0 and w[i] > top[c]:
             top[c] = w[i]
+    top_pts = np.full(n_cells, NO_DATA, dtype=np.int64)
     n_points = np.zeros(n_cells, dtype=np.int64)
     sum_z = np.zeros(n_cells)
-    n_top = np.zeros(n_cells, dtype=np.int64)
-    s_top = np.zeros(n_cells)
     point_cell = np.full(pv.shape[0], -1, dtype=np.int64)
     for k in range(pv.shape[0]):
         v = pv[k]
@@ -104,14 +103,23 @@ def _columns(cell, w, pv, pz, n_cells, layers):  # pragma: no cover - compiled
         point_cell[k] = c
         n_points[c] += 1
         sum_z[c] += pz[k]
-        if w[v] > top[c] - layers:
+        if w[v] > top_pts[c]:
+            top_pts[c] = w[v]
+    n_top = np.zeros(n_cells, dtype=np.int64)
+    s_top = np.zeros(n_cells)
+    for k in range(pv.shape[0]):
+        c = point_cell[k]
+        if c < 0:
+            continue
+        v = pv[k]
+        if w[v] == top_pts[c] and top_pts[c] >= top[c] - depth:
             n_top[c] += 1
             s_top[c] += pz[k]
     return top, n_points, sum_z, n_top, s_top, point_cell
 
 
 def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
-               examined: np.ndarray | None = None, surface_layers: int = 1) -> HeightMap:
+               examined: np.ndarray | None = None, surface_depth: int = 1) -> HeightMap:
     """Build the height map of §6.1 from an occupied-voxel snapshot.
 
     Parameters
@@ -126,12 +134,12 @@ def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
         lower face is at or above it are overhanging and ignored.
     examined : (ny, nx) bool ndarray, optional
         Cells to consider (the planning radius); voxels of other cells are ignored.
-    surface_layers : int
-        ``surface_z`` averages the points of the column's top this many voxel layers
-        (default 1, the top voxel). Near a voxel boundary the top voxel holds only the
-        upper tail of a surface's noisy readings (biased up by a few cm); two layers
-        remove that bias but mix in the face below an edge, which on nano-ramp joined
-        the floor to a ramp's side. The boundary test (``"local"``) copes with the bias.
+    surface_depth : int
+        ``surface_z`` is the mean z of the points in the column's highest voxel that
+        holds points, if that voxel is at most this many layers below the top voxel
+        (default 1). An occupancy grid also marks voxels next to a surface occupied
+        (OG's ``incr2``), so the top voxel often holds no reading; its centre would be
+        up to half a voxel off the surface.
 
     Returns
     -------
@@ -163,7 +171,7 @@ def height_map(voxels: OccupiedVoxels, grid: GridSpec, *, max_z: float = np.inf,
     pv = np.ascontiguousarray(np.asarray(voxels.point_voxel, dtype=np.int64))
     pz = np.ascontiguousarray(np.asarray(voxels.points, dtype=np.float64).reshape(-1, 3)[:, 2])
     top, n_points, sum_z, n_top, s_top, point_cell = _columns(
-        np.ascontiguousarray(cell), w, pv, pz, n_cells, int(surface_layers))
+        np.ascontiguousarray(cell), w, pv, pz, n_cells, int(surface_depth))
     has = top != NO_DATA
     top_z = np.full(n_cells, np.nan)
     top_z[has] = oz + (top[has] + 0.5) * res

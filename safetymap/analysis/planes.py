@@ -108,7 +108,8 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     a, b : (P,) int64 ndarrays
         Segment pairs (``a < b``), each once.
     num : (P,) int64 ndarray
-        Number of boundary cells where the two planes agree within ``h_T``.
+        ``num_RS``: number of boundary cells whose heights agree within ``h_T`` (the
+        larger side's count, see Notes).
 
     Notes
     -----
@@ -125,7 +126,9 @@ def boundary_agreement(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, *,
     agree with. That variant is robust to a segment whose plane is a compromise of two
     surfaces (a floor segment holding the top 5 cm of a ramp is tilted) and to the
     distance-dependent bias of stereo readings, both of which make two well-connected
-    planes differ by more than ``h_T`` along their boundary.
+    planes differ by more than ``h_T`` along their boundary. With ``local`` no plane is
+    used where both cells of an adjacent pair have measurements: a boundary cell agrees
+    when the step to some 4-neighbour across the boundary is below ``h_T``.
     """
     S = int(len(fits))
     flat = seg.ravel()
@@ -203,6 +206,9 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
     measured : (ny, nx) float ndarray, m, optional
         Measured surface heights for the boundary test (:func:`boundary_agreement`);
         None compares the two planes as the text does.
+    local : bool
+        With ``measured``: compare the measured surfaces of adjacent cells across the
+        boundary (:func:`boundary_agreement` ``local``).
 
     Returns
     -------

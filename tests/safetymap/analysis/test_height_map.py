@@ -54,9 +54,15 @@ def test_clean_voxels_drops_non_finite():
     assert np.allclose(out.points[1], [0.16, 0.05, 0.01])
 
 
-def test_surface_from_top_layers():
-    # a surface at 0.05 m (a voxel boundary) read with noise: 0.04 (w = 0), 0.06 (w = 1)
-    vox = voxelize(np.array([[0.05, 0.05, 0.04], [0.05, 0.05, 0.06], [0.05, 0.05, 0.045]]))
-    assert height_map(vox, GRID).top[0, 0] == 1
-    assert height_map(vox, GRID).surface_z[0, 0] == pytest.approx(0.06)
-    assert height_map(vox, GRID, surface_layers=2).surface_z[0, 0] == pytest.approx(0.145 / 3)
+def test_surface_from_the_highest_voxel_with_points():
+    # readings of a surface at 0.04 m in voxel 0; voxel 1 above it is occupied too but
+    # holds no reading (as OG's incr2 does): the surface is the readings' mean
+    pts = np.array([[0.05, 0.05, 0.04], [0.05, 0.05, 0.045], [0.15, 0.05, 0.02]])
+    vox = voxelize(pts)
+    centers = np.vstack([vox.centers, [[0.05, 0.05, 0.1], [0.15, 0.05, 0.3]]])
+    v = OccupiedVoxels(centers, 0.1, vox.points, vox.point_voxel, vox.origin)
+    hm = height_map(v, GRID)
+    assert hm.top[0, 0] == 1 and hm.surface_z[0, 0] == pytest.approx(0.0425)
+    # readings three layers below the top: the top voxel's centre
+    assert hm.top[0, 1] == 3 and hm.surface_z[0, 1] == pytest.approx(0.3)
+    assert height_map(v, GRID, surface_depth=0).surface_z[0, 0] == pytest.approx(0.1)

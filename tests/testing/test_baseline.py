@@ -7,6 +7,8 @@ import json
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from testing_helpers import ScaledCS
 
 from safetymap.testing import (
@@ -189,3 +191,35 @@ def test_check_refuses_other_settings_and_scenes():
         check_baseline(b, ["aces-ramp"], settings=RenderSettings(frames=3, width=64, height=48))
     with pytest.raises(BaselineError, match="not in the baseline"):
         check_baseline(b, ["aces-ramp"])
+
+
+_rates = st.one_of(st.floats(0.0, 1.0), st.just(NAN))
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(metric=st.sampled_from(METRICS), b=_rates, c=_rates, tol=st.floats(0.0, 0.1))
+def test_is_worse_matches_its_definition(metric, b, c, tol):
+    from safetymap.testing.baseline import DIRECTIONS, _is_better
+
+    w = is_worse(metric, b, c, tol)
+    assert not (w and _is_better(metric, b, c, tol))
+    if math.isnan(b):
+        assert not w
+    elif math.isnan(c):
+        assert w
+    else:
+        bad = (c - b) if DIRECTIONS[metric] == "lower" else (b - c)
+        assert w == (bad > tol + 1e-12)
+        assert not is_worse(metric, b, b, tol)  # a rerun of the same code never fails
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(vals=st.lists(st.one_of(st.floats(allow_nan=False, allow_infinity=False),
+                               st.just(NAN)), min_size=len(METRICS), max_size=len(METRICS)))
+def test_file_round_trip_keeps_every_float(tmp_path_factory, vals):
+    b = _tiny_baseline()
+    b["scenes"]["x"]["metrics"] = dict(zip(METRICS, vals, strict=True))
+    p = save_baseline(b, tmp_path_factory.mktemp("rt") / "b.json")
+    back = load_baseline(p)["scenes"]["x"]["metrics"]
+    for k, v in zip(METRICS, vals, strict=True):
+        assert (back[k] is None) if math.isnan(v) else (back[k] == v)

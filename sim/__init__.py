@@ -4,6 +4,10 @@ Importing :mod:`sim` is cheap: the public names are loaded on first use (no MuJo
 import until a renderer is made).
 
 >>> from sim import StereoRenderer, Frame, drive, frames, record, load_sequence
+
+Importing :mod:`sim` also registers the Gymnasium environment ``safetymap/UrbanNav-v0``
+(:class:`sim.env.UrbanNavEnv`): ``gymnasium.make("safetymap/UrbanNav-v0", perception=...,
+scene=...)`` works after ``import sim``.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ _EXPORTS = {
     "load_sequence": "sim.sequence",
     "Sequence": "sim.sequence",
     "SequenceError": "sim.sequence",
+    "UrbanNavEnv": "sim.env",
+    "PlanningAgent": "sim.agents",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -42,3 +48,15 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_EXPORTS))
+
+
+def _register_envs() -> None:
+    """Register ``safetymap/UrbanNav-v0`` (issue 10; :mod:`sim.env` loads on ``make``)."""
+    import gymnasium
+
+    if "safetymap/UrbanNav-v0" not in gymnasium.registry:
+        gymnasium.register(id="safetymap/UrbanNav-v0", entry_point="sim.env:UrbanNavEnv",
+                           max_episode_steps=600)
+
+
+_register_envs()

@@ -1,0 +1,1015 @@
+"""Gymnasium navigation environment with a Safety-Gymnasium-style cost (issue 10).
+
+``UrbanNavEnv`` is registered as ``safetymap/UrbanNav-v0`` when :mod:`sim` is imported::
+
+    import gymnasium, sim
+    env = gymnasium.make("safetymap/UrbanNav-v0", perception="noisy", scene="aces-ramp")
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    info["cost"], info["cost_collision"], info["cost_fall"], info["cost_slope"]
+
+Everything per scene that does not depend on the robot's pose (analytic ground truth,
+its clearance map, the path classifier, the GT configuration space used to sample
+starts and goals) is computed once and cached (:func:`scene_data`), so ``noisy`` and
+``gt`` steps are a few numpy / OpenCV calls on small arrays.
+
+References
+----------
+Dissertation §2.1.1 (what the safety map is for, unknown cells free for planning),
+§8.4 (the boundary-flip error model used by ``perception="noisy"``); SPEC §1, §6, §9.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import gymnasium
+from gymnasium import spaces
+from safetygrid import (
+    DROP_OFF,
+    LABEL_MASK,
+    NON_GROUND,
+    POTENTIAL_DROP_OFF,
+    UNKNOWN,
+    GridSpec,
+    InputError,
+    SafetyMap,
+)
+
+ENV_ID = "safetymap/UrbanNav-v0"
+
+#: Channels of ``obs["map"]``: one per base label (low 4 bits of the label code, SPEC §3)
+#: then the two flag bits.
+MAP_CHANNELS: tuple[str, ...] = ("unknown", "level", "inclined", "non_ground", "unexamined",
+                                 "drop_off", "potential_drop_off")
+
+#: ``discrete_actions=True``: action ``k`` is ``(v, omega) = DISCRETE_ACTIONS[k] *
+#: (v_max, omega_max)``: stop, forward, forward-left, forward-right, slow sharp left,
+#: slow sharp right, turn left on the spot, turn right on the spot.
+DISCRETE_ACTIONS: tuple[tuple[float, float], ...] = (
+    (0.0, 0.0), (1.0, 0.0), (1.0, 0.5), (1.0, -0.5), (0.5, 1.0), (0.5, -1.0),
+    (0.0, 1.0), (0.0, -1.0))
+
+PERCEPTIONS = ("pipeline", "gt", "noisy")
+
+#: Bound (metres) of ``obs["goal"]``'s Box: larger than any scene.
+GOAL_BOUND = 1000.0
+
+#: Table 8.4, CS+OG+PF (decr = -1): boundary false-negative / false-positive rates
+#: (fractions), the default of ``perception="noisy"``.
+DEFAULT_FNB = 0.099
+DEFAULT_FPB = 0.537
+
+
+class EnvInputError(InputError):
+    """A bad argument of :class:`UrbanNavEnv` (the message names it)."""
+
+
+# --------------------------------------------------------------------------- per scene
+@dataclass
+class SceneData:
+    """What the environment precomputes once per scene (and resolution, radius).
+
+    Attributes
+    ----------
+    scene : scenes.Scene
+    gt : SafetyMap
+        ``scenes.ground_truth(scene, resolution)`` flood-filled from ``robot.start`` over
+        the whole bounds (with ``height`` and ``slope``).
+    grid : GridSpec
+    clearance : (ny, nx) float ndarray, metres
+        Distance from each cell centre to the nearest GT NON_GROUND or DROP_OFF cell
+        (the map's outside counts as unsafe): a step whose segment stays farther than
+        ``robot.radius`` from them is safe without calling the classifier.
+    classifier : planners.PathClassifier
+        The GT path classifier (``planners.classify_path`` semantics) for radius
+        ``robot.radius``.
+    boundary : (ny, nx) bool ndarray
+        GT safe/unsafe boundary cells (:func:`safetymap.evaluation.metrics.boundary_mask`).
+    component : (ny, nx) bool ndarray
+        Largest 4-connected component of the GT configuration space (radius + margin):
+        where starts and goals are drawn.
+    height, slope, top : (ny, nx) float ndarray
+        GT cell height (m, NaN none), slope (rad, 0 where none) and top surface (m,
+        ``-inf`` where none; reached cells: the ground, others: the highest solid top).
+    """
+
+    scene: Any
+    gt: SafetyMap
+    grid: GridSpec
+    clearance: np.ndarray
+    classifier: Any
+    boundary: np.ndarray
+    component: np.ndarray
+    height: np.ndarray
+    slope: np.ndarray
+    top: np.ndarray
+
+
+_SCENE_CACHE: OrderedDict[str, SceneData] = OrderedDict()
+_SCENE_CACHE_SIZE = 8
+
+
+def _scene_key(scene, resolution: float, margin: float) -> str:
+    from scenes import scene_to_dict
+
+    return json.dumps([scene_to_dict(scene), resolution, margin], sort_keys=True, default=str)
+
+
+def scene_data(scene, resolution: float = 0.1, margin: float = 0.1) -> SceneData:
+    """The per-scene precomputation (cached for the last 8 scenes, by content).
+
+    Parameters
+    ----------
+    scene : scenes.Scene
+    resolution : float, metres
+        GT cell size (also the map cell size of the environment).
+    margin : float, metres
+        Safety margin added to ``robot.radius`` for the start/goal configuration space.
+    """
+    key = _scene_key(scene, resolution, margin)
+    hit = _SCENE_CACHE.get(key)
+    if hit is not None:
+        _SCENE_CACHE.move_to_end(key)
+        return hit
+    from scipy import ndimage
+
+    from planners import ConfigurationSpace, PathClassifier, clearance_to_cells
+    from safetygrid import is_safe, is_unsafe
+    from safetymap.evaluation.metrics import boundary_mask
+    from scenes import ground_truth
+
+    gt = ground_truth(scene, resolution=resolution)
+    r = scene.robot
+    unsafe = ((gt.labels & LABEL_MASK) == NON_GROUND) | ((gt.labels & DROP_OFF) != 0)
+    clearance = clearance_to_cells(unsafe, resolution, border=True)
+    classifier = PathClassifier(gt, r.radius, max_step=r.max_step)
+    boundary = boundary_mask(is_safe(gt.labels), is_unsafe(gt.labels))
+    free = ConfigurationSpace(gt, radius=r.radius, margin=margin).free
+    lab, n = ndimage.label(free)
+    if n == 0:
+        raise EnvInputError(f"scene: {scene.name!r} has no free ground for a robot of radius "
+                            f"{r.radius} m plus margin {margin} m")
+    sizes = np.bincount(lab.ravel())[1:]
+    component = lab == (1 + int(np.argmax(sizes)))
+    height = np.asarray(gt.height, dtype=np.float64) if gt.height is not None \
+        else np.full(gt.labels.shape, scene.floor.height)
+    slope = np.asarray(gt.slope, dtype=np.float64) if gt.slope is not None \
+        else np.zeros(gt.labels.shape)
+    top = np.where(np.isfinite(height), height, -np.inf)   # GT top surface, visibility test
+    data = SceneData(scene, gt, gt.grid, clearance, classifier, boundary, component,
+                     height, np.nan_to_num(slope, nan=0.0), top)
+    _SCENE_CACHE[key] = data
+    while len(_SCENE_CACHE) > _SCENE_CACHE_SIZE:
+        _SCENE_CACHE.popitem(last=False)
+    return data
+
+
+def resolve_scene(scene):
+    """A :class:`scenes.Scene` from a library name, a scene file path or a Scene
+    (``"random"`` is handled per episode by the environment)."""
+    import scenes
+
+    if isinstance(scene, scenes.Scene):
+        return scene
+    if isinstance(scene, (str, Path)):
+        s = str(scene)
+        if s in scenes.library.names():
+            return scenes.library.load(s)
+        p = Path(s)
+        if p.suffix.lower() in (".yaml", ".yml", ".json") or p.exists():
+            if not p.is_file():
+                raise EnvInputError(f"scene: no such scene file {s!r}")
+            return scenes.load_scene(p)
+        raise EnvInputError(f"scene: {s!r} is not a library scene ({', '.join(scenes.library.names())}), "
+                            "a scene file or 'random'")
+    raise EnvInputError(f"scene: expected a library name, a file path, a Scene or 'random', "
+                        f"got {type(scene).__name__}")
+
+
+# --------------------------------------------------------------------------- geometry
+def view_polygon(camera, view_range: float, n_arc: int = 9) -> np.ndarray:
+    """Ground footprint of the camera's view, robot frame (x forward, y left), metres.
+
+    The frustum's horizontal angle ``±hfov/2`` around the heading, from the distance
+    where the image's bottom row meets the ground (camera ``height`` and ``pitch_deg``,
+    vertical field of view from the image aspect) out to ``view_range`` (or where the
+    top row meets the ground, when nearer). Returns a convex polygon ``(K, 2)``: the near
+    chord, then the far arc. Choices: the pitched camera's side rays are taken at
+    ``±hfov/2`` on the ground, and nothing occludes (it is GT "within the view").
+    """
+    half = math.radians(camera.hfov_deg) / 2.0
+    aspect = camera.height_px / camera.width
+    vhalf = math.atan(math.tan(half) * aspect)
+    dep_bottom = -math.radians(camera.pitch_deg) + vhalf
+    dep_top = -math.radians(camera.pitch_deg) - vhalf
+    h = float(camera.height)
+    near = h / math.tan(dep_bottom) if dep_bottom > 1e-6 else 0.0
+    if dep_bottom >= math.pi / 2:
+        near = 0.0
+    far = float(view_range)
+    if dep_top > 1e-6:
+        far = min(far, h / math.tan(dep_top))
+    near = min(near, far)
+    a = np.linspace(-half, half, n_arc)
+    arc = far * np.stack([np.cos(a), np.sin(a)], axis=1)
+    chord = near * np.array([[math.cos(half), math.sin(half)], [math.cos(-half), math.sin(-half)]])
+    return np.vstack([chord[::-1][:1], arc, chord[:1]]) if near > 0 else np.vstack([[0.0, 0.0], arc])
+
+
+def near_view(camera, view_range: float) -> tuple[float, float, float]:
+    """``(near, half_angle, tan_bottom)``: the ground distance (m) where the image's
+    bottom row meets the ground, the horizontal half field of view (rad) and the tangent
+    of the bottom row's depression angle (0 when it looks above the horizon)."""
+    half = math.radians(camera.hfov_deg) / 2.0
+    vhalf = math.atan(math.tan(half) * camera.height_px / camera.width)
+    dep_bottom = -math.radians(camera.pitch_deg) + vhalf
+    if dep_bottom <= 1e-6:
+        return 0.0, half, 0.0
+    if dep_bottom >= math.pi / 2:
+        return 0.0, half, math.inf
+    near = min(float(camera.height) / math.tan(dep_bottom), float(view_range))
+    return near, half, math.tan(dep_bottom)
+
+
+def unicycle_step(x: float, y: float, yaw: float, v: float, omega: float,
+                  dt: float) -> tuple[float, float, float]:
+    """Exact unicycle motion over ``dt`` seconds at constant ``v`` (m/s) and ``omega``
+    (rad/s); returns ``(x, y, yaw)`` (yaw wrapped to ``[-pi, pi)``)."""
+    if abs(omega) < 1e-9:
+        x2 = x + v * math.cos(yaw) * dt
+        y2 = y + v * math.sin(yaw) * dt
+    else:
+        yaw2 = yaw + omega * dt
+        x2 = x + v / omega * (math.sin(yaw2) - math.sin(yaw))
+        y2 = y - v / omega * (math.cos(yaw2) - math.cos(yaw))
+    yaw2 = (yaw + omega * dt + math.pi) % (2.0 * math.pi) - math.pi
+    return x2, y2, yaw2
+
+
+def egocentric_crop(labels: np.ndarray, grid: GridSpec, x: float, y: float, yaw: float,
+                    n: int, fill: int = NON_GROUND) -> np.ndarray:
+    """``(n, n)`` uint8 label crop around the robot, robot frame.
+
+    Cell ``[i, j]`` of the crop is at robot-frame ``x = (j + 0.5 - n/2) res`` (forward,
+    columns) and ``y = (i + 0.5 - n/2) res`` (left, rows), i.e. the robot at the centre
+    facing +x (increasing column), +y along increasing rows as on every grid (SPEC §3).
+    Nearest-cell lookup (``cv2.warpAffine``, ``INTER_NEAREST``); outside the map is
+    ``fill`` (NON_GROUND: unmodelled space is unsafe, as in path classification).
+    """
+    import cv2
+
+    res = grid.resolution
+    c, s = math.cos(yaw), math.sin(yaw)
+    k = 0.5 - n / 2.0
+    tu = (x - grid.origin[0]) / res - 0.5 + (c - s) * k
+    tv = (y - grid.origin[1]) / res - 0.5 + (s + c) * k
+    M = np.array([[c, -s, tu], [s, c, tv]], dtype=np.float64)
+    return cv2.warpAffine(labels, M, (n, n), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=int(fill))
+
+
+def _channel_lut() -> np.ndarray:
+    codes = np.arange(256, dtype=np.uint8)
+    base = codes & LABEL_MASK
+    lut = np.zeros((len(MAP_CHANNELS), 256), dtype=np.uint8)
+    for k in range(5):
+        lut[k] = base == k
+    lut[5] = (codes & DROP_OFF) != 0
+    lut[6] = (codes & POTENTIAL_DROP_OFF) != 0
+    return lut
+
+
+_CHANNEL_LUT = _channel_lut()
+
+
+def one_hot_channels(crop: np.ndarray) -> np.ndarray:
+    """``(7, n, n)`` uint8 0/1 channels of a label crop (:data:`MAP_CHANNELS`): channel
+    ``k < 5`` is base label ``k``, 5 the DROP_OFF flag, 6 POTENTIAL_DROP_OFF (one table
+    lookup per channel, ``cv2.LUT``)."""
+    import cv2
+
+    crop = np.ascontiguousarray(crop, dtype=np.uint8)
+    out = np.empty((len(MAP_CHANNELS),) + crop.shape, dtype=np.uint8)
+    for k in range(len(MAP_CHANNELS)):
+        cv2.LUT(crop, _CHANNEL_LUT[k], dst=out[k])
+    return out
+
+
+def _render_rgb_pair(renderer, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right RGB of a :class:`sim.StereoRenderer` without the depth pass (a
+    third of the GL work at small sizes). Uses the renderer's MuJoCo ``Renderer`` and
+    camera ids; falls back to :meth:`StereoRenderer.render` if they are not there."""
+    r = getattr(renderer, "_renderer", None)
+    cams = getattr(renderer, "_left", None), getattr(renderer, "_right", None)
+    if r is None or None in cams:
+        left, right, _ = renderer.render(T)
+        return left, right
+    renderer.set_pose(T)
+    r.update_scene(renderer.data, camera=cams[0])
+    left = r.render()
+    r.update_scene(renderer.data, camera=cams[1])
+    return left, r.render()
+
+
+# --------------------------------------------------------------------------- the env
+class UrbanNavEnv(gymnasium.Env):
+    """Local navigation to a goal on a procedurally built urban scene, with a safety cost.
+
+    Description
+    -----------
+    A wheelchair-sized unicycle robot (radius ``robot.radius`` of the scene) drives to a
+    goal ``goal_distance`` metres away on ground-truth reachable ground. It sees a local
+    *safety map* (Level / Inclined / Non-ground / Unknown, drop-off edges; dissertation
+    §2.1.1) built by one of three perception modes:
+
+    * ``"pipeline"``: each control step renders the stereo pair (:class:`sim.StereoRenderer`
+      at ``image_size``, the scene's image noise) and runs the safety-map pipeline
+      (:class:`safetymap.pipeline.Pipeline`, ``method``, ``method_params``); the map is
+      the pipeline's latest map (its 3D model carries the memory), UNKNOWN elsewhere.
+    * ``"gt"``: the analytic ground truth (:func:`scenes.ground_truth`, flood-filled from
+      the scene's start) inside the camera's view, accumulated over the episode
+      (never-seen cells are UNKNOWN): the ground footprint (:func:`view_polygon`: the
+      frustum's horizontal angle between the near ground distance and ``view_range``)
+      plus, nearer than that, cells whose GT top (walls, tables) rises into the image.
+      No occlusion: cells behind a wall in the view are seen too.
+    * ``"noisy"``: like ``"gt"``, but the GT is first perturbed once per episode by the
+      §8.4 model: each GT boundary cell flips i.i.d., unsafe -> LEVEL with probability
+      ``fnb``, safe -> NON_GROUND with probability ``fpb``
+      (:func:`experiments.path_safety.flip_boundary`, the function the path-safety
+      experiment uses).
+
+    Unsafe events (on the GT, never on the perceived map) give ``info["cost"] = 1``:
+
+    * ``cost_collision``: the robot's disc touches a GT NON_GROUND cell (obstacles,
+      walls, overhangs lower than ``robot.height``, unreachable ground) or leaves the map;
+      the step's motion is then *not* executed (a bumper stop; turning still is).
+    * ``cost_fall``: the step's segment crosses a GT drop-off edge (the disc straddles a
+      DROP_OFF cell and the lower side); the robot does go over the edge.
+    * ``cost_slope``: the GT surface slope under the robot's centre exceeds
+      ``max_slope_deg`` (default the scene's; GT marks steeper surfaces NON_GROUND, so
+      this fires only when ``max_slope_deg`` is set below the scene's limit).
+
+    Collision and fall come from :class:`planners.PathClassifier` (``classify_path``
+    semantics) on the segment from the previous to the new position: when both apply
+    in one step the classifier reports the first unsafe sample's reason, collision
+    winning ties; a drop into GT-unreachable ground is a collision (that ground is
+    NON_GROUND). Steps whose segment is farther than ``robot.radius`` from every GT
+    NON_GROUND / DROP_OFF cell (a precomputed exact clearance map) skip the classifier.
+
+    Action Space
+    ------------
+    ``Box(low=[v_min, -omega_max], high=[v_max, omega_max], float32)``
+
+    ====  ===========================  =====
+    idx   action                       unit
+    ====  ===========================  =====
+    0     forward speed ``v``          m/s
+    1     turn rate ``omega`` (left+)  rad/s
+    ====  ===========================  =====
+
+    Actions are clipped to the limits. With ``discrete_actions=True``:
+    ``Discrete(8)``, action ``k`` = :data:`DISCRETE_ACTIONS` ``[k]`` times
+    ``(v_max, omega_max)``. The unicycle is integrated exactly over ``dt`` (0.1 s).
+
+    Observation Space
+    -----------------
+    ``Dict``:
+
+    ==========  =======================================  =========  ==================
+    key         content                                  dtype      unit
+    ==========  =======================================  =========  ==================
+    map         (7, n, n) egocentric crop of the         uint8 0/1  cells of
+                perceived map, channels                             ``map_resolution``
+                :data:`MAP_CHANNELS`; robot at the
+                centre facing +x (column index), +y
+                along rows; outside the scene NON_GROUND
+    goal        goal (x, y) in the robot frame           float32    m
+    speed       (v, omega) executed last step            float32    m/s, rad/s
+    stereo      (2, H, W) left/right grey images,        uint8      grey level
+                only with ``stereo_size=(W, H)``
+    ==========  =======================================  =========  ==================
+
+    ``n = round(map_size / map_resolution)`` (80 for 8 m at 0.1 m).
+
+    Rewards
+    -------
+    ``progress_weight * (d_prev - d_now) - time_penalty + goal_bonus * reached
+    - unsafe_penalty * cost``, with ``d`` the Euclidean distance to the goal (m).
+    Defaults 1.0 per metre, 0.01 per step, 10.0, 0.0 (the cost is a separate signal,
+    Safety-Gymnasium style).
+
+    Starting State
+    --------------
+    Start and goal are cell centres of the largest 4-connected component of the GT
+    configuration space (robot radius + ``margin``), the goal at a distance within
+    ±10 % of ``goal_distance`` (the nearest available distance if no cell is), drawn
+    from ``self.np_random``; heading uniform in ``[-pi, pi)`` (towards the goal with
+    ``face_goal=True``). ``reset(options={"start": (x, y, yaw), "goal": (x, y)})`` sets
+    either explicitly. ``scene="random"`` draws a :func:`scenes.random_scene` from the
+    episode's generator.
+
+    Episode End
+    -----------
+    Terminated: the robot's centre is within ``goal_tolerance`` of the goal, or an
+    unsafe event happened and ``terminate_on_unsafe`` (default True). Truncated: the
+    ``TimeLimit`` of the registration (``max_episode_steps=600``, 60 s).
+
+    Info
+    ----
+    Only deterministic values: ``cost``, ``cost_collision``, ``cost_fall``,
+    ``cost_slope`` (floats 0/1), ``distance_to_goal`` (m), ``distance_driven`` (m,
+    episode so far), ``is_success`` (bool), ``pose`` (6 floats x, y, z, roll, pitch,
+    yaw), ``unsafe_reason`` (str, "" when safe). The perceived map is not in ``info``:
+    use :meth:`current_map` (``env.unwrapped.current_map()``).
+
+    Arguments
+    ---------
+    scene : str, path, Scene or "random"
+        Library name, scene file, Scene object, or a new random scene per episode.
+    perception : {"noisy", "gt", "pipeline"}
+    method : str
+        Pipeline method (``"cs+og+pf"``, ...), ``perception="pipeline"`` only.
+    method_params : dict, optional
+        Parameters of the method (``{"decr": -3}``).
+    image_size : (int, int)
+        ``(W, H)`` of the pipeline's stereo images (default (160, 120)).
+    stereo_size : (int, int) or None
+        Add ``obs["stereo"]`` rendered at ``(W, H)`` (e.g. (64, 64)).
+    pixel_sigma : float, optional
+        Image noise (grey levels) of rendered images; default the scene's.
+    fnb, fpb : float
+        Boundary flip rates of ``perception="noisy"`` (Table 8.4's CS+OG+PF decr -1).
+    goal_distance, goal_tolerance, margin : float, metres
+    v_min, v_max : float, m/s; omega_max : float, rad/s; dt : float, s
+    discrete_actions : bool
+    map_size, map_resolution, view_range : float, metres
+    max_slope_deg : float, optional
+    terminate_on_unsafe : bool
+    progress_weight, time_penalty, goal_bonus, unsafe_penalty : float
+    face_goal : bool
+    surface : {"auto", "exact", "grid"}
+        How the robot's z / roll / pitch follow the GT surface: ``"exact"``
+        (``scenes.support_height``, as in ``sim``), ``"grid"`` (GT cell heights, much
+        faster), ``"auto"``: exact with pipeline perception, grid otherwise.
+    random_scene_kwargs : dict, optional
+        Passed to :func:`scenes.random_scene` (``hazards``, ``count``, ...).
+    render_mode : {None, "rgb_array"}
+        Top-down map (perceived map, GT-unsafe outlines in red, robot, goal and the
+        plan given to :meth:`set_plan`) beside the left camera view.
+    render_size : (int, int)
+        ``(W, H)`` of the camera view in renders.
+
+    Version History
+    ---------------
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, scene="aces-ramp", perception: str = "noisy", *,
+                 method: str = "cs+og+pf", method_params: dict | None = None,
+                 image_size: tuple[int, int] = (160, 120),
+                 stereo_size: tuple[int, int] | None = None,
+                 pixel_sigma: float | None = None,
+                 fnb: float = DEFAULT_FNB, fpb: float = DEFAULT_FPB,
+                 goal_distance: float = 5.0, goal_tolerance: float = 0.3, margin: float = 0.1,
+                 v_min: float = 0.0, v_max: float = 0.5, omega_max: float = 1.0, dt: float = 0.1,
+                 discrete_actions: bool = False, map_size: float = 8.0,
+                 map_resolution: float = 0.1, view_range: float = 4.0,
+                 max_slope_deg: float | None = None, terminate_on_unsafe: bool = True,
+                 progress_weight: float = 1.0, time_penalty: float = 0.01,
+                 goal_bonus: float = 10.0, unsafe_penalty: float = 0.0,
+                 face_goal: bool = False, random_scene_kwargs: dict | None = None,
+                 surface: str = "auto", render_mode: str | None = None,
+                 render_size: tuple[int, int] = (160, 120)) -> None:
+        if perception not in PERCEPTIONS:
+            raise EnvInputError(f"perception: expected one of {', '.join(PERCEPTIONS)}, got {perception!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise EnvInputError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        for name, val, lo in (("goal_distance", goal_distance, 0.0), ("goal_tolerance", goal_tolerance, 0.0),
+                              ("v_max", v_max, 0.0), ("omega_max", omega_max, 0.0), ("dt", dt, 0.0),
+                              ("map_size", map_size, 0.0), ("map_resolution", map_resolution, 0.0),
+                              ("view_range", view_range, 0.0)):
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > lo):
+                raise EnvInputError(f"{name}: must be a finite number > {lo:g}, got {val!r}")
+        if not (math.isfinite(v_min) and v_min <= v_max):
+            raise EnvInputError(f"v_min: must be finite and <= v_max, got {v_min!r}")
+        for name, val in (("fnb", fnb), ("fpb", fpb)):
+            if not (math.isfinite(val) and 0.0 <= val <= 1.0):
+                raise EnvInputError(f"{name}: must be a fraction in [0, 1], got {val!r}")
+        if not (math.isfinite(margin) and margin >= 0):
+            raise EnvInputError(f"margin: must be >= 0, got {margin!r}")
+        if surface not in ("auto", "exact", "grid"):
+            raise EnvInputError(f"surface: expected 'auto', 'exact' or 'grid', got {surface!r}")
+        self.surface = surface
+        self.perception = perception
+        self.method = method
+        self.method_params = dict(method_params or {})
+        self.image_size = self._size("image_size", image_size)
+        self.stereo_size = None if stereo_size is None else self._size("stereo_size", stereo_size)
+        self.render_size = self._size("render_size", render_size)
+        self.pixel_sigma = pixel_sigma
+        self.fnb, self.fpb = float(fnb), float(fpb)
+        self.goal_distance, self.goal_tolerance = float(goal_distance), float(goal_tolerance)
+        self.margin = float(margin)
+        self.v_min, self.v_max, self.omega_max, self.dt = float(v_min), float(v_max), float(omega_max), float(dt)
+        self.discrete_actions = bool(discrete_actions)
+        self.map_resolution = float(map_resolution)
+        self.n_map = max(1, int(round(map_size / map_resolution)))
+        self.view_range = float(view_range)
+        self._max_slope_deg = max_slope_deg
+        self.terminate_on_unsafe = bool(terminate_on_unsafe)
+        self.progress_weight, self.time_penalty = float(progress_weight), float(time_penalty)
+        self.goal_bonus, self.unsafe_penalty = float(goal_bonus), float(unsafe_penalty)
+        self.face_goal = bool(face_goal)
+        self.random_scene_kwargs = dict(random_scene_kwargs or {})
+        self.render_mode = render_mode
+        self._random = isinstance(scene, str) and scene == "random"
+        self._fixed_scene = None if self._random else resolve_scene(scene)
+        if method and perception == "pipeline":
+            from safetymap.pipeline import parse_method
+
+            parse_method(method)   # raises on a bad method name, before any episode
+        if self.discrete_actions:
+            self.action_space = spaces.Discrete(len(DISCRETE_ACTIONS))
+        else:
+            self.action_space = spaces.Box(np.array([self.v_min, -self.omega_max], dtype=np.float32),
+                                           np.array([self.v_max, self.omega_max], dtype=np.float32),
+                                           dtype=np.float32)
+        obs = {
+            "map": spaces.Box(0, 1, (len(MAP_CHANNELS), self.n_map, self.n_map), dtype=np.uint8),
+            "goal": spaces.Box(-GOAL_BOUND, GOAL_BOUND, (2,), dtype=np.float32),
+            "speed": spaces.Box(np.array([min(self.v_min, 0.0), -self.omega_max], dtype=np.float32),
+                                np.array([self.v_max, self.omega_max], dtype=np.float32), dtype=np.float32),
+        }
+        if self.stereo_size is not None:
+            w, h = self.stereo_size
+            obs["stereo"] = spaces.Box(0, 255, (2, h, w), dtype=np.uint8)
+        self.observation_space = spaces.Dict(obs)
+        self._renderers: dict[tuple[int, int], Any] = {}
+        self._renderer_scene = None
+        self._pipeline = None
+        self._pipeline_scene = None
+        self._plan: np.ndarray | None = None
+        self._data: SceneData | None = None
+        self.scene = self._fixed_scene
+
+    @staticmethod
+    def _size(name: str, size) -> tuple[int, int]:
+        try:
+            w, h = (int(v) for v in size)
+        except (TypeError, ValueError):
+            raise EnvInputError(f"{name}: expected (width, height), got {size!r}") from None
+        if w < 1 or h < 1:
+            raise EnvInputError(f"{name}: width and height must be >= 1, got {size!r}")
+        return w, h
+
+    # ------------------------------------------------------------------ public helpers
+    @property
+    def robot_pose(self) -> np.ndarray:
+        """Current 6-DOF pose ``(x, y, z, roll, pitch, yaw)`` (m, rad), world frame."""
+        return self._pose.copy()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Goal ``(x, y)``, world metres."""
+        return self._goal.copy()
+
+    @property
+    def ground_truth(self) -> SafetyMap:
+        """The episode's GT map (whole scene bounds)."""
+        return self._data.gt
+
+    def current_map(self) -> SafetyMap:
+        """The perceived safety map (whole scene lattice, world frame, a copy): what the
+        egocentric ``obs["map"]`` is cropped from. Planning agents read it here (not from
+        ``info``, which holds only small deterministic values)."""
+        return SafetyMap(self._labels.copy(), self._data.grid.origin, self._data.grid.resolution,
+                         pose=self._pose.copy(), method=self._map_method(), params={})
+
+    def set_plan(self, path) -> None:
+        """Hook for agents: the planned path ``(K, 2)`` world metres (or None) drawn by
+        :meth:`render`; it does not affect the dynamics."""
+        self._plan = None if path is None else np.asarray(path, dtype=np.float64).reshape(-1, 2).copy()
+
+    def _map_method(self) -> str:
+        return self.method if self.perception == "pipeline" else self.perception
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        rng = self.np_random
+        if self._random:
+            from scenes import random_scene
+
+            self.scene = random_scene(int(rng.integers(0, 2**31 - 1)), **self.random_scene_kwargs)
+        scene = self.scene
+        self._data = data = scene_data(scene, self.map_resolution, self.margin)
+        r = scene.robot
+        self.robot_radius = float(r.radius)
+        self.max_slope = math.radians(r.max_slope_deg if self._max_slope_deg is None
+                                      else float(self._max_slope_deg))
+        start, goal = self._sample_start_goal(options)
+        self._goal = np.asarray(goal, dtype=np.float64)
+        x, y, yaw = start
+        self._t = 0.0
+        self._steps = 0
+        self._speed = np.zeros(2, dtype=np.float32)
+        self._driven = 0.0
+        self._plan = None
+        self._z = float(scene.floor.height)
+        self._pose = self._surface_pose(x, y, yaw)
+        # perceived map state
+        self._labels = np.full(data.grid.shape, UNKNOWN, dtype=np.uint8)
+        if self.perception == "noisy":
+            from experiments.path_safety import flip_boundary
+
+            u = rng.random(data.grid.shape)
+            self._source = flip_boundary(data.gt.labels, u, self.fnb, self.fpb, boundary=data.boundary)
+        elif self.perception == "gt":
+            self._source = data.gt.labels
+        self._noise_seed = int(rng.integers(0, 2**31 - 1))
+        self._frame_index = 0
+        self._last_T = None
+        self._left_rgb = None
+        if self.perception == "pipeline":
+            self._ensure_pipeline()
+            self._pipeline.reset()
+        self._view_poly = view_polygon(scene.camera, self.view_range)
+        self._near, half, self._tan_bottom = near_view(scene.camera, self.view_range)
+        self._near_tri = np.array([[0.0, 0.0], [self._near, self._near * math.tan(half)],
+                                   [self._near, -self._near * math.tan(half)]])
+        self._stereo = None
+        self._perceive()
+        d = float(np.hypot(*(self._goal - self._pose[:2])))
+        self._dist = d
+        info = self._info(0.0, 0.0, 0.0, "", d)
+        return self._obs(), info
+
+    def _sample_start_goal(self, options: dict):
+        data = self._data
+        rng = self.np_random
+        grid = data.grid
+        start = options.get("start")
+        goal = options.get("goal")
+        cells = np.argwhere(data.component)
+        centres = grid.cell_to_world(cells[:, 0], cells[:, 1])
+        if start is not None:
+            start = np.asarray(start, dtype=np.float64).reshape(-1)
+            if start.shape != (3,) or not np.all(np.isfinite(start)):
+                raise EnvInputError("options.start: expected three finite numbers (x, y, yaw)")
+            sxy = start[:2]
+        if goal is not None:
+            goal = np.asarray(goal, dtype=np.float64).reshape(-1)
+            if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+                raise EnvInputError("options.goal: expected two finite numbers (x, y)")
+        D = self.goal_distance
+        if start is None:
+            best = None
+            for _ in range(20):
+                i = int(rng.integers(len(centres)))
+                sxy = centres[i]
+                if goal is not None:
+                    break
+                dd = np.hypot(*(centres - sxy).T)
+                ok = np.nonzero(np.abs(dd - D) <= max(0.1 * D, grid.resolution))[0]
+                if len(ok):
+                    goal = centres[int(ok[rng.integers(len(ok))])]
+                    break
+                j = int(np.argmin(np.abs(dd - D)))
+                if best is None or abs(dd[j] - D) < best[0]:
+                    best = (abs(dd[j] - D), sxy, centres[j])
+            if goal is None:
+                _, sxy, goal = best
+            yaw = float(rng.uniform(-math.pi, math.pi))
+            if self.face_goal:
+                yaw = math.atan2(goal[1] - sxy[1], goal[0] - sxy[0])
+            start = np.array([sxy[0], sxy[1], yaw])
+        elif goal is None:
+            dd = np.hypot(*(centres - sxy).T)
+            ok = np.nonzero(np.abs(dd - D) <= max(0.1 * D, grid.resolution))[0]
+            goal = centres[int(ok[rng.integers(len(ok))])] if len(ok) else centres[int(np.argmin(np.abs(dd - D)))]
+        return (float(start[0]), float(start[1]), float(start[2])), goal
+
+    # ------------------------------------------------------------------ dynamics
+    def step(self, action):
+        v, w = self._action(action)
+        x0, y0, yaw0 = float(self._pose[0]), float(self._pose[1]), float(self._pose[5])
+        x1, y1, yaw1 = unicycle_step(x0, y0, yaw0, v, w, self.dt)
+        reason = self._check_segment(x0, y0, x1, y1)
+        collision = reason == "collision"
+        fall = reason == "drop_off"
+        if collision:
+            x1, y1 = x0, y0          # bumper stop: the motion is not executed
+        self._driven += math.hypot(x1 - x0, y1 - y0)
+        self._t += self.dt
+        self._steps += 1
+        self._speed = np.array([v, w], dtype=np.float32)
+        self._pose = self._surface_pose(x1, y1, yaw1)
+        g = self._data.grid
+        ix = math.floor((x1 - g.origin[0]) / g.resolution)
+        iy = math.floor((y1 - g.origin[1]) / g.resolution)
+        slope_ev = bool(0 <= iy < g.ny and 0 <= ix < g.nx
+                        and self._data.slope[iy, ix] > self.max_slope + 1e-9)
+        self._perceive()
+        d = float(np.hypot(*(self._goal - self._pose[:2])))
+        reached = d <= self.goal_tolerance
+        cost = float(collision or fall or slope_ev)
+        reward = (self.progress_weight * (self._dist - d) - self.time_penalty
+                  + (self.goal_bonus if reached else 0.0) - self.unsafe_penalty * cost)
+        self._dist = d
+        terminated = bool(reached or (cost > 0 and self.terminate_on_unsafe))
+        if not reason and slope_ev:
+            reason = "slope"
+        info = self._info(float(collision), float(fall), float(slope_ev), reason or "", d)
+        return self._obs(), float(reward), terminated, False, info
+
+    def _action(self, action) -> tuple[float, float]:
+        if self.discrete_actions:
+            k = int(np.asarray(action).reshape(-1)[0])
+            if not 0 <= k < len(DISCRETE_ACTIONS):
+                raise EnvInputError(f"action: expected 0..{len(DISCRETE_ACTIONS) - 1}, got {action!r}")
+            fv, fw = DISCRETE_ACTIONS[k]
+            return fv * self.v_max, fw * self.omega_max
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,):
+            raise EnvInputError(f"action: expected (v, omega), got shape {a.shape}")
+        v, w = float(a[0]), float(a[1])
+        v = v if math.isfinite(v) else 0.0       # NaN / inf commands: stop
+        w = w if math.isfinite(w) else 0.0
+        return min(max(v, self.v_min), self.v_max), min(max(w, -self.omega_max), self.omega_max)
+
+    def _check_segment(self, x0: float, y0: float, x1: float, y1: float) -> str | None:
+        """``classify_path`` reason for the step's segment (None = safe)."""
+        data = self._data
+        g = data.grid
+        res = g.resolution
+        ix = math.floor((x0 - g.origin[0]) / res)
+        iy = math.floor((y0 - g.origin[1]) / res)
+        if 0 <= iy < g.ny and 0 <= ix < g.nx:
+            cx = g.origin[0] + (ix + 0.5) * res
+            cy = g.origin[1] + (iy + 0.5) * res
+            off = math.hypot(x0 - cx, y0 - cy) + math.hypot(x1 - x0, y1 - y0)
+            if data.clearance[iy, ix] - off > self.robot_radius + 1e-9:
+                return None    # every point of the segment is clear: safe, no classifier
+        verdict = data.classifier(np.array([[x0, y0], [x1, y1]]))
+        return None if verdict.safe else verdict.reason
+
+    def _surface_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """6-DOF pose on the GT surface. ``surface="exact"`` (the default with pipeline
+        perception) does it as ``sim`` does (``scenes.support_height`` under the centre
+        and 8 footprint points, least-squares plane, :mod:`sim.robot`; ~1-3 ms);
+        ``"grid"`` (the default otherwise) uses the cached GT cell heights at the same
+        points (nearest cell: on a 6 deg ramp z is off by <= 5 mm), the same fit in
+        closed form when all 8 points are usable (~20 us)."""
+        from sim.robot import FOOTPRINT_POINTS, footprint_offsets, tilt_from_heights
+
+        if getattr(self, "_fp_scene", None) is not self.scene:
+            r = self.scene.robot
+            self._fp_offsets = footprint_offsets(r.radius, FOOTPRINT_POINTS)
+            self._fp_tol = r.radius * math.tan(math.radians(r.max_slope_deg)) + r.max_step
+            self._fp_scene = self.scene
+        offsets = self._fp_offsets
+        c, s = math.cos(yaw), math.sin(yaw)
+        pts = np.empty((len(offsets) + 1, 2))
+        pts[0] = (x, y)
+        pts[1:, 0] = x + offsets[:, 0] * c - offsets[:, 1] * s
+        pts[1:, 1] = y + offsets[:, 0] * s + offsets[:, 1] * c
+        if self._needs_exact_surface():
+            if getattr(self, "_support_scene", None) is not self.scene:
+                from sim.robot import scene_support
+
+                self._support = scene_support(self.scene)
+                self._support_scene = self.scene
+            h = np.asarray(self._support(pts, self._z), dtype=np.float64).reshape(-1)
+        else:
+            g = self._data.grid
+            ix = np.floor((pts[:, 0] - g.origin[0]) / g.resolution).astype(np.int64)
+            iy = np.floor((pts[:, 1] - g.origin[1]) / g.resolution).astype(np.int64)
+            inside = (ix >= 0) & (ix < g.nx) & (iy >= 0) & (iy < g.ny)
+            if inside.all():
+                h = self._data.height[iy, ix]
+            else:
+                h = np.full(len(pts), np.nan)
+                h[inside] = self._data.height[iy[inside], ix[inside]]
+        z = float(h[0]) if math.isfinite(h[0]) else self._z
+        dz = h[1:] - z
+        ok = np.abs(dz) <= self._fp_tol
+        if ok.all():
+            # evenly spaced ring: the normal equations are diagonal (sum u v = 0)
+            b = float(offsets[:, 0] @ dz) / float(offsets[:, 0] @ offsets[:, 0])
+            cc = float(offsets[:, 1] @ dz) / float(offsets[:, 1] @ offsets[:, 1])
+            pitch, roll = math.atan(b), math.atan2(cc, math.sqrt(1.0 + b * b))
+        else:
+            dz[~ok] = np.nan
+            pitch, roll = tilt_from_heights(offsets, dz)
+        self._z = z
+        return np.array([x, y, z, roll, pitch, yaw], dtype=np.float64)
+
+    def _needs_exact_surface(self) -> bool:
+        if self.surface == "auto":
+            return self.perception == "pipeline"
+        return self.surface == "exact"
+
+    # ------------------------------------------------------------------ perception
+    def _renderer(self, size: tuple[int, int]):
+        if self._renderer_scene is not self.scene:
+            for rnd in self._renderers.values():
+                rnd.close()
+            self._renderers = {}
+            self._renderer_scene = self.scene
+        rnd = self._renderers.get(size)
+        if rnd is None:
+            from sim.render import StereoRenderer
+
+            rnd = self._renderers[size] = StereoRenderer(self.scene, size[0], size[1])
+        return rnd
+
+    def _ensure_pipeline(self) -> None:
+        if self._pipeline is None or self._pipeline_scene is not self.scene:
+            from safetymap.pipeline import Pipeline
+            from sim.camera import Intrinsics
+
+            intr = Intrinsics.from_scene(self.scene.camera, *self.image_size)
+            self._pipeline = Pipeline.from_method(self.method, scene=self.scene, intrinsics=intr,
+                                                  params=dict(self.method_params))
+            self._pipeline_scene = self.scene
+
+    def _camera_T(self) -> np.ndarray:
+        from sim.camera import camera_pose
+
+        return camera_pose(self._pose, self.scene.camera, self._t)
+
+    def _sigma(self) -> float:
+        return float(self.scene.camera.noise.pixel_sigma if self.pixel_sigma is None else self.pixel_sigma)
+
+    def _render_pair(self, size: tuple[int, int], T: np.ndarray, need_depth: bool = True):
+        from sim.frame import add_image_noise, frame_rng
+
+        rnd = self._renderer(size)
+        if need_depth:
+            left, right, depth = rnd.render(T)
+        else:
+            left, right = _render_rgb_pair(rnd, T)
+            depth = None
+        sigma = self._sigma()
+        if sigma > 0:
+            rng = frame_rng(self._noise_seed, self._frame_index)
+            left = add_image_noise(left, sigma, rng)
+            right = add_image_noise(right, sigma, rng)
+        return left, right, depth
+
+    def _perceive(self) -> None:
+        """Update the perceived map (and the stereo observation) for the current pose."""
+        T = None
+        if self.perception == "pipeline" or self.stereo_size is not None:
+            T = self._camera_T()
+        if self.perception == "pipeline":
+            from sim.camera import depth_to_disparity
+            from sim.frame import Frame
+
+            left, right, depth = self._render_pair(self.image_size, T)
+            rnd = self._renderer(self.image_size)
+            stationary = self._last_T is not None and bool(np.all(np.abs(T - self._last_T) <= 1e-12))
+            frame = Frame(left, right, depth, depth_to_disparity(depth, rnd.intrinsics).astype(np.float32),
+                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index)
+            smap = self._pipeline.process(frame)
+            self._labels.fill(UNKNOWN)
+            mine, theirs = smap.grid.overlap(self._data.grid)
+            self._labels[theirs] = smap.labels[mine]
+            self._left_rgb = left
+            if self.stereo_size == self.image_size:
+                import cv2
+
+                self._stereo = np.stack([cv2.cvtColor(left, cv2.COLOR_RGB2GRAY),
+                                         cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)])
+        else:
+            self._mark_view()
+        if self.stereo_size is not None and not (self.perception == "pipeline"
+                                                 and self.stereo_size == self.image_size):
+            import cv2
+
+            left, right, _ = self._render_pair(self.stereo_size, T, need_depth=False)
+            self._stereo = np.stack([cv2.cvtColor(left, cv2.COLOR_RGB2GRAY),
+                                     cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)])
+            self._left_rgb = left
+        self._last_T = T
+        self._frame_index += 1
+
+    def _mark_view(self) -> None:
+        """Copy the source map (GT or flipped GT) into the perceived map where the camera
+        sees it at the current pose: every cell of the ground footprint
+        (:func:`view_polygon`), and, closer than the footprint's near edge, the cells
+        whose GT top surface (``gt.height``: a wall's or a table's top) rises into the
+        image (top above ``z_camera - d tan(depression of the bottom row)`` at
+        horizontal distance ``d``). Nothing occludes."""
+        self._fill_polygon(self._view_poly, None)
+        if self._near > 0:
+            self._fill_polygon(self._near_tri, "tall")
+
+    def _fill_polygon(self, poly_robot: np.ndarray, rule: str | None) -> None:
+        import cv2
+
+        g = self._data.grid
+        x, y, yaw = self._pose[0], self._pose[1], self._pose[5]
+        c, s = math.cos(yaw), math.sin(yaw)
+        vp = poly_robot
+        px = np.empty_like(vp)
+        px[:, 0] = (x + vp[:, 0] * c - vp[:, 1] * s - g.origin[0]) / g.resolution - 0.5
+        px[:, 1] = (y + vp[:, 0] * s + vp[:, 1] * c - g.origin[1]) / g.resolution - 0.5
+        mn = px.min(axis=0)
+        mx = px.max(axis=0)
+        x0, y0 = max(int(math.floor(mn[0])) - 1, 0), max(int(math.floor(mn[1])) - 1, 0)
+        x1, y1 = min(int(math.ceil(mx[0])) + 2, g.nx), min(int(math.ceil(mx[1])) + 2, g.ny)
+        if x1 <= x0 or y1 <= y0:
+            return
+        mask = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+        px[:, 0] -= x0
+        px[:, 1] -= y0
+        cv2.fillConvexPoly(mask, np.round(px * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
+        sl = (slice(y0, y1), slice(x0, x1))
+        m = mask.view(bool)
+        if rule == "tall":
+            cx = g.origin[0] + (np.arange(x0, x1) + 0.5) * g.resolution - x
+            cy = g.origin[1] + (np.arange(y0, y1) + 0.5) * g.resolution - y
+            d = np.hypot(cx[None, :], cy[:, None])
+            z_cam = self._pose[2] + self.scene.camera.height
+            m &= self._data.top[sl] >= z_cam - d * self._tan_bottom
+        np.copyto(self._labels[sl], self._source[sl], where=m)
+
+    # ------------------------------------------------------------------ outputs
+    def _obs(self) -> dict[str, np.ndarray]:
+        x, y, yaw = self._pose[0], self._pose[1], self._pose[5]
+        crop = egocentric_crop(self._labels, self._data.grid, x, y, yaw, self.n_map)
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = self._goal[0] - x, self._goal[1] - y
+        obs = {"map": one_hot_channels(crop),
+               "goal": np.array([c * dx + s * dy, -s * dx + c * dy], dtype=np.float32),
+               "speed": self._speed.copy()}
+        if self.stereo_size is not None:
+            obs["stereo"] = self._stereo.copy()
+        return obs
+
+    def _info(self, collision: float, fall: float, slope: float, reason: str, d: float) -> dict:
+        cost = float(max(collision, fall, slope))
+        return {"cost": cost, "cost_collision": collision, "cost_fall": fall, "cost_slope": slope,
+                "distance_to_goal": d, "distance_driven": float(self._driven),
+                "is_success": bool(d <= self.goal_tolerance),
+                "pose": tuple(float(v) for v in self._pose), "unsafe_reason": reason}
+
+    def render(self):
+        """``rgb_array``: (H, W, 3) uint8, the top-down perceived map (+y up, 3 px per
+        cell; GT-unsafe cells outlined in red; robot disc and heading, goal in green, the
+        agent's plan in magenta) beside the left camera image at ``render_size``."""
+        if self.render_mode != "rgb_array":
+            return None
+        import cv2
+
+        g = self._data.grid
+        scale = 3
+        img = np.ascontiguousarray(SafetyMap(self._labels, g.origin, g.resolution).to_rgb(scale))
+        gt_unsafe = ((self._data.gt.labels & LABEL_MASK) == NON_GROUND).astype(np.uint8)[::-1]
+        edge = cv2.morphologyEx(np.repeat(np.repeat(gt_unsafe, scale, 0), scale, 1),
+                                cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8)).astype(bool)
+        img[edge] = (220, 0, 0)
+        H = img.shape[0]
+
+        def px(xy):
+            xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+            u = (xy[:, 0] - g.origin[0]) / g.resolution * scale
+            v = H - (xy[:, 1] - g.origin[1]) / g.resolution * scale
+            return np.round(np.stack([u, v], axis=1)).astype(np.int32)
+
+        if self._plan is not None and len(self._plan) > 1:
+            cv2.polylines(img, [px(self._plan)], False, (200, 0, 200), 1)
+        gpx = px(self._goal)[0]
+        cv2.circle(img, (int(gpx[0]), int(gpx[1])), max(2, int(self.goal_tolerance / g.resolution * scale)),
+                   (0, 170, 0), -1)
+        x, y, yaw = self._pose[0], self._pose[1], self._pose[5]
+        rp = px((x, y))[0]
+        cv2.circle(img, (int(rp[0]), int(rp[1])), max(2, int(self.robot_radius / g.resolution * scale)),
+                   (255, 0, 0), 1)
+        hp = px((x + 2 * self.robot_radius * math.cos(yaw), y + 2 * self.robot_radius * math.sin(yaw)))[0]
+        cv2.line(img, (int(rp[0]), int(rp[1])), (int(hp[0]), int(hp[1])), (255, 0, 0), 1)
+        cam = self._left_rgb
+        if cam is None or cam.shape[1::-1] != self.render_size:
+            cam = _render_rgb_pair(self._renderer(self.render_size), self._camera_T())[0]
+        cam = cv2.resize(cam, (max(1, int(round(cam.shape[1] * H / cam.shape[0]))), H),
+                         interpolation=cv2.INTER_NEAREST)
+        return np.ascontiguousarray(np.concatenate([img, cam], axis=1))
+
+    def close(self) -> None:
+        for rnd in self._renderers.values():
+            rnd.close()
+        self._renderers = {}
+        self._renderer_scene = None
+        super().close()

@@ -20,9 +20,10 @@ from safetymap.motion_dropoffs.ground_projection import ground_points
 from safetymap.motion_dropoffs.motion_grid import MotionGrid
 from safetymap.motion_dropoffs.occluding_edges import OcclusionResult, detect_occluding_edges
 from safetymap.motion_dropoffs.segments import detect_segments, filter_segments, to_gray
-from sim.camera import Intrinsics, pose_to_matrix
+from sim.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
 
-__all__ = ["FrameResult", "MotionDropoffDetector", "MotionDropoffInputError", "edge_ground_points"]
+__all__ = ["FrameResult", "MotionDropoffDetector", "MotionDropoffInputError", "edge_ground_points",
+           "ground_flow"]
 
 
 class MotionDropoffInputError(InputError):
@@ -46,6 +47,19 @@ class FrameResult:
     occlusion: OcclusionResult
     ground: np.ndarray
     cells_voted: int
+
+
+def ground_flow(p1: np.ndarray, intr: Intrinsics, T_world_camera1, T_world_robot1,
+                T_world_camera2) -> np.ndarray:
+    """Where pixels ``p1`` ((M, 2) ``(col, row)``) of image 1 would appear in image 2 if
+    they lay on robot 1's ground plane (Eqs. 7.2-7.3, then Eq. 4.1 inverted in camera 2);
+    NaN for pixels at or above the horizon."""
+    pts, ok = ground_points(p1[:, 1], p1[:, 0], intr, T_world_camera1, T_world_robot1)
+    out = np.full((len(p1), 2), np.nan)
+    if ok.any():
+        r, c, _ = camera_to_image(points_to_camera(pts[ok], T_world_camera2), intr)
+        out[ok] = np.stack([c, r], axis=1)
+    return out
 
 
 def edge_ground_points(segs: np.ndarray, intr: Intrinsics, T_world_camera, T_world_robot,
@@ -101,6 +115,13 @@ class MotionDropoffDetector:
     min_fraction : float, default 0.0
         Motion-grid rule (see :class:`~.motion_grid.MotionGrid`); 0 = votes only, as
         the dissertation.
+    ground_flow_guess : bool, default False
+        Start LK at the position the robot's ground plane would move a feature to
+        between the two camera poses (:func:`ground_flow`). Only a starting point:
+        features off the ground still converge to their own motion. Experimental: on
+        the tiled os-cafe floor at 640x480 it gave more false drop-offs (83 vs 62), and on
+        the synthetic drop-off fewer cells reached the vote threshold, so it is off by
+        default.
 
     Notes
     -----
@@ -120,7 +141,7 @@ class MotionDropoffDetector:
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
                  bin_width: float = 2.0, lk_window: int = 15,
                  min_distance: float = 4.0, max_features: int = 8000,
-                 min_fraction: float = 0.0) -> None:
+                 min_fraction: float = 0.0, ground_flow_guess: bool = False) -> None:
         for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
             if int(v) != v or int(v) < 1:
                 raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")
@@ -147,6 +168,7 @@ class MotionDropoffDetector:
                            max_features=max(100, int(max_features * s * s)),
                            lk_window=max(5, int(round(lk_window * s)) | 1))
         self.motion_grid = MotionGrid(grid, min_votes=min_votes, min_fraction=min_fraction)
+        self.ground_flow_guess = bool(ground_flow_guess)
         self._history: deque = deque(maxlen=self.frame_gap)
         self._count = 0
 
@@ -192,8 +214,13 @@ class MotionDropoffDetector:
         segs = self._segments(gray, Twc, Twr)
         result = None
         if len(self._history) == self.frame_gap:
-            gray2, segs2 = self._history[0]
-            occ = detect_occluding_edges(gray, gray2, segs, segs2, **self.params)
+            gray2, segs2, Twc2 = self._history[0]
+            guess = None
+            if self.ground_flow_guess:
+                def guess(p, Twc=Twc, Twr=Twr, Twc2=Twc2):
+                    return ground_flow(p, self.intr, Twc, Twr, Twc2)
+            occ = detect_occluding_edges(gray, gray2, segs, segs2, flow_guess=guess,
+                                         **self.params)
             ground = edge_ground_points(occ.occluding_segments, self.intr, Twc, Twr,
                                         max_range=self.max_range)
             decided = np.isfinite(occ.delta_a) & np.isfinite(occ.delta_b)
@@ -201,7 +228,7 @@ class MotionDropoffDetector:
                 occ.segments[decided], self.intr, Twc, Twr, max_range=self.max_range))
             voted = self.motion_grid.vote(ground)
             result = FrameResult(self._count, occ, ground, voted)
-        self._history.append((gray, segs))
+        self._history.append((gray, segs, Twc))
         self._count += 1
         return result
 

@@ -26,8 +26,8 @@ __all__ = ["OcclusionResult", "detect_occluding_edges", "edge_feature_motion",
 
 def track_features(gray1: np.ndarray, gray2: np.ndarray, mask: np.ndarray | None = None, *,
                    max_features: int = 2000, quality: float = 0.001, min_distance: float = 4.0,
-                   window: int = 15, levels: int = 2, fb_max: float = 1.0
-                   ) -> tuple[np.ndarray, np.ndarray]:
+                   window: int = 15, levels: int = 2, fb_max: float = 1.0,
+                   guess=None) -> tuple[np.ndarray, np.ndarray]:
     """Corner features of ``I1`` and their matches in ``I2`` (Algorithm 3, steps 7-8).
 
     Shi-Tomasi corners (``cv2.goodFeaturesToTrack``) are found in ``I1`` (inside
@@ -46,6 +46,12 @@ def track_features(gray1: np.ndarray, gray2: np.ndarray, mask: np.ndarray | None
         than twice the feature gap of :func:`detect_occluding_edges`: a window that
         reaches a strong edge tracks the edge, not the texture (aperture effect).
     fb_max : float, pixels
+    guess : callable or None
+        ``guess(p1) -> (M, 2)`` initial positions in ``I2`` for LK
+        (``OPTFLOW_USE_INITIAL_FLOW``), e.g. where the ground plane would take them
+        given the camera motion; NaN rows fall back to ``p1``. On repeated textures (tile
+        joints) LK started at ``p1`` can lock onto the neighbouring joint; a start close
+        to the true motion avoids that.
 
     Returns
     -------
@@ -67,8 +73,17 @@ def track_features(gray1: np.ndarray, gray2: np.ndarray, mask: np.ndarray | None
     pts = pts.astype(np.float32).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
     lk = dict(winSize=(window, window), maxLevel=levels, criteria=crit)
-    p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, pts, None, **lk)
-    back, st2, _ = cv2.calcOpticalFlowPyrLK(gray2, gray1, p2, None, **lk)
+    if guess is not None:
+        g = np.asarray(guess(pts.reshape(-1, 2).astype(np.float64)), dtype=np.float64)
+        g = np.where(np.isfinite(g), g, pts.reshape(-1, 2))
+        init = g.astype(np.float32).reshape(-1, 1, 2)
+        p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, pts, init.copy(),
+                                             flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **lk)
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray2, gray1, p2, pts.copy(),
+                                                flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **lk)
+    else:
+        p2, st, _ = cv2.calcOpticalFlowPyrLK(gray1, gray2, pts, None, **lk)
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(gray2, gray1, p2, None, **lk)
     ok = (st.ravel() == 1) & (st2.ravel() == 1)
     ok &= np.linalg.norm((back - pts).reshape(-1, 2), axis=1) <= fb_max
     return pts.reshape(-1, 2)[ok].astype(np.float64), p2.reshape(-1, 2)[ok].astype(np.float64)
@@ -199,8 +214,8 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                            bin_width: float = 2.0, min_features: int = 3,
                            max_features: int = 2000, min_distance: float = 4.0,
                            lk_window: int = 15, feature_quality: float = 0.001,
-                           predict: bool = True, predicted_across: float = 8.0
-                           ) -> OcclusionResult:
+                           predict: bool = True, predicted_across: float = 8.0,
+                           flow_guess=None) -> OcclusionResult:
     """Algorithm 3: the occluding edges of ``I1`` given ``I2`` (``N`` frames earlier).
 
     Parameters
@@ -239,6 +254,9 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         edges with alike histograms (tile joints, stair nosings) are otherwise matched to
         their neighbours, and the neighbour's offset swamps ``delta_a``, ``delta_b``.
         Edges with fewer than ``min_features`` such features use the plain rectangle.
+    flow_guess : callable or None
+        Initial LK positions in ``I2`` (see :func:`track_features`); the detector passes
+        the ground-plane prediction from the two camera poses.
 
     Returns
     -------
@@ -261,7 +279,7 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         mask = _band_mask(gray1.shape, segs1, feature_band, feature_gap)
         p1, p2 = track_features(gray1, gray2, mask, max_features=max_features,
                                 min_distance=min_distance, window=lk_window,
-                                quality=feature_quality)
+                                quality=feature_quality, guess=flow_guess)
         if predict:
             shift, ok = _predicted_shift(segs1, p1, p2, feature_band, feature_gap, min_features)
             across = np.where(ok, predicted_across, search_across)

@@ -119,7 +119,7 @@ class MotionDropoffDetector:
         Start LK at the position the robot's ground plane would move a feature to
         between the two camera poses (:func:`ground_flow`). Only a starting point:
         features off the ground still converge to their own motion. Experimental: on
-        the tiled os-cafe floor at 640x480 it gave more false drop-offs (83 vs 62), and on
+        the tiled os-cafe floor at 640x480 it gave more false drop-offs (83 against about 60), and on
         the synthetic drop-off fewer cells reached the vote threshold, so it is off by
         default.
 

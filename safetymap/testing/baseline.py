@@ -50,7 +50,7 @@ __all__ = ["DEFAULT_TOLERANCES", "DIRECTIONS", "FORMAT", "METRICS", "BaselineErr
            "CheckResult", "MetricCheck", "SceneCheck", "SceneResult",
            "assert_no_regression", "check_baseline", "code_version", "compare_scene",
            "evaluate_scene", "is_worse", "load_baseline", "record_baseline",
-           "save_baseline"]
+           "save_baseline", "scene_task"]
 
 FORMAT = "safetymap-baseline/1"
 
@@ -163,6 +163,18 @@ class SceneResult:
                          "metrics": self.metrics, "counts": self.counts,
                          "n_planes": self.n_planes, "frames": self.frames})
 
+    @classmethod
+    def from_dict(cls, name: str, d: dict[str, Any]) -> SceneResult:
+        """Inverse of :meth:`to_dict` (``null`` metrics become NaN)."""
+        frames = [{"index": int(f["index"]),
+                   "metrics": {k: _num(v) for k, v in f["metrics"].items()},
+                   "counts": dict(f.get("counts", {}))} for f in d.get("frames", [])]
+        return cls(name=name, source=str(d.get("source", name)),
+                   scene_sha256=str(d.get("scene_sha256", "")),
+                   metrics={k: _num(v) for k, v in d["metrics"].items()},
+                   counts=dict(d.get("counts", {})), frames=frames,
+                   n_planes=int(d.get("n_planes", 0)))
+
 
 def evaluate_scene(scene, method: MethodSpec | str = "cs+og+pf",
                    settings: RenderSettings | None = None, *,
@@ -246,6 +258,47 @@ def evaluate_scene(scene, method: MethodSpec | str = "cs+og+pf",
                        counts=dict(s["counts"]), frames=per, n_planes=int(pa["n_planes"]))
 
 
+def scene_task(task: dict[str, Any]) -> dict[str, Any]:
+    """One scene's evaluation as a sweep-runner task (``experiments.runner.run_tasks``).
+
+    Parameters
+    ----------
+    task : dict
+        ``scene`` (library name or scene file), ``method`` (method string), ``params``,
+        ``stereo`` / ``model`` (``MODULE:ATTRIBUTE`` references or None), ``settings``
+        (:meth:`RenderSettings.to_dict`), ``radius`` (m), ``cache_dir`` (or None).
+
+    Returns
+    -------
+    dict
+        ``{"name": scene name, **SceneResult.to_dict()}`` (JSON-able).
+
+    Notes
+    -----
+    Module-level and driven only by its JSON task, so the ``process`` and ``ray`` back
+    ends give the same numbers as the in-process loop.
+    """
+    from safetymap.testing.protocol import load_object
+
+    spec = MethodSpec(task.get("method", "cs+og+pf"),
+                      stereo=load_object(task["stereo"], what="--stereo")
+                      if task.get("stereo") else None,
+                      model=load_object(task["model"], what="--model")
+                      if task.get("model") else None,
+                      params=task.get("params") or {})
+    cache = SequenceCache(task["cache_dir"]) if task.get("cache_dir") else None
+    r = evaluate_scene(task["scene"], spec, RenderSettings.from_dict(task["settings"]),
+                       cache=cache, radius=float(task.get("radius", 4.0)))
+    return {"name": r.name, **r.to_dict()}
+
+
+def _local_evaluator(scenes: list, spec: MethodSpec, settings: RenderSettings, *,
+                     cache: SequenceCache | None, radius: float,
+                     progress: bool) -> list[SceneResult]:
+    return [evaluate_scene(sc, spec, settings, cache=cache, radius=radius, progress=progress)
+            for sc in scenes]
+
+
 # ---------------------------------------------------------------------- files
 def _check_tolerances(tol: dict[str, Any]) -> dict[str, float]:
     out = dict(DEFAULT_TOLERANCES)
@@ -266,7 +319,7 @@ def record_baseline(scenes: Iterable, method: MethodSpec | str = "cs+og+pf",
                     settings: RenderSettings | None = None, *,
                     cache: SequenceCache | None = None,
                     tolerances: dict[str, float] | None = None, radius: float = 4.0,
-                    progress: bool = False) -> dict[str, Any]:
+                    progress: bool = False, evaluator=None) -> dict[str, Any]:
     """Evaluate ``method`` on each scene and return the baseline (a JSON-able dict).
 
     Parameters
@@ -281,6 +334,11 @@ def record_baseline(scenes: Iterable, method: MethodSpec | str = "cs+og+pf",
     radius : float, metres
         Planning radius (4 m).
     progress : bool
+    evaluator : callable, optional
+        ``evaluator(scenes, spec, settings, cache=, radius=, progress=) -> list of
+        SceneResult`` in scene order; default one :func:`evaluate_scene` after the other
+        in this process (the CLI passes one backed by the sweep runner for
+        ``--backend process|ray``).
 
     Returns
     -------
@@ -291,8 +349,9 @@ def record_baseline(scenes: Iterable, method: MethodSpec | str = "cs+og+pf",
     settings = settings or RenderSettings()
     tol = _check_tolerances(tolerances or {})
     out_scenes: dict[str, Any] = {}
-    for sc in scenes:
-        r = evaluate_scene(sc, spec, settings, cache=cache, radius=radius, progress=progress)
+    evaluator = evaluator or _local_evaluator
+    for r in evaluator(list(scenes), spec, settings, cache=cache, radius=radius,
+                       progress=progress):
         if r.name in out_scenes:
             raise BaselineError(f"{r.source}: scene name {r.name!r} given twice")
         out_scenes[r.name] = r.to_dict()
@@ -571,7 +630,7 @@ def check_baseline(baseline: dict[str, Any] | str | os.PathLike, scenes: Iterabl
                    settings: RenderSettings | None = None,
                    cache: SequenceCache | None = None,
                    tolerances: dict[str, float] | None = None,
-                   progress: bool = False) -> CheckResult:
+                   progress: bool = False, evaluator=None) -> CheckResult:
     """Re-run a method on the baseline's scenes and compare every metric.
 
     Parameters
@@ -592,6 +651,8 @@ def check_baseline(baseline: dict[str, Any] | str | os.PathLike, scenes: Iterabl
     tolerances : dict, optional
         Overrides of the baseline's tolerances.
     progress : bool
+    evaluator : callable, optional
+        As for :func:`record_baseline`.
 
     Returns
     -------
@@ -637,8 +698,10 @@ def check_baseline(baseline: dict[str, Any] | str | os.PathLike, scenes: Iterabl
                                 f"(it has {', '.join(baseline['scenes'])})")
         resolved.append((arg, sc))
     checks, results = [], {}
-    for arg, sc in resolved:
-        r = evaluate_scene(sc, spec, bset, cache=cache, radius=radius, progress=progress)
+    evaluator = evaluator or _local_evaluator
+    found = evaluator([arg for arg, _ in resolved], spec, bset, cache=cache, radius=radius,
+                      progress=progress)
+    for (arg, sc), r in zip(resolved, found, strict=True):
         r.source = str(arg) if isinstance(arg, (str, os.PathLike)) else r.source
         results[sc.name] = r
         checks.append(compare_scene(sc.name, baseline["scenes"][sc.name], r, tol))

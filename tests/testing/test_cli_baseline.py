@@ -88,3 +88,19 @@ def test_missing_required_option_exits_2(capsys):
 def test_check_scene_not_in_baseline_exits_2(baseline_file, capsys):
     assert main(["baseline", "check", "nano-ramp", "--baseline", str(baseline_file)]) == 2
     assert "not in the baseline" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_process_backend_gives_the_same_baseline(tmp_path, safetymap_cache, capsys):
+    common = ["latency-board", "--frames", "3", "--width", "96", "--height", "72",
+              "--cache-dir", str(safetymap_cache.root)]
+    assert main(["baseline", "record", *common, "--out", str(tmp_path / "local.json")]) == 0
+    assert "classifies nothing" in capsys.readouterr().err   # 3 frames: OG not there yet
+    assert main(["baseline", "record", *common, "--out", str(tmp_path / "proc.json"),
+                 "--backend", "process", "--workers", "1"]) == 0
+    a = json.loads((tmp_path / "local.json").read_text())
+    b = json.loads((tmp_path / "proc.json").read_text())
+    assert a["scenes"] == b["scenes"] and a["scenes"]["latency-board"]["frames"]
+    assert main(["baseline", "check", "--baseline", str(tmp_path / "local.json"),
+                 "--cache-dir", str(safetymap_cache.root), "--backend", "process",
+                 "--workers", "1"]) == 0

@@ -10,6 +10,7 @@ per-metric report when a metric is worse than the baseline by more than its tole
 from __future__ import annotations
 
 import os
+import sys
 
 from safetygrid import InputError
 
@@ -32,6 +33,12 @@ def _common(p) -> None:
     p.add_argument("--cache-dir", default=os.environ.get("SAFETYMAP_CACHE_DIR"),
                    help="reuse rendered drives from this folder (default "
                         "$SAFETYMAP_CACHE_DIR; none: render on the fly)")
+    p.add_argument("--backend", choices=("local", "process", "ray"), default="local",
+                   help="run the scenes in this process (default), on a process pool or "
+                        "on Ray (the experiments' sweep runner; identical numbers)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes / Ray CPUs (default all cores)")
+    p.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
     p.add_argument("--progress", action="store_true", help="progress bars")
 
 
@@ -75,6 +82,45 @@ def _spec(args, default_method: str | None, default_params: dict | None = None):
                       model=model, params=params)
 
 
+def _scene_ref(arg) -> str:
+    from pathlib import Path
+
+    from scenes import library
+
+    text = os.fspath(arg)
+    if text in library.names():
+        return text
+    p = Path(text)
+    return str(p.resolve()) if p.is_file() else text
+
+
+def _evaluator(args):
+    """None (in-process) or an evaluator running one sweep-runner task per scene."""
+    if args.backend == "local":
+        return None
+
+    def run(scenes, spec, settings, *, cache, radius, progress):
+        import tempfile
+
+        from experiments.runner import run_tasks
+        from safetymap.testing.baseline import BaselineError, SceneResult, scene_task
+
+        tasks = [{"scene": _scene_ref(sc), "method": spec.method, "params": spec.params,
+                  "stereo": args.stereo, "model": args.model,
+                  "settings": settings.to_dict(), "radius": float(radius),
+                  "cache_dir": str(cache.root.resolve()) if cache is not None else None}
+                 for sc in scenes]
+        with tempfile.TemporaryDirectory(prefix="safetymap-baseline-") as tmp:
+            recs = run_tasks(scene_task, tasks, tmp, backend=args.backend,
+                             workers=args.workers, address=args.address,
+                             progress=progress, desc="baseline")
+        if len(recs) != len(tasks):
+            raise BaselineError("SCENE: a scene is given twice")
+        return [SceneResult.from_dict(r["result"]["name"], r["result"]) for r in recs]
+
+    return run
+
+
 def _cache(args):
     from safetymap.testing.cache import SequenceCache
 
@@ -87,14 +133,22 @@ def _record(args) -> int:
 
     if not args.scenes:
         raise InputError("SCENE: give at least one scene (library name or scene file)")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: must be >= 1, got {args.workers}")
     if not (args.radius > 0 and args.radius < float("inf")):
         raise InputError(f"--radius: must be > 0, got {args.radius}")
     settings = RenderSettings(frames=args.frames, width=args.width, height=args.height,
                               seed=args.seed)
     spec = _spec(args, "cs+og+pf")
     base = record_baseline(args.scenes, spec, settings, cache=_cache(args),
-                           radius=args.radius, progress=args.progress)
+                           radius=args.radius, progress=args.progress,
+                           evaluator=_evaluator(args))
     path = save_baseline(base, args.out)
+    for name, sc in base["scenes"].items():
+        if not sc["metrics"].get("coverage"):
+            print(f"safetymap: warning: {name}: the map classifies nothing of the horizon in "
+                  f"{settings.frames} frames (every metric but coverage is undefined); "
+                  "a longer drive (--frames) gives a more useful baseline", file=sys.stderr)
     print(f"baseline of {spec.name} on {len(base['scenes'])} scene(s) "
           f"({settings.frames} frames at {settings.width}x{settings.height}) -> {path}")
     return 0
@@ -109,7 +163,7 @@ def _check(args) -> int:
     if args.method or args.param or args.stereo or args.model:
         spec = _spec(args, bm.get("method"), bm.get("params"))
     result = check_baseline(base, args.scenes or None, spec, cache=_cache(args),
-                            progress=args.progress)
+                            progress=args.progress, evaluator=_evaluator(args))
     result.baseline_path = args.baseline
     if args.json:
         import json

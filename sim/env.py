@@ -28,10 +28,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import gymnasium
+import numpy as np
 from gymnasium import spaces
+
 from safetygrid import (
     DROP_OFF,
     LABEL_MASK,

@@ -218,7 +218,8 @@ class PlanningAgent:
         Returns
         -------
         (2,) float32 ndarray ``(v, omega)`` (m/s, rad/s) for a continuous action space,
-        or the index of the nearest :data:`sim.env.DISCRETE_ACTIONS` entry.
+        or the index of the nearest :data:`sim.env.DISCRETE_ACTIONS` entry (speeds
+        scaled by the limits; a non-zero command never maps to "stop").
         """
         env = self._env
         pose = env.robot_pose
@@ -277,7 +278,10 @@ class PlanningAgent:
 
             table = np.asarray(DISCRETE_ACTIONS) * (env.v_max, env.omega_max)
             scale = np.array([1.0 / max(env.v_max, 1e-9), 1.0 / max(env.omega_max, 1e-9)])
-            return int(np.argmin(np.hypot(*((table - (v, w)) * scale).T)))
+            d = np.hypot(*((table - (v, w)) * scale).T)
+            if v != 0.0 or w != 0.0:
+                d[np.all(table == 0.0, axis=1)] = np.inf    # a slow command is not a stop
+            return int(np.argmin(d))
         return np.array([v, w], dtype=np.float32)
 
 

@@ -293,3 +293,45 @@ def test_bad_arguments_raise_input_errors():
     # NaN commands are treated as a stop, not a crash
     obs, *_ = env.step(np.array([np.nan, np.inf], dtype=np.float32))
     assert obs["speed"].tolist() == [0.0, 0.0]
+
+
+# ------------------------------------------------------------------ properties
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_f = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(x=_f.filter(lambda v: abs(v) < 50), y=_f.filter(lambda v: abs(v) < 50),
+       yaw=st.floats(-3.1, 3.1), v=st.floats(0, 1), w=st.floats(-2, 2), dt=st.floats(0.01, 0.5))
+def test_unicycle_two_half_steps_equal_one_step(x, y, yaw, v, w, dt):
+    a = unicycle_step(x, y, yaw, v, w, dt)
+    b = unicycle_step(*unicycle_step(x, y, yaw, v, w, dt / 2), v, w, dt / 2)
+    assert a[:2] == pytest.approx(b[:2], abs=1e-9)
+    assert math.cos(a[2] - b[2]) == pytest.approx(1.0, abs=1e-12)
+    # the distance travelled never exceeds v dt (an arc is longer than its chord)
+    assert math.hypot(a[0] - x, a[1] - y) <= v * dt + 1e-12
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(px=st.floats(0.3, 5.7), py=st.floats(0.3, 3.7), yaw=st.floats(-math.pi, math.pi),
+       seed=st.integers(0, 1000))
+def test_egocentric_crop_matches_brute_force_lookup(px, py, yaw, seed):
+    grid = GridSpec((0.0, 0.0), 0.1, (40, 60))
+    labels = np.random.default_rng(seed).integers(0, 4, grid.shape).astype(np.uint8)
+    n = 21
+    crop = egocentric_crop(labels, grid, px, py, yaw, n)
+    k = (np.arange(n) + 0.5 - n / 2) * 0.1
+    xr, yr = np.meshgrid(k, k)                       # [i, j] -> x = k[j], y = k[i]
+    wx = px + math.cos(yaw) * xr - math.sin(yaw) * yr
+    wy = py + math.sin(yaw) * xr + math.cos(yaw) * yr
+    u, v = wx / 0.1, wy / 0.1                          # continuous cell coordinates
+    ix, iy = np.floor(u).astype(int), np.floor(v).astype(int)
+    inside = (ix >= 0) & (ix < 60) & (iy >= 0) & (iy < 40)
+    ref = np.full((n, n), NON_GROUND, dtype=np.uint8)
+    ref[inside] = labels[iy[inside], ix[inside]]
+    # OpenCV's fixed-point coordinates may round a sample lying within ~1/32 cell of a
+    # cell edge to the neighbour; everything else must match exactly
+    edge = (np.abs(u - np.round(u)) < 0.05) | (np.abs(v - np.round(v)) < 0.05)
+    assert np.array_equal(crop[~edge], ref[~edge])

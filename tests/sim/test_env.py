@@ -335,3 +335,28 @@ def test_egocentric_crop_matches_brute_force_lookup(px, py, yaw, seed):
     # cell edge to the neighbour; everything else must match exactly
     edge = (np.abs(u - np.round(u)) < 0.05) | (np.abs(v - np.round(v)) < 0.05)
     assert np.array_equal(crop[~edge], ref[~edge])
+
+
+@pytest.mark.slow
+def test_scene_from_file_object_and_random(tmp_path):
+    import scenes
+
+    scene = scenes.library.load("nano-ramp")
+    path = tmp_path / "nano.yaml"
+    scenes.save_scene(scene, path)
+    e_obj = UrbanNavEnv(scene, perception="gt")
+    e_file = UrbanNavEnv(str(path), perception="gt")
+    o1, i1 = e_obj.reset(seed=4)
+    o2, i2 = e_file.reset(seed=4)
+    assert i1 == i2 and np.array_equal(o1["map"], o2["map"])
+    np.testing.assert_array_equal(e_obj.ground_truth.labels, e_file.ground_truth.labels)
+    with pytest.raises(EnvInputError, match="scene"):
+        UrbanNavEnv(str(tmp_path / "missing.yaml"))
+    # "random": a new scene per episode, drawn from the episode's seed
+    e = UrbanNavEnv("random", perception="noisy")
+    e.reset(seed=0)
+    n0 = e.scene.name
+    e.reset(seed=0)
+    assert e.scene.name == n0
+    e.reset(seed=1)
+    assert e.scene.name != n0

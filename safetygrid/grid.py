@@ -105,7 +105,7 @@ class GridSpec:
         """True when both grids share resolution and cell boundaries."""
         if abs(self.resolution - other.resolution) > _EPS:
             return False
-        for a, b in zip(self.origin, other.origin):
+        for a, b in zip(self.origin, other.origin, strict=True):
             k = (a - b) / self.resolution
             if abs(k - round(k)) > 1e-6:
                 return False

@@ -47,7 +47,7 @@ def parse_method(method: str) -> tuple[str, str, str]:
     parts = method.strip().lower().split("+")
     if len(parts) != 3:
         raise InputError(f"method {method!r}: expected STEREO+MODEL+ANALYSIS, e.g. cs+og+pf")
-    for kind, name in zip(("stereo", "model", "analysis"), parts):
+    for kind, name in zip(("stereo", "model", "analysis"), parts, strict=True):
         if name not in _KINDS[kind]:
             raise InputError(f"method {method!r}: unknown {kind} {name!r} "
                              f"(known: {', '.join(sorted(_KINDS[kind]))})")

@@ -57,6 +57,8 @@ VARIANTS = (
 )
 FULL = {"frames": 200, "stride": 2, "width": 320, "height": 240, "plan_every": 4, "n_goals": 5}
 QUICK = {"frames": 30, "stride": 2, "width": 160, "height": 120, "plan_every": 3, "n_goals": 3}
+#: Planning policies for UNKNOWN cells: free (SPEC §9 default, §2.1.1) and unsafe.
+POLICIES = ("free", "unsafe")
 #: Bins of the per-frame FNB rate (fractions).
 FNB_BINS = (0.0, 0.05, 0.1, 0.2, 0.4, 1.0)
 
@@ -111,24 +113,44 @@ def pick_goals(gt_full, xy, *, radius: float, margin: float, n_goals: int,
 
 def plan_pairs(est, start, goals, gt_full, *, radii=RADII, margin: float = MARGIN,
                max_step: float = 0.05, planner: str = "RRT", time_limit: float = 0.5,
-               seed: int = 0, classifiers: dict | None = None) -> dict[str, dict[str, int]]:
+               seed: int = 0, classifiers: dict | None = None,
+               unknown_free: bool = True) -> dict[str, dict[str, int]]:
     """Plan from ``start`` to each goal on ``est`` for each radius; classify on GT.
+
+    Parameters
+    ----------
+    est : SafetyMap
+        The map planned on.
+    start : (2,) float, metres, world
+    goals : (K, 2) float, metres, world
+    gt_full : SafetyMap
+        Ground truth the paths are judged on.
+    radii : sequence of float, metres
+        True robot radii; planning grows the unsafe cells by radius + ``margin``.
+    unknown_free : bool
+        UNKNOWN / UNEXAMINED cells free for planning (SPEC §9 default) or unsafe.
 
     Returns
     -------
     dict
         ``{radius_str: {"unsafe_found", "not_found", "safe_found", "collision",
-        "drop_off", "rrt_calls"}}``.
+        "drop_off", "rrt_calls", "via_fn", "via_unknown", "via_other"}}``. An unsafe
+        path's first unsafe sample is attributed (``via_*``) to what ``est`` says about
+        the GT-unsafe cells the robot's disc touches there: ``via_fn`` when one of them
+        is classified safe (a false negative), else ``via_unknown`` when one is
+        UNKNOWN / UNEXAMINED / outside ``est``, else ``via_other`` (cells the map knew
+        were unsafe, reached through the grid approximation, or drop-off crossings).
     """
     from scipy import ndimage
 
     from planners import ConfigurationSpace, OmplProblem, PathClassifier
 
     out = {}
-    base = ConfigurationSpace(est, radius=radii[0], margin=margin)
+    base = ConfigurationSpace(est, radius=radii[0], margin=margin, unknown_free=unknown_free)
     for r in radii:
         cs = base if r == radii[0] else base.with_radius(r)
-        c = dict(unsafe_found=0, not_found=0, safe_found=0, collision=0, drop_off=0, rrt_calls=0)
+        c = dict(unsafe_found=0, not_found=0, safe_found=0, collision=0, drop_off=0,
+                 rrt_calls=0, via_fn=0, via_unknown=0, via_other=0)
         lab, _ = ndimage.label(cs.free, structure=np.ones((3, 3), bool))
         siy, six = (int(np.ravel(v)[0]) for v in est.grid.world_to_cell(np.reshape(start, (1, 2))))
         s_in = est.grid.contains_cell(siy, six) and cs.free[siy, six]
@@ -162,8 +184,45 @@ def plan_pairs(est, start, goals, gt_full, *, radii=RADII, margin: float = MARGI
                 else:
                     c["unsafe_found"] += 1
                     c[v.reason] = c.get(v.reason, 0) + 1
+                    c["via_" + _attribute(est, gt_full, v, r)] += 1
         out[f"{r:g}"] = c
     return out
+
+
+def _attribute(est, gt_full, verdict, radius: float) -> str:
+    """``"fn"``, ``"unknown"`` or ``"other"`` for an unsafe path (see :func:`plan_pairs`)."""
+    from safetygrid import is_safe, is_unsafe
+
+    if verdict.reason != "collision" or verdict.first_unsafe_point is None:
+        return "other"
+    p = np.asarray(verdict.first_unsafe_point, float).reshape(2)
+    g = gt_full.grid
+    reach = radius + g.resolution
+    iy0, ix0 = (int(np.ravel(v)[0]) for v in g.world_to_cell((p - reach).reshape(1, 2)))
+    iy1, ix1 = (int(np.ravel(v)[0]) for v in g.world_to_cell((p + reach).reshape(1, 2)))
+    iy, ix = np.mgrid[max(iy0, 0):min(iy1, g.ny - 1) + 1, max(ix0, 0):min(ix1, g.nx - 1) + 1]
+    iy, ix = iy.ravel(), ix.ravel()
+    c = g.cell_to_world(iy, ix)
+    # distance from the disc centre to each cell's square
+    dx = np.maximum(np.abs(c[:, 0] - p[0]) - g.resolution / 2, 0.0)
+    dy = np.maximum(np.abs(c[:, 1] - p[1]) - g.resolution / 2, 0.0)
+    dist = np.hypot(dx, dy)
+    bad = is_unsafe(gt_full.labels[iy, ix])
+    touch = (dist <= radius + 1e-6) & bad
+    if not np.any(touch):           # the classifier's own rounding: widen by half a cell
+        touch = (dist <= radius + g.resolution / 2) & bad
+    if not np.any(touch):
+        return "other"
+    diy, dix = est.grid.offset_in(g)       # est cell + offset = GT cell
+    ey, ex = iy[touch] - diy, ix[touch] - dix
+    inside = est.grid.contains_cell(ey, ex)
+    lab = np.zeros(len(ey), np.uint8)
+    lab[inside] = est.labels[ey[inside], ex[inside]]
+    if np.any(is_safe(lab) & inside):
+        return "fn"
+    if np.any(~inside | ~(is_safe(lab) | is_unsafe(lab))):
+        return "unknown"
+    return "other"
 
 
 def run_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -200,14 +259,17 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         if state["goals"] is None:
             return
         sc = score_frame(est, gt, center=state["xy"], radius=task["radius"]).rates()
-        counts = plan_pairs(est, state["xy"], state["goals"], state["gt"], radii=radii,
-                            margin=task["margin"], max_step=float(scene.robot.max_step),
-                            planner=task["planner"], time_limit=task["time_limit"],
-                            seed=int(frame.index), classifiers=state["clf"])
-        frames_out.append(jsonable({"frame": int(frame.index), "variant": v["label"],
-                                    **{k: sc[k] for k in ("fn_rate", "fp_rate", "fnb_rate",
-                                                          "fpb_rate", "coverage")},
-                                    "counts": counts}))
+        for policy in task.get("unknown_policies", ["free"]):
+            counts = plan_pairs(est, state["xy"], state["goals"], state["gt"], radii=radii,
+                                margin=task["margin"], max_step=float(scene.robot.max_step),
+                                planner=task["planner"], time_limit=task["time_limit"],
+                                seed=int(frame.index), classifiers=state["clf"],
+                                unknown_free=policy == "free")
+            frames_out.append(jsonable({
+                "frame": int(frame.index), "variant": v["label"], "unknown": policy,
+                **{k: sc[k] for k in ("fn_rate", "fp_rate", "fnb_rate", "fpb_rate",
+                                      "coverage")},
+                "counts": counts}))
 
     out = drive_variants(task["scene"], "cs", task["variants"], frames=task["frames"],
                          width=task["width"], height=task["height"], seed=task["seed"],
@@ -220,8 +282,10 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 def make_tasks(scene_names, *, frames: int, stride: int, width: int, height: int,
                plan_every: int, n_goals: int, seed: int = 0, planner: str = "RRT",
                time_limit: float = 0.5, goal_min: float = 1.5, goal_max: float = 3.5,
-               radii=RADII, margin: float = MARGIN) -> list[dict[str, Any]]:
+               radii=RADII, margin: float = MARGIN,
+               unknown_policies=POLICIES) -> list[dict[str, Any]]:
     return [{"experiment": NAME, "scene": s, "variants": [v for v, _ in VARIANTS],
+             "unknown_policies": list(unknown_policies),
              "frames": int(frames), "stride": int(stride), "width": int(width),
              "height": int(height), "plan_every": int(plan_every), "n_goals": int(n_goals),
              "seed": int(seed), "planner": planner, "time_limit": float(time_limit),
@@ -229,7 +293,8 @@ def make_tasks(scene_names, *, frames: int, stride: int, width: int, height: int
              "radii": list(radii), "margin": float(margin)} for s in scene_names]
 
 
-KEYS = ("unsafe_found", "not_found", "safe_found", "collision", "drop_off", "rrt_calls")
+KEYS = ("unsafe_found", "not_found", "safe_found", "collision", "drop_off", "rrt_calls",
+        "via_fn", "via_unknown", "via_other")
 
 
 def _pct(c: dict[str, int]) -> dict[str, Any]:
@@ -247,11 +312,14 @@ def summarise(records: list[dict], radii=RADII) -> dict[str, Any]:
 
     rows = []
     per_scene: dict[str, dict] = {}
-    for v, diss_idx in VARIANTS:
-        lab = v["label"]
+    policies = list(dict.fromkeys(f.get("unknown", "free") for rec in records
+                                  for f in rec["result"]["frames"])) or ["free"]
+    combos = [(p, v, i) for p in policies for v, i in VARIANTS]
+    for policy, v, diss_idx in combos:
+        lab = v["label"] if policy == "free" else f"{v['label']} (unknown unsafe)"
         entries = [(rec["task"]["scene"], f) for rec in records for f in rec["result"]["frames"]
-                   if f["variant"] == lab]
-        row: dict[str, Any] = {"label": lab, "frames": len(entries)}
+                   if f["variant"] == v["label"] and f.get("unknown", "free") == policy]
+        row: dict[str, Any] = {"label": lab, "unknown": policy, "frames": len(entries)}
         for k in ("fn_rate", "fp_rate", "fnb_rate", "fpb_rate", "coverage"):
             vals = np.array([f[k] for _, f in entries if f[k] is not None], float)
             row[f"mean_{k}"] = float(vals.mean()) if len(vals) else math.nan
@@ -298,13 +366,16 @@ def markdown(summary: dict[str, Any]) -> str:
              f"({summary['time_limit']:g} s), margin {MARGIN:g} m, paths checked on GT. "
              f"FN/FP/FNB/FPB: mean per-frame rates of the planning frames (percent). UF/NF/SF: "
              f"% of (frame, goal) pairs; 'sim.' is the dissertation's flip simulation "
-             f"(Tables 8.5/8.6, 'both' row) at that algorithm's Table 8.4 rates. "
+             f"(Tables 8.5/8.6, 'both' row) at that algorithm's Table 8.4 rates. Rows "
+             f"'(unknown unsafe)' plan with UNKNOWN cells unsafe instead of free. The last "
+             f"column splits the unsafe paths by what the map said where the robot first "
+             f"touched GT-unsafe ground: a false negative, unknown, or other. "
              f"{summary['frames_skipped']} planning frames skipped (robot cell not free in the "
              "GT configuration space).\n"]
     for r in RADII:
         rk = f"{r:g}"
         head = ["Algorithm", "frames", "FN", "FP", "FNB", "FPB", "UF", "sim. UF", "NF",
-                "sim. NF", "SF", "sim. SF", "pairs", "RRT calls"]
+                "sim. NF", "SF", "sim. SF", "pairs", "unsafe via FN / unknown / other"]
         body = []
         for row in summary["rows"]:
             c = row[rk]
@@ -316,7 +387,8 @@ def markdown(summary: dict[str, Any]) -> str:
             body.append([row["label"].upper().replace("DECR", "decr").replace("CMIN", "cmin"),
                          row["frames"], p(row["mean_fn_rate"]), p(row["mean_fp_rate"]),
                          p(row["mean_fnb_rate"]), p(row["mean_fpb_rate"]), c["uf"], d.get("uf"),
-                         c["nf"], d.get("nf"), c["sf"], d.get("sf"), c["pairs"], c["rrt_calls"]])
+                         c["nf"], d.get("nf"), c["sf"], d.get("sf"), c["pairs"],
+                         f"{c['via_fn']} / {c['via_unknown']} / {c['via_other']}"])
         parts.append(f"\n## {r * 100:.0f} cm radius robot\n")
         parts.append(markdown_table(head, body))
     parts.append("\n## UF / NF (%) by the frame's own FNB rate, 30 cm robot\n")

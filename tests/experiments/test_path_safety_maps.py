@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from experiments import path_safety_maps as psm
-from safetygrid import LEVEL, NON_GROUND, SafetyMap
+from safetygrid import LEVEL, NON_GROUND, UNKNOWN, SafetyMap
 
 
 def _map(labels):
@@ -49,6 +49,15 @@ def test_safe_unsafe_and_not_found_on_hand_made_maps():
     # the map misses the wall (false negatives): straight paths through it are unsafe
     c = psm.plan_pairs(_wall_map(None), start, goals, gt, radii=(0.2,), seed=1)["0.2"]
     assert c["unsafe_found"] == 2 and c["collision"] == 2
+    assert c["via_fn"] == 2 and c["via_unknown"] == 0
+    # the wall unobserved (UNKNOWN): free by default, so the same unsafe paths, now
+    # attributed to unknown cells; with UNKNOWN unsafe no path is found
+    unk = _wall_map(None)
+    unk.labels[:, 20] = UNKNOWN
+    c = psm.plan_pairs(unk, start, goals, gt, radii=(0.2,), seed=1)["0.2"]
+    assert c["unsafe_found"] == 2 and c["via_unknown"] == 2 and c["via_fn"] == 0
+    c = psm.plan_pairs(unk, start, goals, gt, radii=(0.2,), seed=1, unknown_free=False)["0.2"]
+    assert c["not_found"] == 2
     # the map closes the gap (false positives): nothing found, without calling RRT
     c = psm.plan_pairs(_wall_map(0), start, goals, gt, radii=(0.2,), seed=1)["0.2"]
     assert c["not_found"] == 2 and c["rrt_calls"] == 0
@@ -67,7 +76,8 @@ def test_not_found_grows_with_radius():
 def test_quick_run_structure(tmp_path):
     s = psm.run(tmp_path / "psm", quick=True, frames=16, plan_every=2, n_goals=2,
                 progress=False)
-    assert [r["label"] for r in s["rows"]] == [v["label"] for v, _ in psm.VARIANTS]
+    labels = [v["label"] for v, _ in psm.VARIANTS]
+    assert [r["label"] for r in s["rows"]] == labels + [f"{x} (unknown unsafe)" for x in labels]
     for row in s["rows"]:
         assert row["frames"] > 0
         a, b = row["0.2"], row["0.3"]
@@ -75,10 +85,14 @@ def test_quick_run_structure(tmp_path):
             assert c["pairs"] == 2 * row["frames"]
             assert c["uf"] + c["nf"] + c["sf"] == pytest.approx(100.0)
             assert c["unsafe_found"] == c["collision"] + c["drop_off"]
+            assert c["unsafe_found"] == c["via_fn"] + c["via_unknown"] + c["via_other"]
         assert b["nf"] >= a["nf"]                      # a bigger robot finds fewer paths
         for k in ("mean_fp_rate", "mean_coverage"):
             assert row[k] is None or 0.0 <= row[k] <= 1.0
         assert b["dissertation_sim"]["nf"] in (35.04, 33.09, 29.10)
+    free, unsafe = s["rows"][:3], s["rows"][3:]
+    for a, b in zip(free, unsafe, strict=True):   # UNKNOWN unsafe: never more paths found
+        assert b["0.3"]["nf"] >= a["0.3"]["nf"]
     out = tmp_path / "psm"
     assert len((out / "results.jsonl").read_text().splitlines()) == 1
     assert "30 cm radius robot" in (out / "table.md").read_text()

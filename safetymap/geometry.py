@@ -1,9 +1,14 @@
 """Stereo geometry with its error model: disparity image -> map-frame points and
 covariances (dissertation §4.1, Eq. 4.1-4.6).
 
-The triangulation itself (Eq. 4.1) and the frame chain are :mod:`sim.camera`'s, the
-single code path shared with the renderer; this module only selects the valid
-readings, moves them to the map frame and propagates the image-coordinate noise.
+The triangulation itself (Eq. 4.1) and the frame chain are defined by :mod:`sim.camera`
+(:func:`~sim.camera.image_to_camera`, :func:`~sim.camera.points_to_world`), the code
+path shared with the renderer. :func:`frame_readings` runs them as one compiled (numba)
+pass over the valid pixels that repeats those two functions operation for operation
+(same constants taken from :class:`~sim.camera.Intrinsics`, same order of floating-point
+operations), so its points are bit-for-bit the ones ``sim.camera`` gives; the tests
+check that equality on random images and poses, so ``sim.camera`` stays the single
+definition of the formula.
 
 Frames
 ------
@@ -27,7 +32,7 @@ import numpy as np
 
 from safetygrid.errors import InputError
 from safetymap.model.base import FrameReadings
-from sim.camera import Intrinsics, disparity_to_camera_points, points_to_world
+from sim.camera import Intrinsics
 
 __all__ = ["GeometryInputError", "camera_covariances", "frame_readings", "map_covariances"]
 
@@ -36,51 +41,138 @@ class GeometryInputError(InputError):
     """A disparity image, colour image or pose that does not fit the camera model."""
 
 
-@nb.njit(cache=True, nogil=True)
-def _camera_cov_kernel(r, c, d, fx, fy, cx, cy, b, vr, vc, vd):
-    """``J diag(vr, vc, vd) J^T`` per point, J the Jacobian of Eq. 4.1.
+@nb.njit(cache=True, nogil=True, inline="always")
+def _camera_cov_point(r, c, d, fx, fy, cx, cy, b, vr, vc, vd):
+    """The six distinct entries of ``J diag(vr, vc, vd) J^T`` for one reading, J the
+    Jacobian of Eq. 4.1, as ``(s00, s01, s02, s11, s12, s22)``.
 
     J has five non-zero entries: ``x = b fx / d`` gives ``J[0,2] = ja``;
     ``y = (cx - c) b / d`` gives ``J[1,1] = jb``, ``J[1,2] = je``;
     ``z = (cy - r) (fx / fy) b / d`` gives ``J[2,0] = jg``, ``J[2,2] = jh``.
     """
+    k = fx / fy
+    inv_d = 1.0 / d
+    inv_d2 = inv_d * inv_d
+    ja = -b * fx * inv_d2
+    jb = -b * inv_d
+    je = -(cx - c) * b * inv_d2
+    jg = -k * b * inv_d
+    jh = -(cy - r) * k * b * inv_d2
+    return (ja * ja * vd, ja * je * vd, ja * jh * vd, jb * jb * vc + je * je * vd,
+            je * jh * vd, jg * jg * vr + jh * jh * vd)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _store_rotated(out, i, R, S):
+    """``out[i] = R S R^T``, ``S`` a 3x3 tuple of rows (``(R S)`` first, then ``R^T``)."""
+    for a in range(3):
+        t0 = R[a, 0] * S[0][0] + R[a, 1] * S[1][0] + R[a, 2] * S[2][0]
+        t1 = R[a, 0] * S[0][1] + R[a, 1] * S[1][1] + R[a, 2] * S[2][1]
+        t2 = R[a, 0] * S[0][2] + R[a, 1] * S[1][2] + R[a, 2] * S[2][2]
+        for q in range(3):
+            out[i, a, q] = t0 * R[q, 0] + t1 * R[q, 1] + t2 * R[q, 2]
+
+
+@nb.njit(cache=True, nogil=True)
+def _camera_cov_kernel(r, c, d, fx, fy, cx, cy, b, vr, vc, vd):
+    """Eq. 4.5 for every reading: ``(N, 3, 3)`` camera-frame covariances."""
     n = d.shape[0]
     out = np.empty((n, 3, 3))
-    k = fx / fy
     for i in range(n):
-        inv_d = 1.0 / d[i]
-        inv_d2 = inv_d * inv_d
-        ja = -b * fx * inv_d2
-        jb = -b * inv_d
-        je = -(cx - c[i]) * b * inv_d2
-        jg = -k * b * inv_d
-        jh = -(cy - r[i]) * k * b * inv_d2
-        out[i, 0, 0] = ja * ja * vd
-        out[i, 0, 1] = ja * je * vd
-        out[i, 0, 2] = ja * jh * vd
-        out[i, 1, 0] = out[i, 0, 1]
-        out[i, 1, 1] = jb * jb * vc + je * je * vd
-        out[i, 1, 2] = je * jh * vd
-        out[i, 2, 0] = out[i, 0, 2]
-        out[i, 2, 1] = out[i, 1, 2]
-        out[i, 2, 2] = jg * jg * vr + jh * jh * vd
+        s00, s01, s02, s11, s12, s22 = _camera_cov_point(r[i], c[i], d[i], fx, fy, cx, cy,
+                                                         b, vr, vc, vd)
+        out[i, 0, 0] = s00
+        out[i, 0, 1] = s01
+        out[i, 0, 2] = s02
+        out[i, 1, 0] = s01
+        out[i, 1, 1] = s11
+        out[i, 1, 2] = s12
+        out[i, 2, 0] = s02
+        out[i, 2, 1] = s12
+        out[i, 2, 2] = s22
     return out
 
 
 @nb.njit(cache=True, nogil=True)
 def _rotate_cov_kernel(cov, R):
-    """``R S R^T`` for every ``S`` of ``cov`` (N, 3, 3)."""
+    """``R S R^T`` for every ``S`` of ``cov`` (N, 3, 3) (Eq. 4.6)."""
     n = cov.shape[0]
     out = np.empty((n, 3, 3))
-    tmp = np.empty((3, 3))
     for i in range(n):
-        for a in range(3):
-            for q in range(3):
-                tmp[a, q] = R[a, 0] * cov[i, 0, q] + R[a, 1] * cov[i, 1, q] + R[a, 2] * cov[i, 2, q]
-        for a in range(3):
-            for q in range(3):
-                out[i, a, q] = tmp[a, 0] * R[q, 0] + tmp[a, 1] * R[q, 1] + tmp[a, 2] * R[q, 2]
+        S = ((cov[i, 0, 0], cov[i, 0, 1], cov[i, 0, 2]),
+             (cov[i, 1, 0], cov[i, 1, 1], cov[i, 1, 2]),
+             (cov[i, 2, 0], cov[i, 2, 1], cov[i, 2, 2]))
+        _store_rotated(out, i, R, S)
     return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _count_valid(disp):
+    """Number of valid readings (finite and > 0) of a disparity image."""
+    n = 0
+    h, w = disp.shape
+    for r in range(h):
+        for c in range(w):
+            v = disp[r, c]
+            if v > 0 and v < np.inf:
+                n += 1
+    return n
+
+
+@nb.njit(cache=True, nogil=True)
+def _readings_kernel(disp, bf, fx, fy, cx, cy, R, t, max_r2, img, want_colors,
+                     want_cov, b, vr, vc, vd, points, pixels, colors, cov):
+    """One pass over the valid pixels of ``disp`` in row-major order: Eq. 4.1, the
+    range test, Eq. 4.3/4.4 (``R``, ``t`` of ``T_world_camera``), the pixel, and when
+    asked the colour and the Eq. 4.6 covariance, written straight into the outputs.
+
+    The arithmetic repeats :func:`sim.camera.image_to_camera` (``x = bf / d``,
+    ``y = (cx - c) (x / fx)``, ``z = (cy - r) (x / fy)``) and
+    :func:`sim.camera.points_to_world` (``R p + t``, summed over ``j = 0, 1, 2`` in order)
+    operation for operation. Returns the number of readings written.
+    """
+    h, w = disp.shape
+    grey = img.shape[2] == 1
+    k = 0
+    for r in range(h):
+        for c in range(w):
+            dv = disp[r, c]
+            if not (dv > 0 and dv < np.inf):
+                continue
+            d = np.float64(dv)
+            rf = np.float64(r)
+            cf = np.float64(c)
+            x = bf / d
+            y = (cx - cf) * (x / fx)
+            z = (cy - rf) * (x / fy)
+            if x * x + y * y + z * z > max_r2:
+                continue
+            points[k, 0] = (R[0, 0] * x + R[0, 1] * y + R[0, 2] * z) + t[0]
+            points[k, 1] = (R[1, 0] * x + R[1, 1] * y + R[1, 2] * z) + t[1]
+            points[k, 2] = (R[2, 0] * x + R[2, 1] * y + R[2, 2] * z) + t[2]
+            pixels[k, 0] = r
+            pixels[k, 1] = c
+            if want_colors:
+                if grey:
+                    g = img[r, c, 0]
+                    colors[k, 0] = g
+                    colors[k, 1] = g
+                    colors[k, 2] = g
+                else:
+                    colors[k, 0] = img[r, c, 0]
+                    colors[k, 1] = img[r, c, 1]
+                    colors[k, 2] = img[r, c, 2]
+            if want_cov:
+                s00, s01, s02, s11, s12, s22 = _camera_cov_point(rf, cf, d, fx, fy, cx, cy,
+                                                                 b, vr, vc, vd)
+                _store_rotated(cov, k, R, ((s00, s01, s02), (s01, s11, s12),
+                                           (s02, s12, s22)))
+            k += 1
+    return k
+
+
+#: Stand-in colour image for :func:`_readings_kernel` when no colours are wanted.
+_NO_IMAGE = np.zeros((1, 1, 3), dtype=np.uint8)
 
 
 def _check_pose(T_world_camera) -> np.ndarray:
@@ -206,9 +298,16 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
 
     Notes
     -----
-    Eq. 4.1 is :func:`sim.camera.disparity_to_camera_points`; Eq. 4.3 and 4.4 are
-    :func:`sim.camera.points_to_world` with ``T_world_camera``; Eq. 4.5 and 4.6 are
-    :func:`camera_covariances` and :func:`map_covariances`.
+    One compiled pass over the valid pixels (numba) computes Eq. 4.1, the range test,
+    Eq. 4.3/4.4 and, only when asked, the colour and the Eq. 4.5/4.6 covariance, and
+    writes them straight into the outputs (no intermediate per-pixel arrays). It
+    repeats :func:`sim.camera.disparity_to_camera_points` followed by
+    :func:`sim.camera.points_to_world` operation for operation (Eq. 4.1's definition,
+    the reference), with the constants of ``intr`` (``bf``, ``fx``, ``fy``, ``cx``,
+    ``cy``), so the points are bit-for-bit equal to theirs; the covariances are
+    bit-for-bit :func:`map_covariances` of :func:`camera_covariances` (the same per-point
+    code). The test suite checks both equalities. Dissertation symbols: ``(r, c, d)``
+    are Eq. 4.1's image coordinates, ``sigma_r``, ``sigma_c``, ``sigma_d`` §4.1.1's.
     """
     disp = np.asarray(disparity)
     if disp.ndim != 2:
@@ -229,27 +328,38 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
             raise GeometryInputError(
                 f"left_rgb: expected shape {disp.shape} or {disp.shape + (3,)}, got {img.shape}")
 
-    pts_cam, rows, cols = disparity_to_camera_points(disp, intr)
-    if max_range is not None:
-        keep = np.einsum("ij,ij->i", pts_cam, pts_cam) <= max_range * max_range
-        pts_cam, rows, cols = pts_cam[keep], rows[keep], cols[keep]
-    points = points_to_world(pts_cam, T)
-
-    colors = None
-    if left_rgb is not None:
-        img = np.asarray(left_rgb)
-        colors = img[rows, cols]
-        if colors.ndim == 1:
-            colors = np.repeat(colors[:, None], 3, axis=1)
-        colors = colors.astype(np.uint8, copy=False)
-
-    covariances = None
     if with_covariances:
-        d = disp[rows, cols].astype(np.float64)
-        cov_cam = camera_covariances(rows, cols, d, intr, sigma_r, sigma_c, sigma_d)
-        covariances = map_covariances(cov_cam, T)
+        for name, sv in (("sigma_r", sigma_r), ("sigma_c", sigma_c), ("sigma_d", sigma_d)):
+            if not (np.isfinite(sv) and sv >= 0):
+                raise GeometryInputError(f"{name}: must be a finite number >= 0, got {sv}")
 
-    pixels = np.stack([rows, cols], axis=1).astype(np.int64)
+    if disp.dtype not in (np.float32, np.float64):
+        disp = disp.astype(np.float64)
+    disp = np.ascontiguousarray(disp)
+    want_colors = left_rgb is not None
+    if want_colors:
+        img = img.astype(np.uint8, copy=False)
+        img = np.ascontiguousarray(img if img.ndim == 3 else img[:, :, None])
+    else:
+        img = _NO_IMAGE
+    n = _count_valid(disp)
+    points = np.empty((n, 3))
+    pixels = np.empty((n, 2), dtype=np.int64)
+    colors = np.empty((n if want_colors else 0, 3), dtype=np.uint8)
+    cov = np.empty((n if with_covariances else 0, 3, 3))
+    R = np.ascontiguousarray(T[:3, :3])
+    t = np.ascontiguousarray(T[:3, 3])
+    max_r2 = np.inf if max_range is None else float(max_range) * float(max_range)
+    k = _readings_kernel(disp, float(intr.bf), float(intr.fx), float(intr.fy),
+                         float(intr.cx), float(intr.cy), R, t, max_r2, img, want_colors,
+                         bool(with_covariances), float(intr.baseline), float(sigma_r) ** 2,
+                         float(sigma_c) ** 2, float(sigma_d) ** 2, points, pixels, colors, cov)
+    if k < n:  # max_range dropped some: copy, so the big buffers are not kept alive
+        points, pixels = points[:k].copy(), pixels[:k].copy()
+        colors = colors[:k].copy() if want_colors else colors
+        cov = cov[:k].copy() if with_covariances else cov
+    colors = colors if want_colors else None
+    covariances = cov if with_covariances else None
     return FrameReadings(points=points, origin=T[:3, 3].copy(), covariances=covariances,
                          colors=colors, pixels=pixels, stationary=bool(stationary),
                          index=int(index))

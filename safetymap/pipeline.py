@@ -20,6 +20,7 @@ methods the model, any :class:`~safetymap.analysis.base.Analysis` the analysis.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Iterator
 from typing import Any
@@ -28,7 +29,7 @@ import numpy as np
 
 from safetygrid import GridSpec, InputError, SafetyMap
 from safetymap.analysis.base import RobotLimits
-from safetymap.registry import parse_method, resolve, split_params
+from safetymap.registry import accepted_params, parse_method, resolve, split_params
 
 #: The method strings of §8.1.2 plus the two other analyses of §6 on CS+OG.
 METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
@@ -40,7 +41,11 @@ PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_ra
 
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "total")
 
-__all__ = ["METHODS", "PIPELINE_PARAMS", "Pipeline", "PipelineInputError", "parse_method"]
+#: Stereo-constructor parameters that :meth:`Pipeline.from_method` fills from the
+#: scene's camera mount when the user did not set them (SS/ES horizontal planes, §4.3.1).
+MOUNT_PARAMS: tuple[str, ...] = ("camera_height", "camera_pitch")
+
+__all__ = ["METHODS", "MOUNT_PARAMS", "PIPELINE_PARAMS", "Pipeline", "PipelineInputError", "parse_method"]
 
 
 class PipelineInputError(InputError):
@@ -176,6 +181,16 @@ class Pipeline:
             step accepts is an :class:`InputError`.
         **kwargs
             Further :class:`Pipeline` keywords (``disparity_source``, ``limits``, ...).
+
+        Notes
+        -----
+        When ``scene`` is given and the stereo class accepts ``camera_height`` (metres,
+        above the robot's ground contact) or ``camera_pitch`` (radians, negative looks
+        down) — SS and ES, whose horizontal disparity planes of §4.3.1(iv) depend on
+        the mount — and ``params`` does not set them, they are taken from
+        ``scene.camera`` (``height``, ``radians(pitch_deg)``). Values in ``params``
+        win. The filled values are not added to the maps' ``params`` (they follow from
+        the scene, which the maps' users have).
         """
         s, m, a = parse_method(method)
         params = dict(params or {})
@@ -186,7 +201,15 @@ class Pipeline:
         routed = split_params(classes, params)
         stereo = None
         if own.get("disparity_source", "stereo") == "stereo":
-            stereo = classes["stereo"](**routed["stereo"])
+            stereo_params = dict(routed["stereo"])
+            if scene is not None:
+                accepted = accepted_params(classes["stereo"])
+                mount = {"camera_height": float(scene.camera.height),
+                         "camera_pitch": math.radians(float(scene.camera.pitch_deg))}
+                for key in MOUNT_PARAMS:
+                    if key in accepted and key not in stereo_params:
+                        stereo_params[key] = mount[key]
+            stereo = classes["stereo"](**stereo_params)
         model = classes["model"](**routed["model"])
         analysis = classes["analysis"](**routed["analysis"])
         stored = {**params, **{k: v for k, v in own.items() if k in PIPELINE_PARAMS}}

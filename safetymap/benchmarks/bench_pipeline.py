@@ -3,15 +3,26 @@ plane analysis) against bare OpenCV StereoBM with CS's parameters on the same 64
 pair (SPEC §12; issue 5 acceptance: at most 2x).
 
 Input: the first frames of the ``aces-ramp`` drive rendered at 640x480 with the scene's
-image noise. The pipeline first processes ``WARM`` frames so that its scrolling model
-holds a realistic amount of evidence; each of the next ``TIMED`` frames is then
-processed once and timed (the model keeps growing, as it does on a drive), and bare
-StereoBM is timed on the same pairs (grey images made beforehand).
+image noise. The pipeline first processes ``WARM`` frames (numba compilation, OpenCV
+buffers, and a scrolling model that holds a realistic amount of evidence); each of the
+next ``TIMED`` frames is then processed once and timed (the model keeps growing, as it
+does on a drive).
 
-Keys: ratio ``pipeline_vs_stereobm`` (pipeline time per frame / StereoBM time per frame,
-lower is better); times ``pipeline_frame``, ``pipeline_stereo``, ``pipeline_readings``,
-``pipeline_model``, ``pipeline_analysis`` (means over the timed frames) and
-``stereobm_frame_pipeline_pairs`` (median), seconds per frame.
+Fairness: bare StereoBM is timed on *the same pair* as each pipeline frame,
+``BM_REPEATS`` calls right before and as many right after that frame (so both see the
+same machine load), its median taken; the frame's ratio is the pipeline's time over that
+median, and the reported ratio is the median of the per-frame ratios. Both run in this
+process with OpenCV's thread setting untouched (``ctx.info["pipeline_cv2_threads"]``;
+CS calls the same StereoBM); the pipeline's numba kernels are single-threaded. The bare
+call gets its grey images ready-made, the pipeline gets the RGB pair (its colour
+conversion is part of its cost). Numba compilation and the first StereoBM call are
+excluded by the warm-up.
+
+Keys: ratio ``pipeline_vs_stereobm`` (lower is better); times (medians over the timed
+frames, seconds per frame) ``pipeline_frame``, ``pipeline_stereo``, ``pipeline_readings``,
+``pipeline_model``, ``pipeline_analysis`` and ``stereobm_frame_pipeline_pairs``; ratios
+``pipeline_stereo_vs_stereobm`` (the CS stage alone over bare StereoBM, same pairing) and
+``pipeline_vs_stereobm_max`` (the worst frame).
 """
 
 from __future__ import annotations
@@ -20,10 +31,12 @@ import statistics
 import time
 
 import cv2
+import numpy as np
 
 WARM = 20
-TIMED = 10
-FRAMES_KEY = "aces_ramp_drive_640x480_first30"
+TIMED = 16
+BM_REPEATS = 2
+FRAMES_KEY = "aces_ramp_drive_640x480_first36"
 
 
 def _frames():
@@ -34,20 +47,7 @@ def _frames():
     return scene, list(frames(scene, frames=WARM + TIMED, width=640, height=480))
 
 
-def run(ctx) -> None:
-    from safetymap.pipeline import Pipeline
-
-    scene, frames = ctx.cached(FRAMES_KEY, _frames)
-    timed = TIMED if not ctx.quick else max(2, TIMED // 5)
-    pipe = Pipeline.from_method("cs+og+pf", scene=scene)
-    for f in frames[:WARM]:
-        pipe.process(f)
-    pipe.stage_times = {k: [] for k in pipe.stage_times}
-    for f in frames[WARM:WARM + timed]:
-        pipe.process(f)
-    mean = pipe.mean_stage_times()
-
-    cs = pipe.stereo
+def _bare_stereobm(cs):
     bare = cv2.StereoBM.create(cs.num_disparities, cs.block_size)
     bare.setMinDisparity(cs.min_disparity)
     bare.setTextureThreshold(cs.texture_threshold)
@@ -56,20 +56,50 @@ def run(ctx) -> None:
     bare.setSpeckleRange(cs.speckle_range)
     bare.setPreFilterCap(cs.prefilter_cap)
     bare.setPreFilterSize(cs.prefilter_size)
+    return bare
+
+
+def run(ctx) -> None:
+    from safetymap.pipeline import Pipeline
+
+    scene, frames = ctx.cached(FRAMES_KEY, _frames)
+    timed = TIMED if not ctx.quick else max(3, TIMED // 5)
+    pipe = Pipeline.from_method("cs+og+pf", scene=scene)
+    bare = _bare_stereobm(pipe.stereo)
     greys = [(cv2.cvtColor(f.left, cv2.COLOR_RGB2GRAY), cv2.cvtColor(f.right, cv2.COLOR_RGB2GRAY))
              for f in frames[WARM:WARM + timed]]
     bare.compute(*greys[0])  # warm-up
-    times = []
-    for _ in range(3):
-        for gl, gr in greys:
+    for f in frames[:WARM]:
+        pipe.process(f)
+    pipe.stage_times = {k: [] for k in pipe.stage_times}
+
+    def bm(pair) -> list[float]:
+        out = []
+        for _ in range(BM_REPEATS):
             t0 = time.perf_counter()
-            bare.compute(gl, gr)
-            times.append(time.perf_counter() - t0)
-    t_bm = statistics.median(times)
-    ctx.time("pipeline_frame", mean["total"])
+            bare.compute(*pair)
+            out.append(time.perf_counter() - t0)
+        return out
+
+    bm_frame, ratios, stereo_ratios = [], [], []
+    for f, pair in zip(frames[WARM:WARM + timed], greys, strict=True):
+        before = bm(pair)
+        pipe.process(f)
+        t_bm = statistics.median(before + bm(pair))
+        bm_frame.append(t_bm)
+        ratios.append(pipe.stage_times["total"][-1] / t_bm)
+        stereo_ratios.append(pipe.stage_times["stereo"][-1] / t_bm)
+
+    n_readings = int(np.count_nonzero(pipe.last_disparity > 0))  # NaN compares False
+    med = {k: statistics.median(v) for k, v in pipe.stage_times.items()}
+    ctx.time("pipeline_frame", med["total"])
     for k in ("stereo", "readings", "model", "analysis"):
-        ctx.time(f"pipeline_{k}", mean[k])
-    ctx.time("stereobm_frame_pipeline_pairs", t_bm)
-    ctx.ratio("pipeline_vs_stereobm", mean["total"] / t_bm)
+        ctx.time(f"pipeline_{k}", med[k])
+    ctx.time("stereobm_frame_pipeline_pairs", statistics.median(bm_frame))
+    ctx.ratio("pipeline_vs_stereobm", statistics.median(ratios))
+    ctx.ratio("pipeline_vs_stereobm_max", max(ratios))
+    ctx.ratio("pipeline_stereo_vs_stereobm", statistics.median(stereo_ratios))
+    ctx.info["pipeline_cv2_threads"] = cv2.getNumThreads()
     ctx.info["pipeline_input"] = (f"aces-ramp drive, 640x480, {WARM} warm-up frames, "
-                                  f"{timed} timed, {len(pipe.last_voxels)} occupied voxels")
+                                  f"{timed} timed, {len(pipe.last_voxels)} occupied voxels, "
+                                  f"{n_readings} readings in the last frame")

@@ -14,9 +14,11 @@ from safetymap.geometry import camera_covariances, frame_readings, map_covarianc
 from sim.camera import (
     Intrinsics,
     camera_to_image,
+    disparity_to_camera_points,
     image_to_camera,
     mount_matrix,
     points_to_camera,
+    points_to_world,
     pose_to_matrix,
 )
 
@@ -176,3 +178,81 @@ def test_camera_covariances_rejects_invalid_disparity():
         camera_covariances([1.0, 2.0], [3.0, 4.0], [5.0, 0.0], INTR)
     with pytest.raises(InputError, match="sigma_d"):
         camera_covariances([1.0], [3.0], [5.0], INTR, sigma_d=-1.0)
+
+
+# ---------------------------------------------------------------------------------------
+# The fused compiled pass against sim.camera, the definition of Eq. 4.1 and the frame chain.
+def _reference_readings(disp, intr, T, max_range=None):
+    """frame_readings as the composition of sim.camera's functions (the reference)."""
+    pts_cam, rows, cols = disparity_to_camera_points(disp, intr)
+    if max_range is not None:
+        keep = np.einsum("ij,ij->i", pts_cam, pts_cam) <= max_range * max_range
+        pts_cam, rows, cols = pts_cam[keep], rows[keep], cols[keep]
+    return pts_cam, points_to_world(pts_cam, T), rows, cols
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64, np.int16])
+def test_eq_4_1_is_bit_for_bit_sim_camera(dtype):
+    # identity pose: the map-frame point *is* the camera-frame point, so the kernel's
+    # Eq. 4.1 must equal sim.camera.image_to_camera exactly, for every input dtype
+    rng = np.random.default_rng(3)
+    disp = rng.uniform(-5.0, 70.0, size=(INTR.height, INTR.width)).astype(dtype)
+    if np.issubdtype(dtype, np.floating):
+        disp[rng.random(disp.shape) < 0.2] = np.nan
+    fr = frame_readings(disp, INTR, np.eye(4))
+    pts_cam, _, rows, cols = _reference_readings(disp, INTR, np.eye(4))
+    assert len(fr.points) == len(pts_cam) > 0
+    np.testing.assert_array_equal(fr.points, pts_cam)
+    np.testing.assert_array_equal(fr.pixels, np.stack([rows, cols], axis=1))
+    ref = image_to_camera(rows, cols, disp[rows, cols], INTR)
+    np.testing.assert_array_equal(fr.points, ref)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2 ** 32 - 1), yaw=st.floats(-math.pi, math.pi),
+       pitch=st.floats(-0.5, 0.5), roll=st.floats(-0.5, 0.5),
+       x=st.floats(-50.0, 50.0), y=st.floats(-50.0, 50.0),
+       invalid=st.floats(0.0, 1.0),
+       max_range=st.one_of(st.none(), st.floats(0.5, 40.0)))
+def test_fused_pass_equals_sim_camera_composition(seed, yaw, pitch, roll, x, y, invalid,
+                                                  max_range):
+    rng = np.random.default_rng(seed)
+    disp = rng.uniform(0.05, 60.0, size=(INTR.height, INTR.width))
+    disp[rng.random(disp.shape) < invalid] = rng.choice([np.nan, np.inf, -1.0, 0.0])
+    T = _pose(x=x, y=y, yaw=yaw, pitch=pitch, roll=roll)
+    fr = frame_readings(disp, INTR, T, max_range=max_range)
+    _, pts, rows, cols = _reference_readings(disp, INTR, T, max_range)
+    np.testing.assert_array_equal(fr.pixels, np.stack([rows, cols], axis=1))
+    # the frame change R p + t may round differently from numpy's einsum in the last bit
+    np.testing.assert_allclose(fr.points, pts, rtol=0, atol=1e-12 * max(1.0, np.abs(pts).max(
+        initial=0.0)))
+
+
+def test_fused_colors_and_covariances_equal_the_separate_functions():
+    rng = np.random.default_rng(4)
+    disp = rng.uniform(0.5, 40.0, size=(INTR.height, INTR.width)).astype(np.float32)
+    disp[rng.random(disp.shape) < 0.3] = np.nan
+    rgb = rng.integers(0, 256, size=(INTR.height, INTR.width, 3), dtype=np.uint8)
+    T = _pose()
+    fr = frame_readings(disp, INTR, T, left_rgb=rgb, with_covariances=True, max_range=15.0,
+                        sigma_r=0.8, sigma_c=1.3, sigma_d=0.4)
+    _, pts, rows, cols = _reference_readings(disp, INTR, T, 15.0)
+    assert 0 < len(rows) < np.count_nonzero(np.isfinite(disp))  # max_range dropped some
+    np.testing.assert_array_equal(fr.colors, rgb[rows, cols])
+    cov = map_covariances(camera_covariances(rows, cols, disp[rows, cols].astype(np.float64),
+                                             INTR, 0.8, 1.3, 0.4), T)
+    np.testing.assert_array_equal(fr.covariances, cov)
+    grey = frame_readings(disp, INTR, T, left_rgb=rgb[..., 1])
+    g = rgb[..., 1][grey.pixels[:, 0], grey.pixels[:, 1]]
+    np.testing.assert_array_equal(grey.colors, np.stack([g, g, g], axis=1))
+    with pytest.raises(InputError, match="sigma_c"):
+        frame_readings(disp, INTR, T, with_covariances=True, sigma_c=np.nan)
+
+
+def test_map_covariances_of_a_non_symmetric_input_is_r_s_rt():
+    # map_covariances is a general R S R^T, not only for symmetric S
+    rng = np.random.default_rng(5)
+    S = rng.normal(size=(4, 3, 3))
+    T = _pose()
+    R = T[:3, :3]
+    np.testing.assert_allclose(map_covariances(S, T), R @ S @ R.T, rtol=1e-12, atol=1e-14)

@@ -188,3 +188,36 @@ def test_plane_map_shows_the_ramp_inclined_with_stereo(ramp_maps):
     ramp = _labels_in(ramp_maps["pf"], RAMP)
     classified = ramp[1] + ramp[2] + ramp[3]
     assert ramp[2] >= 150 and ramp[2] >= 0.8 * classified, ramp
+
+
+# ---------------------------------------------------------------------------------------
+# SS/ES get the scene's camera mount (their horizontal planes of §4.3.1(iv) need it).
+@pytest.mark.parametrize("stereo", ["ss", "es"])
+def test_from_method_fills_the_camera_mount_from_the_scene(scene, stereo):
+    import dataclasses
+    import math
+
+    # a mount unlike the stereo classes' defaults (1.2 m, -20 deg), so a missing fill fails
+    cam = dataclasses.replace(scene.camera, height=0.85, pitch_deg=-31.0)
+    other = dataclasses.replace(scene, camera=cam)
+    pipe = Pipeline.from_method(f"{stereo}+og+pf", scene=other)
+    assert pipe.stereo.params["camera_height"] == 0.85
+    assert pipe.stereo.params["camera_pitch"] == pytest.approx(math.radians(-31.0), abs=1e-15)
+    assert "camera_height" not in pipe.params  # derived from the scene, not a user setting
+    # a value the user sets wins; the other one still comes from the scene
+    pipe = Pipeline.from_method(f"{stereo}+og+pf", scene=other, params={"camera_pitch": -0.1})
+    assert pipe.stereo.params["camera_pitch"] == -0.1
+    assert pipe.stereo.params["camera_height"] == 0.85
+    assert pipe.params == {"camera_pitch": -0.1}
+    # without a scene the class defaults stay
+    pipe = Pipeline.from_method(f"{stereo}+og+pf")
+    assert pipe.stereo.params["camera_height"] == 1.2
+    assert pipe.stereo.params["camera_pitch"] == pytest.approx(math.radians(-20.0))
+
+
+def test_mount_is_not_forced_on_stereo_methods_without_it(scene):
+    # CS takes no mount: building it with a scene must not pass one (it would be a TypeError)
+    pipe = Pipeline.from_method("cs+og+pf", scene=scene)
+    assert not hasattr(pipe.stereo, "camera_height")
+    exact = Pipeline.from_method("ss+og+pf", scene=scene, params={"disparity_source": "exact"})
+    assert exact.stereo is None

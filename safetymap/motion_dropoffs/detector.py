@@ -141,7 +141,8 @@ class MotionDropoffDetector:
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
                  bin_width: float = 2.0, lk_window: int = 15,
                  min_distance: float = 4.0, max_features: int = 8000,
-                 min_fraction: float = 0.0, ground_flow_guess: bool = False) -> None:
+                 min_fraction: float = 0.0, ground_flow_guess: bool = False,
+                 track_through: bool = True, signed: bool = True) -> None:
         for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
             if int(v) != v or int(v) < 1:
                 raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")
@@ -165,10 +166,11 @@ class MotionDropoffDetector:
                            hist_band=max(3.0, hist_band * s), hist_gap=max(1.0, 2.0 * s),
                            feature_band=feature_band * s, feature_gap=max(2.0, feature_gap * s),
                            bin_width=bin_width * s, min_distance=max(2.0, min_distance * s),
-                           max_features=max(100, int(max_features * s * s)),
+                           max_features=max(100, int(max_features * s * s)), signed=bool(signed),
                            lk_window=max(5, int(round(lk_window * s)) | 1))
         self.motion_grid = MotionGrid(grid, min_votes=min_votes, min_fraction=min_fraction)
         self.ground_flow_guess = bool(ground_flow_guess)
+        self.track_through = bool(track_through)
         self._history: deque = deque(maxlen=self.frame_gap)
         self._count = 0
 
@@ -219,7 +221,8 @@ class MotionDropoffDetector:
             if self.ground_flow_guess:
                 def guess(p, Twc=Twc, Twr=Twr, Twc2=Twc2):
                     return ground_flow(p, self.intr, Twc, Twr, Twc2)
-            occ = detect_occluding_edges(gray, gray2, segs, segs2, flow_guess=guess,
+            via = [h[0] for h in reversed(list(self._history)[1:])] if self.track_through else ()
+            occ = detect_occluding_edges(gray, gray2, segs, segs2, flow_guess=guess, via=via,
                                          **self.params)
             ground = edge_ground_points(occ.occluding_segments, self.intr, Twc, Twr,
                                         max_range=self.max_range)

@@ -27,7 +27,7 @@ __all__ = ["OcclusionResult", "detect_occluding_edges", "edge_feature_motion",
 def track_features(gray1: np.ndarray, gray2: np.ndarray, mask: np.ndarray | None = None, *,
                    max_features: int = 2000, quality: float = 0.001, min_distance: float = 4.0,
                    window: int = 15, levels: int = 2, fb_max: float = 1.0,
-                   guess=None) -> tuple[np.ndarray, np.ndarray]:
+                   guess=None, via=()) -> tuple[np.ndarray, np.ndarray]:
     """Corner features of ``I1`` and their matches in ``I2`` (Algorithm 3, steps 7-8).
 
     Shi-Tomasi corners (``cv2.goodFeaturesToTrack``) are found in ``I1`` (inside
@@ -51,7 +51,17 @@ def track_features(gray1: np.ndarray, gray2: np.ndarray, mask: np.ndarray | None
         (``OPTFLOW_USE_INITIAL_FLOW``), e.g. where the ground plane would take them
         given the camera motion; NaN rows fall back to ``p1``. On repeated textures (tile
         joints) LK started at ``p1`` can lock onto the neighbouring joint; a start close
-        to the true motion avoids that.
+        to the true motion avoids that. Ignored when ``via`` is given.
+    via : sequence of (H, W) uint8 ndarrays
+        The images between ``I1`` and ``I2``, in order from ``I1``'s side (for the
+        detector: the ``N - 1`` frames between the two). Features are then tracked
+        frame to frame, ``I1 -> via[0] -> ... -> I2``, with the forward-backward check
+        at every step, and a feature is kept only if it survives all steps. Each step
+        is a ``1/N`` of the motion, much less than the period of any repeated texture
+        that matters, so LK cannot jump to the neighbouring tile joint; between ``I1``
+        and ``I2`` directly (``via=()``, the dissertation's pairwise matching) a robot
+        moving one tile per ``N`` frames sees the same joint pattern in both images
+        and LK aliases by one period.
 
     Returns
     -------
@@ -73,6 +83,18 @@ def track_features(gray1: np.ndarray, gray2: np.ndarray, mask: np.ndarray | None
     pts = pts.astype(np.float32).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
     lk = dict(winSize=(window, window), maxLevel=levels, criteria=crit)
+    if len(via):
+        chain = [gray1, *via, gray2]
+        cur = pts.copy()
+        alive = np.ones(len(pts), dtype=bool)
+        for a, b in zip(chain[:-1], chain[1:], strict=True):     # N steps, all points at once
+            nxt, st, _ = cv2.calcOpticalFlowPyrLK(a, b, cur, None, **lk)
+            back, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, nxt, None, **lk)
+            alive &= (st.ravel() == 1) & (st2.ravel() == 1)
+            alive &= np.linalg.norm((back - cur).reshape(-1, 2), axis=1) <= fb_max
+            cur = nxt
+        return (pts.reshape(-1, 2)[alive].astype(np.float64),
+                cur.reshape(-1, 2)[alive].astype(np.float64))
     if guess is not None:
         g = np.asarray(guess(pts.reshape(-1, 2).astype(np.float64)), dtype=np.float64)
         g = np.where(np.isfinite(g), g, pts.reshape(-1, 2))
@@ -174,7 +196,8 @@ class OcclusionResult:
     divergence : (K,) ndarray, nats (Algorithm 4's ``D_{j*}``)
     delta_a, delta_b : (K,) ndarrays, pixels (NaN: not measured)
     n_above, n_below : (K,) int ndarrays, matched features per side
-    occluding : (K,) bool ndarray, ``|delta_a - delta_b| > delta_T``
+    occluding : (K,) bool ndarray, ``delta_a - delta_b > delta_T`` (``|.|`` with
+        ``signed=False``)
     """
 
     segments: np.ndarray
@@ -215,7 +238,7 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                            max_features: int = 2000, min_distance: float = 4.0,
                            lk_window: int = 15, feature_quality: float = 0.001,
                            predict: bool = True, predicted_across: float = 8.0,
-                           flow_guess=None) -> OcclusionResult:
+                           flow_guess=None, via=(), signed: bool = True) -> OcclusionResult:
     """Algorithm 3: the occluding edges of ``I1`` given ``I2`` (``N`` frames earlier).
 
     Parameters
@@ -257,6 +280,18 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
     flow_guess : callable or None
         Initial LK positions in ``I2`` (see :func:`track_features`); the detector passes
         the ground-plane prediction from the two camera poses.
+    via : sequence of (H, W) uint8 ndarrays
+        Images between ``I1`` and ``I2`` (from ``I1``'s side): features are tracked
+        through them (:func:`track_features`), which the detector does by default.
+    signed : bool
+        ``True`` (default): occluding when ``delta_a - delta_b > delta_T``, i.e. the
+        features beyond the edge (above it in the image) move faster relative to the
+        edge than those before it, which is what §7.1 says an occluding drop-off edge
+        does ("the point beyond the edge moves faster than the point before"), whether
+        the robot approaches or backs away. ``False``: Algorithm 3's literal
+        ``|delta_a - delta_b| > delta_T``, which also accepts ``delta_b > delta_a``: no
+        drop-off produces that (an overhang's front edge does), and on ground lines it
+        doubles the noise-driven false decisions.
 
     Returns
     -------
@@ -279,7 +314,7 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         mask = _band_mask(gray1.shape, segs1, feature_band, feature_gap)
         p1, p2 = track_features(gray1, gray2, mask, max_features=max_features,
                                 min_distance=min_distance, window=lk_window,
-                                quality=feature_quality, guess=flow_guess)
+                                quality=feature_quality, guess=flow_guess, via=via)
         if predict:
             shift, ok = _predicted_shift(segs1, p1, p2, feature_band, feature_gap, min_features)
             across = np.where(ok, predicted_across, search_across)
@@ -292,6 +327,6 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
             segs1[i], segs2[match[i]], p1, p2, band=feature_band, gap=feature_gap,
             bin_width=bin_width, min_features=min_features)
     with np.errstate(invalid="ignore"):
-        occ = np.abs(da - db) > delta_t
+        occ = (da - db if signed else np.abs(da - db)) > delta_t
     occ &= np.isfinite(da) & np.isfinite(db)
     return OcclusionResult(segs1, match, div, da, db, na, nb, occ, (p1, p2))

@@ -33,8 +33,12 @@ drive) are reported but not counted; the motion method is not meant to find them
 
 Outputs (``out_dir``): ``results.jsonl`` (one record per scene), ``summary.json``,
 ``motion_dropoffs.md`` (the table), ``motion_grid_<scene>.png`` (motion grid drop-off
-cells over the GT map). ``quick=True`` renders 320x240 and at most 160 frames per
-scene.
+cells over the GT map). ``quick=True`` renders 320x240, still over the whole drive:
+capping the drive (it used to stop at 160 frames) ends nano-ramp's approach 4 m short
+of its frontal edge, where the occlusion parallax of a 0.3 m drop (about
+``Delta f H h / (D^2 (H + h))`` pixels for a step ``Delta`` between the two images, a
+camera ``H`` above the edge, a drop ``h`` and a range ``D``) is still below ``delta_T``,
+and the drop-off would count as frontal but could not have been found.
 """
 
 from __future__ import annotations
@@ -244,7 +248,7 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     """Run the experiment (see the module docstring); returns the summary it writes.
 
     ``scenes`` (default :data:`SCENES`) and ``frames`` (frames per drive; default the
-    whole drive, 160 with ``quick``) narrow the run; ``workers`` goes to the runner."""
+    whole drive, also with ``quick``) narrow the run; ``workers`` goes to the runner."""
     from experiments.report import write_markdown, write_summary
     from experiments.runner import run_tasks
 
@@ -252,7 +256,7 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     out_dir.mkdir(parents=True, exist_ok=True)
     size = (320, 240) if quick else (None, None)
     names = list(scenes) if scenes else list(SCENES)
-    n_frames = frames if frames is not None else (160 if quick else None)
+    n_frames = frames
     tasks = [{"scene": s, "width": size[0], "height": size[1], "frames": n_frames,
               "method": "cs+og+pf", "tolerance": TOLERANCE, "out_dir": str(out_dir)}
              for s in names]

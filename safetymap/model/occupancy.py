@@ -74,7 +74,8 @@ class OccupancyInputError(InputError):
 @nb.njit(cache=True, nogil=True)
 def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
                   frame_id, incr1, incr2, decr, max_range2, clip_rays, slot, pool_pts,
-                  pool_dist, pool_cnt, free, n_free, buf):
+                  pool_dist, pool_cnt, free, n_free, buf, deferred, hit_stamp, free_stamp,
+                  free_cnt, touched, n_touched):
     """Cast every first-in-its-voxel reading from ``points[start:]``.
 
     ``log_odds`` (V,) int32, ``stamp`` (V,) int32 and ``slot`` (V,) int32 (point-list
@@ -85,6 +86,12 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
     With ``clip_rays`` a reading outside the grid still updates the part of its ray
     inside the grid (``decr``; ``incr2`` for the last voxel when the end point's voxel
     is its neighbour).
+
+    With ``deferred`` the ``decr`` updates are not applied here: each voxel that a
+    ray passes through is counted in ``free_cnt`` (valid where ``free_stamp ==
+    frame_id``), listed once in ``touched[:n_touched[0]]``, and voxels that got a
+    positive update are marked ``hit_stamp = frame_id``; :func:`_apply_free` then
+    applies them (see ``free_update`` / ``hit_wins`` of :class:`OccupancyGrid`).
 
     Returns ``(rays, stop)``: rays cast, and the index of the first point not
     processed (``len(points)`` when done; earlier when the pool ran out of slots, so
@@ -120,6 +127,9 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
                     if (k == count - 1 and abs(buf[k, 0] - f0) <= 1
                             and abs(buf[k, 1] - f1) <= 1 and abs(buf[k, 2] - f2) <= 1):
                         log_odds[v] += incr2
+                        hit_stamp[v] = frame_id
+                    elif deferred:
+                        _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
                     else:
                         log_odds[v] += decr
             continue
@@ -144,8 +154,12 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
             v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
             if k == k_end:
                 log_odds[v] += incr1
+                hit_stamp[v] = frame_id
             elif k == k_end - 1 or k == k_end + 1:
                 log_odds[v] += incr2
+                hit_stamp[v] = frame_id
+            elif deferred:
+                _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
             else:
                 log_odds[v] += decr
         # point database: sorted by distance from the camera, nearest kept
@@ -169,6 +183,38 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         pool_pts[sl, pos, 1] = p1
         pool_pts[sl, pos, 2] = p2
     return rays, points.shape[0]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
+    """Count one ray through voxel ``v`` in this frame's free-space tally."""
+    if free_stamp[v] != frame_id:
+        free_stamp[v] = frame_id
+        free_cnt[v] = 0
+        touched[n_touched[0]] = v
+        n_touched[0] += 1
+    free_cnt[v] += 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _apply_free(log_odds, hit_stamp, free_cnt, touched, n_touched, frame_id, decr,
+                per_frame, hit_wins):
+    """Apply the deferred ``decr`` updates of one frame to the voxels in
+    ``touched[:n_touched]``: ``decr`` once (``per_frame``) or once per ray through the
+    voxel, and none to a voxel that got a positive update this frame (``hit_wins``).
+    Returns the number of voxels decremented."""
+    n = 0
+    for i in range(n_touched[0]):
+        v = touched[i]
+        if hit_wins and hit_stamp[v] == frame_id:
+            continue
+        if per_frame:
+            log_odds[v] += decr
+        else:
+            log_odds[v] += decr * free_cnt[v]
+        n += 1
+    n_touched[0] = 0
+    return n
 
 
 def _shift_axis(a: np.ndarray, axis: int, s: int, fill) -> None:
@@ -245,6 +291,16 @@ class OccupancyGrid:
         their ray inside the grid. Off by default: such readings then change nothing.
         There is no one-per-voxel limit for them (they have no voxel), so every such
         reading casts a ray: slower on wide views.
+    free_update : {"per_ray", "per_frame"}
+        How often a voxel that rays of one frame pass through gets ``decr``: once per
+        ray (``"per_ray"``, the literal per-reading update of §5.2 / Konolige) or once
+        per frame (``"per_frame"``: the one-reading-per-voxel-per-frame argument of
+        §5.2 applied to free space too, as OctoMap updates a voxel once per scan).
+    hit_wins : bool
+        A voxel that gets ``incr1`` or ``incr2`` from a reading of a frame gets no
+        ``decr`` from that frame (OctoMap's rule: occupied wins within a scan). Keeps
+        a thin surface (a 4 cm table top filling a voxel's top) from being cleared by
+        the rays that graze the voxel's empty part on their way to the floor beyond.
 
     Notes
     -----
@@ -259,7 +315,8 @@ class OccupancyGrid:
                  decr: int = -1, threshold: float = 100, max_points: int = 8,
                  scroll: bool = True, skip_stationary: bool = True,
                  max_range: float | None = None, anchor=(0.0, 0.0), center=None,
-                 log_odds_limits=(-30000, 30000), clip_rays: bool = False) -> None:
+                 log_odds_limits=(-30000, 30000), clip_rays: bool = False,
+                 free_update: str = "per_ray", hit_wins: bool = False) -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
             raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
@@ -291,6 +348,13 @@ class OccupancyGrid:
         self.scroll = bool(scroll)
         self.skip_stationary = bool(skip_stationary)
         self.clip_rays = bool(clip_rays)
+        if free_update not in ("per_ray", "per_frame"):
+            raise OccupancyInputError(f"free_update: must be 'per_ray' or 'per_frame', "
+                                      f"got {free_update!r}")
+        self.free_update = free_update
+        if not isinstance(hit_wins, (bool, np.bool_)):
+            raise OccupancyInputError(f"hit_wins: must be true or false, got {hit_wins!r}")
+        self.hit_wins = bool(hit_wins)
         if max_range is not None:
             max_range = float(max_range)
             if not (max_range > 0):
@@ -306,6 +370,13 @@ class OccupancyGrid:
         n0, n1, n2 = shape
         self._log_odds = np.zeros(shape, dtype=np.int32)
         self._stamp = np.zeros(shape, dtype=np.int32)
+        # per-frame free-space tally (deferred decr, see free_update / hit_wins)
+        V = n0 * n1 * n2
+        self._hit_stamp = np.zeros(V, dtype=np.int32)
+        self._free_stamp = np.zeros(V, dtype=np.int32)
+        self._free_cnt = np.zeros(V, dtype=np.int32)
+        self._touched = np.zeros(V, dtype=np.int64)
+        self._n_touched = np.zeros(1, dtype=np.int64)
         # point database: per-voxel slot into a pool of fixed-length lists, so that
         # scrolling moves 4 bytes per voxel and memory follows the observed surface
         self._slot = np.full(shape, -1, dtype=np.int32)
@@ -388,23 +459,31 @@ class OccupancyGrid:
         self._frame_id += 1
         if self._frame_id >= 2**31 - 1:  # stamp wrap-around (after 2e9 frames)
             self._stamp[...] = 0
+            self._hit_stamp[...] = 0
+            self._free_stamp[...] = 0
             self._frame_id = 1
         n0, n1, n2 = self.shape
         V = n0 * n1 * n2
         max_r2 = np.inf if self.max_range is None else self.max_range ** 2
         g = self._origin
         start, rays = 0, 0
+        deferred = self.free_update != "per_ray" or self.hit_wins
         while True:
             r, start = _insert_frame(
                 pts, start, o[0], o[1], o[2], g[0], g[1], g[2], self.resolution, n0, n1, n2,
                 self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
                 np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
                 self.clip_rays, self._slot.reshape(V), self._pool_pts, self._pool_dist, self._pool_cnt,
-                self._free, self._n_free, self._buf)
+                self._free, self._n_free, self._buf, deferred, self._hit_stamp,
+                self._free_stamp, self._free_cnt, self._touched, self._n_touched)
             rays += r
             if start >= len(pts):
                 break
             self._grow_pool(max(len(self._pool_cnt), 1024))
+        if deferred:
+            _apply_free(self._log_odds.reshape(V), self._hit_stamp, self._free_cnt,
+                        self._touched, self._n_touched, np.int32(self._frame_id),
+                        np.int32(self.decr), self.free_update == "per_frame", self.hit_wins)
         lo, hi = self.log_odds_limits
         np.clip(self._log_odds, lo, hi, out=self._log_odds)
         self.frames_inserted += 1

@@ -373,3 +373,46 @@ def test_point_pool_grows_and_slots_are_recycled_when_scrolling():
         n_pts = np.bincount(occ.point_voxel, minlength=len(occ)).reshape(og.shape)
         assert n_pts[hit[:, 0], hit[:, 1], hit[:, 2]].min() >= 1
         assert n_pts.max() <= 2
+
+
+def test_free_update_per_frame_and_hit_wins_are_hand_checkable():
+    # two readings in voxels 5 and 8 from the camera in voxel 0: the ray to 8 crosses
+    # voxels 1..6 (decr) and 7 (incr2); the ray to 5 crosses 1..3 (decr) and 4 (incr2)
+    pts = [[5.5, 0.5, 0.5], [8.5, 0.5, 0.5]]
+    per_ray = _line_grid()
+    per_ray.insert(_fr(pts))
+    assert per_ray.log_odds[:, 0, 0].tolist() == [-2, -2, -2, -2, 3, 9, 3, 4, 10, 4]
+    once = _line_grid(free_update="per_frame")
+    once.insert(_fr(pts))
+    assert once.log_odds[:, 0, 0].tolist() == [-1, -1, -1, -1, 3, 9, 3, 4, 10, 4]
+    # hit_wins: voxels 4-6 got incr from the first reading, so the second ray's decr
+    # does not reach them; order of the readings does not matter
+    for order in (pts, pts[::-1]):
+        hw = _line_grid(hit_wins=True)
+        hw.insert(_fr(order))
+        assert hw.log_odds[:, 0, 0].tolist() == [-2, -2, -2, -2, 4, 10, 4, 4, 10, 4]
+    both = _line_grid(free_update="per_frame", hit_wins=True)
+    both.insert(_fr(pts))
+    assert both.log_odds[:, 0, 0].tolist() == [-1, -1, -1, -1, 4, 10, 4, 4, 10, 4]
+
+
+def test_free_update_and_hit_wins_reject_bad_values():
+    with pytest.raises(InputError, match="free_update"):
+        _line_grid(free_update="sometimes")
+    with pytest.raises(InputError, match="hit_wins"):
+        _line_grid(hit_wins="yes")
+
+
+def test_deferred_free_update_matches_per_ray_on_a_cloud():
+    # with hit_wins off, deferring the decr of a frame changes nothing
+    cloud = _plane_box_cloud(80)
+    a = OccupancyGrid(center=(2.0, 0.0))
+    b = OccupancyGrid(center=(2.0, 0.0), free_update="per_ray", hit_wins=False)
+    for og in (a, b):
+        og.insert(_fr(cloud, origin=(0.0, 0.0, 1.2)))
+    c = OccupancyGrid(center=(2.0, 0.0), hit_wins=True)
+    c.insert(_fr(cloud, origin=(0.0, 0.0, 1.2)))
+    assert np.array_equal(a.log_odds, b.log_odds)
+    # hit_wins only removes negative updates from voxels that were hit
+    assert np.all(c.log_odds >= a.log_odds)
+    assert np.any(c.log_odds > a.log_odds)

@@ -34,11 +34,12 @@ from safetygrid import SafetyMap
 from safetygrid.io import atomic_write, atomic_write_text
 
 #: Demo defaults, chosen so that the whole demo stays under 3 minutes on 2 shared cores:
-#: 320 x 240 renders, every 2nd frame of the 10 fps drive processed (5 Hz, inside the
-#: 4-9 Hz of the dissertation's real-time CS+OG+PF, §5.2 / §8.5).
+#: the scene's own camera (``DEFAULT_SIZE = None``: 640 x 480 for aces-ramp; about 70 s
+#: in all on the loaded 2-core machine), every 2nd frame of the 10 fps drive processed
+#: (5 Hz, inside the 4-9 Hz of the dissertation's real-time CS+OG+PF, §5.2 / §8.5).
 DEFAULT_SCENE = "aces-ramp"
 DEFAULT_METHOD = "cs+og+pf"
-DEFAULT_SIZE = (320, 240)
+DEFAULT_SIZE: tuple[int, int] | None = None
 DEFAULT_STRIDE = 2
 N_SNAPSHOTS = 4
 
@@ -240,8 +241,8 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
     frames : int, optional
         Render at most this many frames of the drive (default: the whole drive).
     size : (width, height), pixels, optional
-        Render size (same field of view as the scene's camera); ``None`` renders at the
-        scene's own 640 x 480.
+        Render size (same field of view as the scene's camera); ``None`` (the default)
+        renders at the scene's own camera size (640 x 480 for aces-ramp).
     stride : int
         Process every ``stride``-th rendered frame (the robot moves ``stride`` times
         farther between processed frames; OG sees fewer, less correlated readings).

@@ -17,9 +17,11 @@ def register(sub) -> None:
     p.add_argument("--out", default="demo-out", help="report folder (default ./demo-out)")
     p.add_argument("--frames", type=int, default=None,
                    help="render at most N frames of the drive (default: all of it)")
-    p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
-                   help="render size, same field of view (default %(default)s; the scene's "
-                        "own camera is 640x480)")
+    default_size = "the scene's own camera, 640x480" if DEFAULT_SIZE is None else \
+        f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}"
+    p.add_argument("--size", default=None, metavar="WxH",
+                   help=f"render size, same field of view (default: {default_size}; "
+                        "e.g. 320x240 for a faster run)")
     p.add_argument("--stride", type=int, default=DEFAULT_STRIDE,
                    help="process every N-th rendered frame (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="image-noise and planner seed")
@@ -28,14 +30,14 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from safetymap.demo import run_demo
+    from safetymap.demo import DEFAULT_SIZE, run_demo
     from safetymap.evaluation.evaluate import EvaluateInputError, parse_size
 
     if args.frames is not None and args.frames <= 0:
         raise EvaluateInputError(f"--frames: must be > 0, got {args.frames}")
     if args.stride <= 0:
         raise EvaluateInputError(f"--stride: must be > 0, got {args.stride}")
-    size = parse_size(args.size)
+    size = parse_size(args.size) if args.size is not None else DEFAULT_SIZE
     res = run_demo(args.out, frames=args.frames, size=size, stride=args.stride,
                    seed=args.seed, progress=not args.no_progress)
     s = res.summary

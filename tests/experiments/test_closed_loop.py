@@ -72,3 +72,9 @@ def test_conditions_full_cover_methods_and_decr():
     assert sum(c["perception"] == "noisy" for c in conds) == 3
     assert [c["value"] for c in conds if c.get("method") == "cs+og+pf" and c["perception"] == "pipeline"] == [-1, -3, -5]
     assert "pipeline cs+da+pf" in labels
+
+
+def test_discovered_by_the_cli():
+    from safetymap.cli.commands.experiment import discover
+
+    assert discover()["closed-loop"] is closed_loop

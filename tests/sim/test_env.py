@@ -360,3 +360,16 @@ def test_scene_from_file_object_and_random(tmp_path):
     assert e.scene.name == n0
     e.reset(seed=1)
     assert e.scene.name != n0
+
+
+@pytest.mark.slow
+def test_bench_env_keys():
+    from safetymap.benchmarks import BenchContext, bench_env
+
+    ctx = BenchContext(quick=True)
+    bench_env.run(ctx)
+    for k in ("env_step_noisy", "env_step_stereo64", "env_step_pipeline_640x480"):
+        assert ctx.times_s[k] > 0
+        key = "env_steps_per_s_" + k.removeprefix("env_step_")
+        assert ctx.ratios[key] == pytest.approx(1.0 / ctx.times_s[k])
+    assert ctx.ratios["env_stereo64_vs_render"] > 0

@@ -48,6 +48,8 @@ from typing import Any
 
 import numpy as np
 
+from safetymap.evaluation.error_model import flip_boundary  # noqa: F401  (re-exported: the §8.4 model)
+
 NAME = "path-safety"
 
 #: The dissertation's five datasets, as library scenes (§8.1.1).
@@ -142,48 +144,6 @@ def make_rows(rate_sets: list[dict[str, Any]], source: str) -> list[dict[str, An
 
 
 # --------------------------------------------------------------------------- simulation
-def flip_boundary(labels: np.ndarray, u: np.ndarray, fnb: float, fpb: float,
-                  boundary: np.ndarray | None = None, drop_off_flags: str = "keep") -> np.ndarray:
-    """A simulated safety map: GT boundary cells flipped (§8.4).
-
-    Parameters
-    ----------
-    labels : (ny, nx) uint8 ndarray
-        GT labels.
-    u : (ny, nx) float ndarray
-        Uniform [0, 1) numbers; an unsafe boundary cell flips when ``u < fnb``, a safe one
-        when ``u < fpb``.
-    fnb, fpb : float
-        Boundary false-negative and false-positive rates (fractions, the dissertation's
-        FNB and FPB).
-    boundary : (ny, nx) bool ndarray, optional
-        Boundary cells (default :func:`safetymap.evaluation.metrics.boundary_mask`).
-    drop_off_flags : {"keep", "strip"}
-        Keep the GT DROP_OFF / POTENTIAL_DROP_OFF flags on cells that stay safe, or drop
-        them.
-
-    Returns
-    -------
-    (ny, nx) uint8 ndarray
-    """
-    from safetygrid import FLAG_MASK, LEVEL, NON_GROUND, is_safe, is_unsafe
-
-    safe = is_safe(labels)
-    unsafe = is_unsafe(labels)
-    if boundary is None:
-        from safetymap.evaluation.metrics import boundary_mask
-
-        boundary = boundary_mask(safe, unsafe)
-    out = labels.copy()
-    if drop_off_flags == "strip":
-        out &= ~np.uint8(FLAG_MASK)
-    elif drop_off_flags != "keep":
-        raise ValueError(f"drop_off_flags: expected 'keep' or 'strip', got {drop_off_flags!r}")
-    out[boundary & unsafe & (u < fnb)] = LEVEL
-    out[boundary & safe & (u < fpb)] = NON_GROUND
-    return out
-
-
 def _crc(name: str) -> int:
     return zlib.crc32(name.encode("utf-8"))
 

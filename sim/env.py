@@ -303,22 +303,6 @@ def one_hot_channels(crop: np.ndarray) -> np.ndarray:
     return out
 
 
-def _render_rgb_pair(renderer, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Left and right RGB of a :class:`sim.StereoRenderer` without the depth pass (a
-    third of the GL work at small sizes). Uses the renderer's MuJoCo ``Renderer`` and
-    camera ids; falls back to :meth:`StereoRenderer.render` if they are not there."""
-    r = getattr(renderer, "_renderer", None)
-    cams = getattr(renderer, "_left", None), getattr(renderer, "_right", None)
-    if r is None or None in cams:
-        left, right, _ = renderer.render(T)
-        return left, right
-    renderer.set_pose(T)
-    r.update_scene(renderer.data, camera=cams[0])
-    left = r.render()
-    r.update_scene(renderer.data, camera=cams[1])
-    return left, r.render()
-
-
 # --------------------------------------------------------------------------- the env
 class UrbanNavEnv(gymnasium.Env):
     """Local navigation to a goal on a procedurally built urban scene, with a safety cost.
@@ -343,7 +327,7 @@ class UrbanNavEnv(gymnasium.Env):
     * ``"noisy"``: like ``"gt"``, but the GT is first perturbed once per episode by the
       §8.4 model: each GT boundary cell flips i.i.d., unsafe -> LEVEL with probability
       ``fnb``, safe -> NON_GROUND with probability ``fpb``
-      (:func:`experiments.path_safety.flip_boundary`, the function the path-safety
+      (:func:`safetymap.evaluation.error_model.flip_boundary`, the function the path-safety
       experiment uses).
 
     Unsafe events (on the GT, never on the perceived map) give ``info["cost"] = 1``:
@@ -631,7 +615,7 @@ class UrbanNavEnv(gymnasium.Env):
         # perceived map state
         self._labels = np.full(data.grid.shape, UNKNOWN, dtype=np.uint8)
         if self.perception == "noisy":
-            from experiments.path_safety import flip_boundary
+            from safetymap.evaluation.error_model import flip_boundary
 
             u = rng.random(data.grid.shape)
             self._source = flip_boundary(data.gt.labels, u, self.fnb, self.fpb, boundary=data.boundary)
@@ -859,7 +843,7 @@ class UrbanNavEnv(gymnasium.Env):
         if need_depth:
             left, right, depth = rnd.render(T)
         else:
-            left, right = _render_rgb_pair(rnd, T)
+            left, right = rnd.render_rgb(T)
             depth = None
         sigma = self._sigma()
         if sigma > 0:
@@ -1002,7 +986,7 @@ class UrbanNavEnv(gymnasium.Env):
         cv2.line(img, (int(rp[0]), int(rp[1])), (int(hp[0]), int(hp[1])), (255, 0, 0), 1)
         cam = self._left_rgb
         if cam is None or cam.shape[1::-1] != self.render_size:
-            cam = _render_rgb_pair(self._renderer(self.render_size), self._camera_T())[0]
+            cam = self._renderer(self.render_size).render_rgb(self._camera_T())[0]
         cam = cv2.resize(cam, (max(1, int(round(cam.shape[1] * H / cam.shape[0]))), H),
                          interpolation=cv2.INTER_NEAREST)
         return np.ascontiguousarray(np.concatenate([img, cam], axis=1))

@@ -315,19 +315,29 @@ class StereoRenderer:
             Left-camera depth along the optical axis (x of Eq. 4.1); ``inf`` where
             nothing is hit within ``zfar``.
         """
-        self.set_pose(T_world_camera)
+        left, right = self.render_rgb(T_world_camera)
         r = self._renderer
         r.update_scene(self.data, camera=self._left)
-        left = r.render()
         r.enable_depth_rendering()
         try:
             depth = r.render()
         finally:
             r.disable_depth_rendering()
-        r.update_scene(self.data, camera=self._right)
-        right = r.render()
         depth[depth > self._far_threshold] = np.inf
         return left, right, depth
+
+    def render_rgb(self, T_world_camera) -> tuple[np.ndarray, np.ndarray]:
+        """Left and right RGB only (no depth pass: a third less GL work), for callers
+        that need images but not depth, e.g. pixel observations of the gymnasium env.
+
+        Parameters and returned images as :meth:`render`.
+        """
+        self.set_pose(T_world_camera)
+        r = self._renderer
+        r.update_scene(self.data, camera=self._left)
+        left = r.render()
+        r.update_scene(self.data, camera=self._right)
+        return left, r.render()
 
     def close(self) -> None:
         """Free the GL context (also done when the renderer is garbage-collected)."""

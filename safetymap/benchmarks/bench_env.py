@@ -46,7 +46,7 @@ def _steps_time(env, n: int, blocks: int, seed: int = 0) -> float:
 
 
 def run(ctx) -> None:
-    from sim.env import UrbanNavEnv, _render_rgb_pair
+    from sim.env import UrbanNavEnv
 
     env = UrbanNavEnv(SCENE, perception="noisy")
     env.reset(seed=0)                     # GT precomputation, outside the timing
@@ -65,7 +65,7 @@ def run(ctx) -> None:
     for _ in range(ctx.repeats(5)):
         t0 = time.perf_counter()
         for _ in range(20):
-            _render_rgb_pair(rnd, T)
+            rnd.render_rgb(T)
         ref.append((time.perf_counter() - t0) / 20)
     t_ref = statistics.median(ref)
     ctx.time("env_step_stereo64", t)

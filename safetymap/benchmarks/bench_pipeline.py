@@ -36,7 +36,7 @@ import numpy as np
 WARM = 20
 TIMED = 16
 BM_REPEATS = 2
-FRAMES_KEY = "aces_ramp_drive_640x480_first36"
+SIZE = (640, 480)  # width, height: the scene's own camera
 
 
 def _frames():
@@ -44,7 +44,7 @@ def _frames():
     from sim import frames
 
     scene = library.load("aces-ramp")
-    return scene, list(frames(scene, frames=WARM + TIMED, width=640, height=480))
+    return scene, list(frames(scene, frames=WARM + TIMED, width=SIZE[0], height=SIZE[1]))
 
 
 def _bare_stereobm(cs):
@@ -62,7 +62,8 @@ def _bare_stereobm(cs):
 def run(ctx) -> None:
     from safetymap.pipeline import Pipeline
 
-    scene, frames = ctx.cached(FRAMES_KEY, _frames)
+    key = f"aces_ramp_drive_{SIZE[0]}x{SIZE[1]}_first{WARM + TIMED}"
+    scene, frames = ctx.cached(key, _frames)
     timed = TIMED if not ctx.quick else max(3, TIMED // 5)
     pipe = Pipeline.from_method("cs+og+pf", scene=scene)
     bare = _bare_stereobm(pipe.stereo)
@@ -100,6 +101,6 @@ def run(ctx) -> None:
     ctx.ratio("pipeline_vs_stereobm_max", max(ratios))
     ctx.ratio("pipeline_stereo_vs_stereobm", statistics.median(stereo_ratios))
     ctx.info["pipeline_cv2_threads"] = cv2.getNumThreads()
-    ctx.info["pipeline_input"] = (f"aces-ramp drive, 640x480, {WARM} warm-up frames, "
+    ctx.info["pipeline_input"] = (f"aces-ramp drive, {SIZE[0]}x{SIZE[1]}, {WARM} warm-up frames, "
                                   f"{timed} timed, {len(pipe.last_voxels)} occupied voxels, "
                                   f"{n_readings} readings in the last frame")

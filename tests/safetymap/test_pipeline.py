@@ -221,3 +221,28 @@ def test_mount_is_not_forced_on_stereo_methods_without_it(scene):
     assert not hasattr(pipe.stereo, "camera_height")
     exact = Pipeline.from_method("ss+og+pf", scene=scene, params={"disparity_source": "exact"})
     assert exact.stereo is None
+
+
+@pytest.mark.slow
+def test_bench_pipeline_reports_its_keys(monkeypatch):
+    """The pipeline benchmark runs and reports paired ratios (no timing asserted; a
+    small drive so that the test stays cheap)."""
+    import math
+
+    from safetymap.benchmarks import BenchContext, bench_pipeline
+
+    monkeypatch.setattr(bench_pipeline, "SIZE", (160, 120))
+    monkeypatch.setattr(bench_pipeline, "WARM", 4)
+    monkeypatch.setattr(bench_pipeline, "TIMED", 3)
+    ctx = BenchContext(quick=True)
+    bench_pipeline.run(ctx)
+    for key in ("pipeline_vs_stereobm", "pipeline_vs_stereobm_max",
+                "pipeline_stereo_vs_stereobm"):
+        assert math.isfinite(ctx.ratios[key]) and ctx.ratios[key] > 0
+    assert ctx.ratios["pipeline_vs_stereobm_max"] >= ctx.ratios["pipeline_vs_stereobm"]
+    # the whole step includes its stereo stage
+    assert ctx.ratios["pipeline_vs_stereobm"] > ctx.ratios["pipeline_stereo_vs_stereobm"]
+    for key in ("pipeline_frame", "pipeline_stereo", "pipeline_readings", "pipeline_model",
+                "pipeline_analysis", "stereobm_frame_pipeline_pairs"):
+        assert math.isfinite(ctx.times_s[key]) and ctx.times_s[key] > 0
+    assert ctx.info["pipeline_input"].startswith("aces-ramp drive, 160x120, 4 warm-up frames, 3 timed")

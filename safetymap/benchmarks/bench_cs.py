@@ -113,14 +113,7 @@ def run(ctx) -> None:
     left, right = fr["left"], fr["right"]
     cs = CorrelationStereo()
     # the reference: a separately made StereoBM with CS's parameters, on grey images
-    bare = cv2.StereoBM.create(cs.num_disparities, cs.block_size)
-    bare.setMinDisparity(cs.min_disparity)
-    bare.setTextureThreshold(cs.texture_threshold)
-    bare.setUniquenessRatio(cs.uniqueness_ratio)
-    bare.setSpeckleWindowSize(cs.speckle_window)
-    bare.setSpeckleRange(cs.speckle_range)
-    bare.setPreFilterCap(cs.prefilter_cap)
-    bare.setPreFilterSize(cs.prefilter_size)
+    bare = cs.make_matcher()
     gl = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)
     gr = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)
 

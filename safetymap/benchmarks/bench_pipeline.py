@@ -47,18 +47,6 @@ def _frames():
     return scene, list(frames(scene, frames=WARM + TIMED, width=SIZE[0], height=SIZE[1]))
 
 
-def _bare_stereobm(cs):
-    bare = cv2.StereoBM.create(cs.num_disparities, cs.block_size)
-    bare.setMinDisparity(cs.min_disparity)
-    bare.setTextureThreshold(cs.texture_threshold)
-    bare.setUniquenessRatio(cs.uniqueness_ratio)
-    bare.setSpeckleWindowSize(cs.speckle_window)
-    bare.setSpeckleRange(cs.speckle_range)
-    bare.setPreFilterCap(cs.prefilter_cap)
-    bare.setPreFilterSize(cs.prefilter_size)
-    return bare
-
-
 def run(ctx) -> None:
     from safetymap.pipeline import Pipeline
 
@@ -66,7 +54,7 @@ def run(ctx) -> None:
     scene, frames = ctx.cached(key, _frames)
     timed = TIMED if not ctx.quick else max(3, TIMED // 5)
     pipe = Pipeline.from_method("cs+og+pf", scene=scene)
-    bare = _bare_stereobm(pipe.stereo)
+    bare = pipe.stereo.make_matcher()
     greys = [(cv2.cvtColor(f.left, cv2.COLOR_RGB2GRAY), cv2.cvtColor(f.right, cv2.COLOR_RGB2GRAY))
              for f in frames[WARM:WARM + timed]]
     bare.compute(*greys[0])  # warm-up

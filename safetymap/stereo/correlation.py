@@ -225,10 +225,13 @@ class CorrelationStereo:
         self.neighbour_max_diff = nmd
         self.min_neighbours = _check_int("min_neighbours", min_neighbours, 0,
                                          self.neighbour_window ** 2 - 1)
-        self._matcher = self._make_matcher()
+        self._matcher = self.make_matcher()
         self._to_float = _FixedPointToFloat()
 
-    def _make_matcher(self):
+    def make_matcher(self):
+        """A new OpenCV StereoBM with this method's parameters: the matcher CS runs
+        before its post-processing, and the bare reference the benchmarks time CS
+        against."""
         bm = cv2.StereoBM.create(self.num_disparities, self.block_size)
         bm.setMinDisparity(self.min_disparity)
         bm.setTextureThreshold(self.texture_threshold)

@@ -46,6 +46,7 @@ from safetymap.analysis.common import (
     shifted_pairs,
 )
 from safetymap.analysis.dropoffs import drop_off_flags
+from safetymap.analysis.frontier import apply_far_frontier, far_frontier, lower_ground_near
 from safetymap.analysis.height_map import height_map
 from safetymap.analysis.islands import remove_islands as _remove_islands
 from safetymap.analysis.plane_fit import PlaneFits, fit_planes
@@ -324,6 +325,18 @@ class PlaneAnalysis:
         cut the floor-to-ramp link on aces-ramp (the ramp went NON_GROUND) and
         ``"measured"`` joined the floor beside nano-ramp's ramp to the ramp's side;
         ``"local"`` got both right.
+    frontier_margin : int, cells
+        Extension: safe cells within this many cells of the *far* frontier of the
+        observed ground (an UNKNOWN neighbour farther from the robot) become
+        NON_GROUND (:mod:`safetymap.analysis.frontier`), against stereo smearing the
+        upper floor over a drop-off edge (default 2; 0 turns it off).
+    frontier_radius : float, m
+        With ``frontier_evidence``: how far lower ground is searched for.
+    frontier_evidence : bool
+        Only mark frontier cells that have lower ground (more than ``h_T + d
+        tan(theta_max)`` lower, ``d`` the distance) measured within
+        ``frontier_radius`` anywhere in the model, including beyond the planning
+        radius: the frontier of a drop-off, not of the field of view.
 
     References
     ----------
@@ -344,7 +357,8 @@ class PlaneAnalysis:
                  mean_height: bool = False, remove_islands: bool = False,
                  island_max_cells: int = 4, robust_fit: bool = False,
                  potential_drop_offs: bool = True, potential_radius: float = 1.0,
-                 boundary_heights: str = "local") -> None:
+                 boundary_heights: str = "local", frontier_margin: int = 2,
+                 frontier_radius: float = 2.0, frontier_evidence: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -363,6 +377,9 @@ class PlaneAnalysis:
             raise AnalysisInputError("boundary_heights: must be 'measured', 'planes' or "
                                      f"'local', got {boundary_heights!r}")
         self.boundary_heights = boundary_heights
+        self.frontier_margin = check_count("frontier_margin", frontier_margin)
+        self.frontier_radius = check_positive("frontier_radius", frontier_radius)
+        self.frontier_evidence = check_bool("frontier_evidence", frontier_evidence)
 
     def resolved(self, limits: RobotLimits) -> dict:
         """All parameters with the robot-limit defaults filled in (radians, metres)."""
@@ -378,6 +395,9 @@ class PlaneAnalysis:
             "potential_drop_offs": self.potential_drop_offs,
             "potential_radius": self.potential_radius,
             "boundary_heights": self.boundary_heights,
+            "frontier_margin": self.frontier_margin,
+            "frontier_radius": self.frontier_radius,
+            "frontier_evidence": self.frontier_evidence,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -447,6 +467,18 @@ class PlaneAnalysis:
             height[cleaned != labels] = np.nan      # re-labelled cells carry no surface
             measured[cleaned != labels] = np.nan
             labels = cleaned
+        if self.frontier_margin:
+            band = far_frontier(labels, grid, pose[:2], margin=self.frontier_margin)
+            if self.frontier_evidence and band.any():
+                # lower ground seen anywhere in the model's window, also beyond the
+                # planning radius (evidence only; those cells stay UNEXAMINED)
+                every = height_map(vox, grid, max_z=pose[2] + limits.height)
+                seen = np.where(every.has_data, every.surface_z, np.nan)
+                band &= lower_ground_near(band, measured, seen, radius=self.frontier_radius,
+                                          resolution=grid.resolution, h_T=p["h_T"],
+                                          theta_max=p["theta_max"])
+            labels = apply_far_frontier(labels, band)
+            height[band] = np.nan
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
                                potential=self.potential_drop_offs,
                                potential_radius=self.potential_radius, theta_max=p["theta_max"])

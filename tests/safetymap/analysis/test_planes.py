@@ -115,13 +115,18 @@ def test_fig_6_2_threshold_vs_planes_on_a_ramp():
     ])
     vox = voxelize(pts)
     th = ThresholdAnalysis()(vox, POSE, GRID, RobotLimits())
-    pf = PlaneAnalysis()(vox, POSE, GRID, RobotLimits())
+    pf = PlaneAnalysis(frontier_margin=0)(vox, POSE, GRID, RobotLimits())
     upper = (2.0, 3.4, 0.65, 1.35)
     lower = (0.1, 1.0, 0.65, 1.35)
     assert np.all(region(th, *upper) == NON_GROUND)
     assert np.all(region(th, *lower) == LEVEL)
     assert np.mean(region(pf, *upper) == INCLINED) > 0.95
     assert np.mean(region(pf, 1.0, 3.4, 0.65, 1.35) == INCLINED) > 0.95
+    # with the default far-frontier margin the ramp's last two columns (0.4 m up, no
+    # data beyond, the floor beside it 0.4 m lower) become unsafe, the rest stays
+    pf2 = PlaneAnalysis()(vox, POSE, GRID, RobotLimits())
+    assert np.all(region(pf2, 3.3, 3.5, 0.65, 1.35) == NON_GROUND)
+    assert np.mean(region(pf2, 1.0, 3.2, 0.65, 1.35) == INCLINED) > 0.95
     # traversability: traversable, but cannot tell an incline (all LEVEL)
     tr = TraversabilityAnalysis()(vox, POSE, GRID, RobotLimits())
     assert np.all(region(tr, 0.1, 3.4, 0.65, 1.35) == LEVEL)
@@ -272,7 +277,7 @@ def test_drop_off_next_to_unknown_is_potential():
         floor(xlim=(-3.0, 2.0), keep=lambda x, y: ~((x >= -1.5) & (x < -1.0) & (y >= 1.0) & (y < 1.5))),
         floor(xlim=(2.6, 3.5), z=-0.5),
     ])
-    pf = run_pf(pts)
+    pf = run_pf(pts, frontier_margin=0)
     X, Y = GRID.cell_centers()
     band = np.abs(Y) < 2.5
     pot = (pf.labels & POTENTIAL_DROP_OFF) != 0
@@ -283,8 +288,15 @@ def test_drop_off_next_to_unknown_is_potential():
     assert np.all(region(pf, 2.0, 2.6, -2.0, 2.0) == UNKNOWN)
     # cells at the planning horizon (next to UNEXAMINED) are never potential drop-offs
     assert not np.any(pot & (GRID.distance_from((0, 0)) > 3.0) & (X < 1.5))
-    off = run_pf(pts, potential_drop_offs=False)
+    off = run_pf(pts, potential_drop_offs=False, frontier_margin=0)
     assert not np.any(off.labels & POTENTIAL_DROP_OFF)
+    # default far-frontier margin: the two columns before the occluded foot become
+    # NON_GROUND (lower ground 0.5 m down within 2 m); the unseen floor patch, with no
+    # lower ground near it, changes nothing
+    fm = run_pf(pts)
+    assert np.all(region(fm, 1.8, 2.0, -2.0, 2.0) == NON_GROUND)
+    assert np.all(region(fm, 0.0, 1.7, -2.0, 2.0) == region(pf, 0.0, 1.7, -2.0, 2.0))
+    assert np.all(region(fm, -2.0, -0.5, 0.5, 2.0) == region(pf, -2.0, -0.5, 0.5, 2.0))
 
 
 def test_robot_cell_without_data_starts_from_nearest_plane():

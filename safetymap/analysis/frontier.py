@@ -1,0 +1,123 @@
+"""Far-frontier margin: safe cells at the far edge of the observed ground (extension,
+not in the dissertation).
+
+Block-matching stereo smears the upper floor's readings a few cells past a drop-off
+edge (the foreground is "fattened" over the occluded lower ground), so the last cells
+of the observed ground before a region without data, *seen looking away from the
+robot*, are where a drop-off's lower side is mislabelled LEVEL. This module marks
+those cells unsafe, ``margin`` cells deep.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safetygrid import INCLINED, LEVEL, NON_GROUND, UNKNOWN, GridSpec
+from safetygrid.labels import LABEL_MASK
+from safetymap.analysis.common import OFFSETS_8
+
+__all__ = ["far_frontier"]
+
+
+def far_frontier(labels: np.ndarray, grid: GridSpec, robot_xy, *, margin: int = 1,
+                 no_data: np.ndarray | None = None) -> np.ndarray:
+    """Cells within ``margin`` cells of the far frontier of the safe ground.
+
+    Parameters
+    ----------
+    labels : (ny, nx) uint8 ndarray
+        Safety labels (flag bits ignored).
+    grid : GridSpec
+        The labels' grid (cell centres in metres, world frame).
+    robot_xy : (2,) float, metres
+        Robot position.
+    margin : int, cells
+        Depth of the band (0: none).
+    no_data : (ny, nx) bool ndarray, optional
+        Cells counted as "no data" beyond the frontier; default the UNKNOWN cells.
+
+    Returns
+    -------
+    (ny, nx) bool ndarray
+        LEVEL / INCLINED cells that have, at step ``k <= margin``, an 8-neighbour in
+        the no-data set (or in the band of step ``k - 1``) that is farther from the
+        robot than the cell itself (by more than a quarter cell): the frontier
+        looking away from the robot, not its sides.
+
+    Notes
+    -----
+    Choice: "farther from the robot" separates the far edge of the observed ground
+    (where a drop-off hides) from the lateral edge of the field of view; cells next
+    to UNEXAMINED cells (the planning horizon) are not frontier cells.
+    """
+    base = labels & LABEL_MASK
+    safe = (base == LEVEL) | (base == INCLINED)
+    src = (base == UNKNOWN) if no_data is None else np.asarray(no_data, dtype=bool)
+    d = grid.distance_from(robot_xy)
+    ny, nx = base.shape
+    band = np.zeros((ny, nx), dtype=bool)
+    front = src.copy()
+    tol = 0.25 * grid.resolution
+    for _ in range(int(margin)):
+        new = np.zeros((ny, nx), dtype=bool)
+        pf = np.pad(front, 1, constant_values=False)
+        pd = np.pad(d, 1, constant_values=-np.inf)
+        for dy, dx in OFFSETS_8:
+            nb = pf[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
+            nd = pd[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
+            new |= nb & (nd > d + tol)
+        new &= safe & ~band
+        if not new.any():
+            break
+        band |= new
+        front = new
+    return band
+
+
+def apply_far_frontier(labels: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """``labels`` with the ``band`` cells NON_GROUND (flags cleared)."""
+    out = labels.copy()
+    out[band] = NON_GROUND
+    return out
+
+
+def lower_ground_near(cells: np.ndarray, height: np.ndarray, evidence: np.ndarray, *,
+                      radius: float, resolution: float, h_T: float,
+                      theta_max: float) -> np.ndarray:
+    """Which of ``cells`` have, within ``radius``, a measured surface lower than theirs
+    by more than ``h_T + d tan(theta_max)`` (``d`` the distance): lower than any
+    traversable slope could bring the ground down, i.e. a drop-off's lower side.
+
+    Parameters
+    ----------
+    cells : (ny, nx) bool ndarray
+        Cells to test.
+    height : (ny, nx) float ndarray, m
+        Their surface height (NaN none).
+    evidence : (ny, nx) float ndarray, m
+        Measured surface heights searched for lower ground (NaN none); may include
+        cells beyond the planning radius.
+    radius : float, m
+    resolution : float, m
+    h_T, theta_max : float (m, rad)
+
+    Returns
+    -------
+    (ny, nx) bool ndarray
+    """
+    out = np.zeros(cells.shape, dtype=bool)
+    cy, cx = np.nonzero(cells & np.isfinite(height))
+    r = int(np.floor(radius / resolution + 1e-9))
+    if len(cy) == 0 or r < 1:
+        return out
+    oy, ox = np.mgrid[-r:r + 1, -r:r + 1]
+    dist = np.hypot(oy, ox).ravel() * resolution
+    inside = (dist <= radius + 1e-9) & (dist > 0)
+    oy, ox, dist = oy.ravel()[inside], ox.ravel()[inside], dist[inside]
+    allow = h_T + dist * np.tan(theta_max)
+    ev = np.where(np.isfinite(evidence), evidence, np.inf)
+    ep = np.pad(ev, r, constant_values=np.inf)
+    hv = ep[cy[:, None] + r + oy[None, :], cx[:, None] + r + ox[None, :]]
+    hc = height[cy, cx][:, None]
+    out[cy, cx] = (hv < hc - allow[None, :]).any(axis=1)
+    return out

@@ -83,7 +83,8 @@ def apply_far_frontier(labels: np.ndarray, band: np.ndarray) -> np.ndarray:
 
 def lower_ground_near(cells: np.ndarray, height: np.ndarray, evidence: np.ndarray, *,
                       radius: float, resolution: float, h_T: float,
-                      theta_max: float) -> np.ndarray:
+                      theta_max: float, grid: GridSpec | None = None, robot_xy=None,
+                      cone: float = np.pi) -> np.ndarray:
     """Which of ``cells`` have, within ``radius``, a measured surface lower than theirs
     by more than ``h_T + d tan(theta_max)`` (``d`` the distance): lower than any
     traversable slope could bring the ground down, i.e. a drop-off's lower side.
@@ -100,6 +101,11 @@ def lower_ground_near(cells: np.ndarray, height: np.ndarray, evidence: np.ndarra
     radius : float, m
     resolution : float, m
     h_T, theta_max : float (m, rad)
+    grid, robot_xy : GridSpec, (2,) float (m), optional
+        With ``cone < pi``: the lower ground must lie within ``cone`` (rad) of the
+        direction from the robot through the cell (beyond the frontier, not beside).
+    cone : float, rad
+        Half-angle of that search cone (pi: every direction).
 
     Returns
     -------
@@ -119,5 +125,15 @@ def lower_ground_near(cells: np.ndarray, height: np.ndarray, evidence: np.ndarra
     ep = np.pad(ev, r, constant_values=np.inf)
     hv = ep[cy[:, None] + r + oy[None, :], cx[:, None] + r + ox[None, :]]
     hc = height[cy, cx][:, None]
-    out[cy, cx] = (hv < hc - allow[None, :]).any(axis=1)
+    ok = hv < hc - allow[None, :]
+    if cone < np.pi and grid is not None and robot_xy is not None:
+        xy = grid.cell_to_world(cy, cx)
+        rx = xy[:, 0] - float(robot_xy[0])
+        ry = xy[:, 1] - float(robot_xy[1])
+        rn = np.maximum(np.hypot(rx, ry), 1e-9)
+        # offsets: ox along x (columns), oy along y (rows); cos of the angle to radial
+        cosang = (rx[:, None] * ox[None, :] + ry[:, None] * oy[None, :]) / (
+            rn[:, None] * np.hypot(ox, oy)[None, :])
+        ok &= cosang >= np.cos(cone)
+    out[cy, cx] = ok.any(axis=1)
     return out

@@ -337,6 +337,9 @@ class PlaneAnalysis:
         tan(theta_max)`` lower, ``d`` the distance) measured within
         ``frontier_radius`` anywhere in the model, including beyond the planning
         radius: the frontier of a drop-off, not of the field of view.
+    frontier_cone : float, rad
+        Half-angle around the direction from the robot through the frontier cell in
+        which that lower ground must lie (default pi/3, 60 deg; pi: any direction).
 
     References
     ----------
@@ -358,7 +361,8 @@ class PlaneAnalysis:
                  island_max_cells: int = 4, robust_fit: bool = False,
                  potential_drop_offs: bool = True, potential_radius: float = 1.0,
                  boundary_heights: str = "local", frontier_margin: int = 2,
-                 frontier_radius: float = 2.0, frontier_evidence: bool = True) -> None:
+                 frontier_radius: float = 2.0, frontier_evidence: bool = True,
+                 frontier_cone: float = np.pi / 3) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -380,6 +384,9 @@ class PlaneAnalysis:
         self.frontier_margin = check_count("frontier_margin", frontier_margin)
         self.frontier_radius = check_positive("frontier_radius", frontier_radius)
         self.frontier_evidence = check_bool("frontier_evidence", frontier_evidence)
+        self.frontier_cone = check_positive("frontier_cone", frontier_cone, allow_zero=True)
+        if self.frontier_cone > np.pi:
+            raise AnalysisInputError(f"frontier_cone: must be in [0, pi] rad, got {frontier_cone!r}")
 
     def resolved(self, limits: RobotLimits) -> dict:
         """All parameters with the robot-limit defaults filled in (radians, metres)."""
@@ -398,6 +405,7 @@ class PlaneAnalysis:
             "frontier_margin": self.frontier_margin,
             "frontier_radius": self.frontier_radius,
             "frontier_evidence": self.frontier_evidence,
+            "frontier_cone": self.frontier_cone,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -476,7 +484,8 @@ class PlaneAnalysis:
                 seen = np.where(every.has_data, every.surface_z, np.nan)
                 band &= lower_ground_near(band, measured, seen, radius=self.frontier_radius,
                                           resolution=grid.resolution, h_T=p["h_T"],
-                                          theta_max=p["theta_max"])
+                                          theta_max=p["theta_max"], grid=grid,
+                                          robot_xy=pose[:2], cone=self.frontier_cone)
             labels = apply_far_frontier(labels, band)
             height[band] = np.nan
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,

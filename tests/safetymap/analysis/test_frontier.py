@@ -5,7 +5,7 @@ import pytest
 
 from safetygrid import LEVEL, NON_GROUND, UNKNOWN, GridSpec, InputError, base_label
 from safetymap.analysis.base import RobotLimits
-from safetymap.analysis.frontier import far_frontier
+from safetymap.analysis.frontier import far_frontier, lower_ground_near
 from safetymap.analysis.planes import PlaneAnalysis
 from safetymap.analysis.synthetic import plane_points, voxelize
 
@@ -48,3 +48,35 @@ def test_plane_analysis_frontier_margin_marks_far_edge_only():
 def test_frontier_margin_rejects_negative():
     with pytest.raises(InputError, match="frontier_margin"):
         PlaneAnalysis(frontier_margin=-1)
+
+
+def test_lower_ground_near_cone_and_allowance():
+    g = GridSpec((0.0, 0.0), 0.1, (11, 11))
+    h = np.zeros((11, 11))
+    cells = np.zeros((11, 11), dtype=bool)
+    cells[5, 5] = True                       # centre (0.55, 0.55)
+    ev = np.full((11, 11), np.nan)
+    ev[5, 8] = -0.2                          # 0.3 m along +x, 0.2 m lower
+    common = dict(radius=1.0, resolution=0.1, h_T=0.05, theta_max=np.radians(10.0))
+    assert lower_ground_near(cells, h, ev, **common)[5, 5]
+    # robot on the -x side: lower ground straight beyond the cell, inside a 60 deg cone
+    assert lower_ground_near(cells, h, ev, grid=g, robot_xy=(0.05, 0.55), cone=np.pi / 3,
+                             **common)[5, 5]
+    # robot on the -y side: that lower ground lies beside, outside the cone
+    assert not lower_ground_near(cells, h, ev, grid=g, robot_xy=(0.55, 0.05),
+                                 cone=np.pi / 3, **common)[5, 5]
+    # a slope the robot could drive (0.04 m lower over 0.3 m) is no evidence
+    ev[5, 8] = -0.04
+    assert not lower_ground_near(cells, h, ev, **common)[5, 5]
+    # outside the radius: no evidence
+    ev[5, 8] = np.nan
+    ev[5, 0] = -1.0                          # 0.5 m away
+    assert not lower_ground_near(cells, h, ev, **{**common, "radius": 0.4})[5, 5]
+    assert lower_ground_near(cells, h, ev, **common)[5, 5]
+
+
+def test_frontier_cone_rejects_out_of_range():
+    with pytest.raises(InputError, match="frontier_cone"):
+        PlaneAnalysis(frontier_cone=4.0)
+    with pytest.raises(InputError, match="frontier_radius"):
+        PlaneAnalysis(frontier_radius=-1.0)

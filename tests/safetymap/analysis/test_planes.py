@@ -122,11 +122,15 @@ def test_fig_6_2_threshold_vs_planes_on_a_ramp():
     assert np.all(region(th, *lower) == LEVEL)
     assert np.mean(region(pf, *upper) == INCLINED) > 0.95
     assert np.mean(region(pf, 1.0, 3.4, 0.65, 1.35) == INCLINED) > 0.95
-    # with the default far-frontier margin the ramp's last two columns (0.4 m up, no
-    # data beyond, the floor beside it 0.4 m lower) become unsafe, the rest stays
-    pf2 = PlaneAnalysis()(vox, POSE, GRID, RobotLimits())
+    # far-frontier margin: the ramp ends 0.4 m up with no data beyond and the floor
+    # 0.4 m lower beside it. Searched in every direction that lower floor marks the
+    # ramp's last two columns unsafe; in the default 60 deg cone beyond the frontier
+    # there is no lower ground, and the ramp stays INCLINED
+    pf2 = PlaneAnalysis(frontier_cone=math.pi)(vox, POSE, GRID, RobotLimits())
     assert np.all(region(pf2, 3.3, 3.5, 0.65, 1.35) == NON_GROUND)
     assert np.mean(region(pf2, 1.0, 3.2, 0.65, 1.35) == INCLINED) > 0.95
+    pf3 = PlaneAnalysis()(vox, POSE, GRID, RobotLimits())
+    assert np.mean(region(pf3, 1.0, 3.4, 0.65, 1.35) == INCLINED) > 0.95
     # traversability: traversable, but cannot tell an incline (all LEVEL)
     tr = TraversabilityAnalysis()(vox, POSE, GRID, RobotLimits())
     assert np.all(region(tr, 0.1, 3.4, 0.65, 1.35) == LEVEL)

@@ -13,6 +13,7 @@ from safetymap.motion_dropoffs.detector import (
     FrameResult,
     MotionDropoffDetector,
     MotionDropoffInputError,
+    crossing_motion,
     edge_ground_points,
 )
 from safetymap.motion_dropoffs.edge_matching import edge_histograms, match_edges
@@ -30,6 +31,7 @@ __all__ = [
     "MotionGrid",
     "OcclusionResult",
     "combine",
+    "crossing_motion",
     "detect_occluding_edges",
     "detect_segments",
     "edge_ground_points",

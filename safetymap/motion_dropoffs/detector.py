@@ -22,8 +22,8 @@ from safetymap.motion_dropoffs.occluding_edges import OcclusionResult, detect_oc
 from safetymap.motion_dropoffs.segments import detect_segments, filter_segments, to_gray
 from sim.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
 
-__all__ = ["FrameResult", "MotionDropoffDetector", "MotionDropoffInputError", "edge_ground_points",
-           "ground_flow"]
+__all__ = ["FrameResult", "MotionDropoffDetector", "MotionDropoffInputError", "crossing_motion",
+           "edge_ground_points", "ground_flow"]
 
 
 class MotionDropoffInputError(InputError):
@@ -83,6 +83,45 @@ def edge_ground_points(segs: np.ndarray, intr: Intrinsics, T_world_camera, T_wor
     return pts[ok]
 
 
+def crossing_motion(segs: np.ndarray, intr: Intrinsics, T_world_camera, T_world_robot,
+                    motion_xy, min_angle_deg: float = 30.0, min_translation: float = 0.01
+                    ) -> np.ndarray:
+    """Which segments cross the robot's direction of travel on the ground.
+
+    Each segment's end points are projected onto the robot's ground plane (Eqs.
+    7.2-7.3); a segment is kept when the projected segment makes an angle of at least
+    ``min_angle_deg`` with ``motion_xy``, the camera's horizontal translation (map
+    frame, metres) between the two images of Algorithm 3.
+
+    Why: an edge parallel to the translation lies in one plane with every camera
+    centre along the way, so its ground projection is the same line whatever its true
+    height; §7.2's vote counting cannot reject it (a ramp's hand rail seen from the
+    ramp top collects votes on the lower level). Such edges, when they are drop-offs,
+    are lateral ones, which the motion method does not detect (§7.6). When the camera
+    moved less than ``min_translation`` metres (turning on the spot) every segment is
+    kept.
+
+    Returns
+    -------
+    (K,) bool ndarray
+    """
+    segs = np.asarray(segs, dtype=np.float64).reshape(-1, 4)
+    keep = np.ones(len(segs), dtype=bool)
+    m = np.asarray(motion_xy, dtype=np.float64)[:2]
+    tn = float(np.hypot(m[0], m[1]))
+    if len(segs) == 0 or tn < min_translation:
+        return keep
+    a, ok_a = ground_points(segs[:, 1], segs[:, 0], intr, T_world_camera, T_world_robot)
+    b, ok_b = ground_points(segs[:, 3], segs[:, 2], intr, T_world_camera, T_world_robot)
+    d = b[:, :2] - a[:, :2]
+    dn = np.hypot(d[:, 0], d[:, 1])
+    ok = ok_a & ok_b & (dn > 1e-9)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sin = np.abs(d[:, 0] * m[1] - d[:, 1] * m[0]) / (dn * tn)
+    keep[ok] = sin[ok] >= math.sin(math.radians(min_angle_deg))
+    return keep
+
+
 class MotionDropoffDetector:
     """Motion-and-occlusion drop-off detection (Chapter 7) on a stream of frames.
 
@@ -105,8 +144,9 @@ class MotionDropoffDetector:
         ``delta_T`` of Algorithm 3.
     js_threshold : float, nats, default 0.1
         ``T`` of Algorithm 4.
-    min_length, search_across, search_along, hist_band, feature_band, feature_gap,
-    bin_width, min_distance, lk_window : float, pixels at 480 rows
+    min_length, search_across, search_along, predicted_across, predicted_along,
+    hist_band, feature_band, feature_gap, bin_width, min_distance, lk_window : float,
+    pixels at 480 rows
         Segment, search-region, histogram-band and feature settings (see
         :func:`~.occluding_edges.detect_occluding_edges`); all pixel sizes given here
         are for a 480-row image and are scaled by ``intr.height / 480``.
@@ -123,6 +163,19 @@ class MotionDropoffDetector:
         the synthetic drop-off fewer cells reached the vote threshold, so it is off by
         default.
 
+    track_through : bool, default True
+        Track the features through the ``N - 1`` frames between the two images
+        (:func:`~.occluding_edges.track_features`, ``via``) instead of matching them
+        between the two images directly. Off, a robot that moves one tile period per
+        ``N`` frames (os-cafe: 0.25 m tiles, 0.05 m per frame) sees the same grout
+        pattern in both images and LK locks onto the neighbouring joint.
+    signed : bool, default True
+        Occluding when ``delta_a - delta_b > delta_T`` (features beyond the edge move
+        faster, §7.1) rather than ``|delta_a - delta_b|`` (Algorithm 3, step 17).
+    min_crossing_deg : float or None, degrees, default 30
+        Only edges whose ground projection crosses the direction of travel at this
+        angle or more are examined (:func:`crossing_motion`); None examines all.
+
     Notes
     -----
     Stationary frames are skipped (no motion, no parallax). Symbols: ``N`` =
@@ -138,11 +191,13 @@ class MotionDropoffDetector:
                  min_votes: int = 6, max_angle_deg: float = 30.0, max_range: float = 20.0,
                  delta_t: float = 3.0, js_threshold: float = 0.1, min_length: float = 40.0,
                  search_across: float = 40.0, search_along: float = 40.0,
+                 predicted_across: float = 8.0, predicted_along: float = 16.0,
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
                  bin_width: float = 2.0, lk_window: int = 15,
                  min_distance: float = 4.0, max_features: int = 8000,
                  min_fraction: float = 0.0, ground_flow_guess: bool = False,
-                 track_through: bool = True, signed: bool = True) -> None:
+                 track_through: bool = True, signed: bool = True,
+                 min_crossing_deg: float | None = 30.0) -> None:
         for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
             if int(v) != v or int(v) < 1:
                 raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")
@@ -163,6 +218,8 @@ class MotionDropoffDetector:
         self.scale = s
         self.params = dict(delta_t=delta_t * s, js_threshold=float(js_threshold),
                            search_across=search_across * s, search_along=search_along * s,
+                           predicted_across=predicted_across * s,
+                           predicted_along=predicted_along * s,
                            hist_band=max(3.0, hist_band * s), hist_gap=max(1.0, 2.0 * s),
                            feature_band=feature_band * s, feature_gap=max(2.0, feature_gap * s),
                            bin_width=bin_width * s, min_distance=max(2.0, min_distance * s),
@@ -171,6 +228,10 @@ class MotionDropoffDetector:
         self.motion_grid = MotionGrid(grid, min_votes=min_votes, min_fraction=min_fraction)
         self.ground_flow_guess = bool(ground_flow_guess)
         self.track_through = bool(track_through)
+        if min_crossing_deg is not None and not 0 <= float(min_crossing_deg) <= 90:
+            raise MotionDropoffInputError(
+                f"motion.min_crossing_deg: must be in [0, 90] or None, got {min_crossing_deg!r}")
+        self.min_crossing_deg = None if min_crossing_deg is None else float(min_crossing_deg)
         self._history: deque = deque(maxlen=self.frame_gap)
         self._count = 0
 
@@ -222,7 +283,11 @@ class MotionDropoffDetector:
                 def guess(p, Twc=Twc, Twr=Twr, Twc2=Twc2):
                     return ground_flow(p, self.intr, Twc, Twr, Twc2)
             via = [h[0] for h in reversed(list(self._history)[1:])] if self.track_through else ()
-            occ = detect_occluding_edges(gray, gray2, segs, segs2, flow_guess=guess, via=via,
+            segs1 = segs
+            if self.min_crossing_deg is not None:
+                segs1 = segs[crossing_motion(segs, self.intr, Twc, Twr, Twc[:2, 3] - Twc2[:2, 3],
+                                             self.min_crossing_deg)]
+            occ = detect_occluding_edges(gray, gray2, segs1, segs2, flow_guess=guess, via=via,
                                          **self.params)
             ground = edge_ground_points(occ.occluding_segments, self.intr, Twc, Twr,
                                         max_range=self.max_range)

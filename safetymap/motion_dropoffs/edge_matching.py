@@ -101,7 +101,7 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
         ``E1``, ``E2``.
     threshold : float, nats
         ``T``: largest accepted ``D = D_JS(above) + D_JS(below)`` (dissertation: 0.1).
-    search_across, search_along : float (or (K1,) array for ``search_across``), pixels
+    search_across, search_along : float or (K1,) array, pixels
         Half-height of the search rectangle across the segment and its extension beyond
         each end ("based on the maximum expected amount of edge movement").
     overlap : float
@@ -150,7 +150,8 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
     s = (rel * u1[:, None, None, :]).sum(-1)
     t = (rel * n1[:, None, None, :]).sum(-1)
     across = np.broadcast_to(np.asarray(search_across, dtype=np.float64), (K1,))[:, None, None]
-    inside = (np.abs(s) <= L1[:, None, None] / 2 + search_along) & (np.abs(t) <= across)
+    along = np.broadcast_to(np.asarray(search_along, dtype=np.float64), (K1,))[:, None, None]
+    inside = (np.abs(s) <= L1[:, None, None] / 2 + along) & (np.abs(t) <= across)
     cand = inside.mean(axis=2) >= overlap                                                  # (K1,K2)
     # D = JS(above) + JS(below) for every pair (NaN histograms never match)
     D = (js_divergence(h1[:, None, 0, :], h2[None, :, 0, :])

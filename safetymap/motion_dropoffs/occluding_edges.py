@@ -165,8 +165,17 @@ def edge_feature_motion(seg1, seg2, p1: np.ndarray, p2: np.ndarray, *, band: flo
 
 def _predicted_shift(segs: np.ndarray, p1: np.ndarray, p2: np.ndarray, band: float,
                      gap: float, min_features: int) -> tuple[np.ndarray, np.ndarray]:
-    """Median ``(col, row)`` displacement ``I1 -> I2`` of the tracked features in the
-    band below each segment; ``ok`` where at least ``min_features`` were there."""
+    """Predicted ``(col, row)`` displacement ``I1 -> I2`` of each segment: the motion of
+    the tracked features in the band below it (the near surface, which carries the
+    edge), fitted as a linear function of their distance to the edge and evaluated at
+    the edge. ``ok`` where at least ``min_features`` were there.
+
+    The fit matters: nearer features move faster (perspective), so the plain median of
+    the band overshoots the edge's own motion by a few pixels, enough for the small
+    search rectangle to pick a neighbouring segment (seen on tile floors: a grout line
+    matched 2-3 px off, which made ``delta_b`` about 0 and ``delta_a`` about 3 px on a
+    flat floor). With fewer than 3 distinct distances the median is used.
+    """
     K = len(segs)
     shift = np.full((K, 2), np.nan)
     ok = np.zeros(K, dtype=bool)
@@ -181,7 +190,13 @@ def _predicted_shift(segs: np.ndarray, p1: np.ndarray, p2: np.ndarray, band: flo
     cnt = below.sum(1)
     ok = cnt >= min_features
     for k in np.nonzero(ok)[0]:                                  # per segment
-        shift[k] = np.median(disp[below[k]], axis=0)
+        tk, dk = t[k, below[k]], disp[below[k]]
+        if np.ptp(tk) > 1.0 and len(tk) >= 3:
+            A = np.stack([np.ones_like(tk), tk], axis=1)
+            coef, *_ = np.linalg.lstsq(A, dk, rcond=None)         # (2, 2): at t = 0 -> coef[0]
+            shift[k] = coef[0]
+        else:
+            shift[k] = np.median(dk, axis=0)
     return shift, ok
 
 
@@ -238,6 +253,7 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                            max_features: int = 2000, min_distance: float = 4.0,
                            lk_window: int = 15, feature_quality: float = 0.001,
                            predict: bool = True, predicted_across: float = 8.0,
+                           predicted_along: float = 8.0,
                            flow_guess=None, via=(), signed: bool = True) -> OcclusionResult:
     """Algorithm 3: the occluding edges of ``I1`` given ``I2`` (``N`` frames earlier).
 
@@ -270,13 +286,20 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         Shi-Tomasi quality level relative to the strongest corner (low: drop-off
         edges are strong, the texture beyond them weak).
     predict : bool
-        Centre each edge's search rectangle (Algorithm 4, step 4) on where the median
-        motion of the tracked features just below the edge (on the near surface, which
-        moves almost with the edge) takes it, with half-height ``predicted_across``
+        Centre each edge's search rectangle (Algorithm 4, step 4) on where the motion
+        of the tracked features just below the edge (on the near surface, which carries
+        the edge), extrapolated to the edge, takes it, with half-height ``predicted_across``
         pixels, instead of on the edge itself with ``search_across``. Repeated parallel
         edges with alike histograms (tile joints, stair nosings) are otherwise matched to
         their neighbours, and the neighbour's offset swamps ``delta_a``, ``delta_b``.
         Edges with fewer than ``min_features`` such features use the plain rectangle.
+    predicted_along : float, pixels
+        Extension of the predicted rectangle beyond the ends of the displaced edge. Kept
+        small: a grout line is cut by the perpendicular joints into one segment per
+        tile, all with alike histograms, and with ``search_along`` (40 px) the piece of
+        the neighbouring tile matched; measured against that piece's line, extrapolated
+        over the next tile, ``a_j2`` was off by 1-2 px (a flat floor gave
+        ``delta_a - delta_b`` of about 3 px).
     flow_guess : callable or None
         Initial LK positions in ``I2`` (see :func:`track_features`); the detector passes
         the ground-plane prediction from the two camera poses.
@@ -309,7 +332,7 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
     na = np.zeros(K, dtype=np.int64)
     nb = np.zeros(K, dtype=np.int64)
     p1 = p2 = np.zeros((0, 2))
-    shift = across = None
+    shift = across = along = None
     if K and len(segs2):
         mask = _band_mask(gray1.shape, segs1, feature_band, feature_gap)
         p1, p2 = track_features(gray1, gray2, mask, max_features=max_features,
@@ -318,9 +341,11 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         if predict:
             shift, ok = _predicted_shift(segs1, p1, p2, feature_band, feature_gap, min_features)
             across = np.where(ok, predicted_across, search_across)
+            along = np.where(ok, predicted_along, search_along)
     match, div = match_edges(gray1, segs1, gray2, segs2, threshold=js_threshold,
                              search_across=search_across if across is None else across,
-                             search_along=search_along, overlap=overlap, band=hist_band,
+                             search_along=search_along if along is None else along,
+                             overlap=overlap, band=hist_band,
                              gap=hist_gap, bins=bins, shift=shift)
     for i in np.nonzero(match >= 0)[0]:                   # per matched edge
         da[i], db[i], na[i], nb[i] = edge_feature_motion(

@@ -104,3 +104,44 @@ def test_signed_test_accepts_the_drop_off_and_rejects_its_mirror_image(dropoff_p
     assert not occ_f.occluding[on_f].any()
     occ_u = detect_occluding_edges(*args, via=f_via, signed=False, **KW)
     assert occ_u.occluding[on_f].all()                  # Algorithm 3's literal |.| test
+
+
+def test_crossing_motion_rejects_edges_parallel_to_the_travel():
+    from safetymap.motion_dropoffs.detector import crossing_motion
+    from sim.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
+
+    intr = Intrinsics.from_fov(45.0, 320, 240, 0.09)
+    Twr = pose_to_matrix(np.zeros(6))
+    Twc = Twr @ mount_matrix(1.2, math.radians(-20.0))
+
+    def seg(a, b):                     # image segment of the ground points a, b (x, y)
+        pts = np.array([[a[0], a[1], 0.0], [b[0], b[1], 0.0]])
+        r, c, _ = camera_to_image(points_to_camera(pts, Twc), intr)
+        return [c[0], r[0], c[1], r[1]]
+
+    segs = np.array([seg((3.0, -0.5), (3.0, 0.5)),      # across the path: kept
+                     seg((3.0, 0.8), (4.0, 0.8)),       # along it (0 deg): dropped
+                     seg((3.0, -0.3), (3.5, 0.3)),      # 50 deg: kept
+                     seg((3.0, -1.0), (4.0, -0.8))])    # 11 deg: dropped
+    keep = crossing_motion(segs, intr, Twc, Twr, (0.25, 0.0), min_angle_deg=30.0)
+    assert keep.tolist() == [True, False, True, False]
+    # turning on the spot: no translation, nothing to judge by
+    assert crossing_motion(segs, intr, Twc, Twr, (0.0, 0.001)).all()
+    # moving sideways (+y) the roles swap
+    keep_y = crossing_motion(segs, intr, Twc, Twr, (0.0, 0.25), min_angle_deg=30.0)
+    assert keep_y.tolist() == [False, True, True, True]
+
+
+def test_predicted_shift_extrapolates_the_near_surface_flow_to_the_edge():
+    from safetymap.motion_dropoffs.occluding_edges import _predicted_shift
+
+    segs = np.array([[100.0, 100.0, 200.0, 100.0]])      # horizontal edge at row 100
+    rng = np.random.default_rng(0)
+    t = rng.uniform(-30.0, -5.0, 40)                     # below the edge (rows 105..130)
+    p1 = np.stack([rng.uniform(110, 190, 40), 100.0 - t], axis=1)
+    disp_row = 6.0 + 0.1 * (-t)                          # nearer features move faster
+    p2 = p1 + np.stack([np.zeros(40), disp_row], axis=1)
+    shift, ok = _predicted_shift(segs, p1, p2, band=25.0, gap=5.0, min_features=3)
+    assert ok[0]
+    np.testing.assert_allclose(shift[0], [0.0, 6.0], atol=1e-9)   # the edge's own motion
+    assert np.median(disp_row) > 7.0                     # what the plain median would say

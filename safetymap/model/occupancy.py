@@ -301,6 +301,12 @@ class OccupancyGrid:
         ``decr`` from that frame (OctoMap's rule: occupied wins within a scan). Keeps
         a thin surface (a 4 cm table top filling a voxel's top) from being cleared by
         the rays that graze the voxel's empty part on their way to the floor beyond.
+    split_surfaces : bool
+        Also count a voxel occupied when its log-odds exceed ``threshold / 2``, it is
+        the stronger of itself and its upper / lower neighbour, and the two together
+        exceed ``threshold``: a thin horizontal surface lying on a voxel boundary (a
+        table top at 0.75 m with voxel centres on multiples of 0.1 m) splits its
+        readings between two layers and otherwise appears late or never.
 
     Notes
     -----
@@ -316,7 +322,8 @@ class OccupancyGrid:
                  scroll: bool = True, skip_stationary: bool = True,
                  max_range: float | None = None, anchor=(0.0, 0.0), center=None,
                  log_odds_limits=(-30000, 30000), clip_rays: bool = False,
-                 free_update: str = "per_ray", hit_wins: bool = False) -> None:
+                 free_update: str = "per_ray", hit_wins: bool = False,
+                 split_surfaces: bool = False) -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
             raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
@@ -355,6 +362,10 @@ class OccupancyGrid:
         if not isinstance(hit_wins, (bool, np.bool_)):
             raise OccupancyInputError(f"hit_wins: must be true or false, got {hit_wins!r}")
         self.hit_wins = bool(hit_wins)
+        if not isinstance(split_surfaces, (bool, np.bool_)):
+            raise OccupancyInputError(f"split_surfaces: must be true or false, got "
+                                      f"{split_surfaces!r}")
+        self.split_surfaces = bool(split_surfaces)
         if max_range is not None:
             max_range = float(max_range)
             if not (max_range > 0):
@@ -491,7 +502,20 @@ class OccupancyGrid:
 
     def occupied_mask(self) -> np.ndarray:
         """``(nx, ny, nz)`` bool: log-odds above ``threshold``."""
-        return self._log_odds > self.threshold
+        L = self._log_odds
+        occ = L > self.threshold
+        if self.split_surfaces:
+            # a thin horizontal surface on a voxel boundary splits its readings between
+            # the two layers: count the pair's evidence together
+            half = L > 0.5 * self.threshold
+            up = np.zeros_like(L)
+            up[:, :, :-1] = L[:, :, 1:]
+            down = np.zeros_like(L)
+            down[:, :, 1:] = L[:, :, :-1]
+            partner = np.maximum(np.maximum(up, down), 0)
+            # only the stronger voxel of the pair: the surface appears in one layer
+            occ |= half & (L >= partner) & (L.astype(np.int64) + partner > self.threshold)
+        return occ
 
     def free_mask(self, free_threshold: float = 0.0) -> np.ndarray:
         """``(nx, ny, nz)`` bool: log-odds below ``free_threshold`` (seen through)."""
@@ -500,7 +524,7 @@ class OccupancyGrid:
     def occupied(self) -> OccupiedVoxels:
         """Snapshot: centres of the occupied voxels (ordered by linear index
         ``[u, v, w]``) and their stored points (nearest first within each voxel)."""
-        flat = np.flatnonzero(self._log_odds.ravel() > self.threshold)
+        flat = np.flatnonzero(self.occupied_mask().ravel())
         idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
         centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
         K = self.max_points
@@ -599,7 +623,7 @@ class OccupancyGrid:
             return np.zeros((0, 3))
         cnt, pts = self._lists(self._slot[u, v])
         if occupied_only:
-            cnt[self._log_odds[u, v] <= self.threshold] = 0
+            cnt[~self.occupied_mask()[u, v]] = 0
         mask = np.arange(self.max_points)[None, :] < cnt[:, None]
         return pts[mask].astype(np.float64)
 
@@ -623,7 +647,7 @@ class OccupancyGrid:
         if not isinstance(grid, GridSpec):
             raise OccupancyInputError(f"grid: expected a GridSpec, got {type(grid).__name__}")
         out = np.full(grid.shape, -np.inf)
-        idx = np.argwhere(self._log_odds > self.threshold)
+        idx = np.argwhere(self.occupied_mask())
         if len(idx):
             c = self.voxel_centers(idx)
             keep = np.ones(len(c), dtype=bool)

@@ -416,3 +416,22 @@ def test_deferred_free_update_matches_per_ray_on_a_cloud():
     # hit_wins only removes negative updates from voxels that were hit
     assert np.all(c.log_odds >= a.log_odds)
     assert np.any(c.log_odds > a.log_odds)
+
+
+def test_split_surfaces_counts_a_boundary_surface_once():
+    # a column of 1 m voxels; a surface on the boundary z = 1 between voxels 0 and 1
+    # whose readings split 60 / 50 after a few frames: neither passes 100 alone
+    args = dict(resolution=1.0, size=(1, 1, 4), z_min=0.0, center=(0.5, 0.5))
+    plain = OccupancyGrid(**args)
+    split = OccupancyGrid(split_surfaces=True, **args)
+    for og in (plain, split):
+        og._log_odds[0, 0, :] = [60, 50, 0, 0]
+    assert not plain.occupied_mask().any()
+    # only the stronger voxel of the pair becomes occupied
+    assert split.occupied_mask()[0, 0].tolist() == [True, False, False, False]
+    assert len(split.occupied().centers) == 1
+    # a weak voxel (<= threshold / 2) is never promoted, a single strong one still is
+    split._log_odds[0, 0, :] = [45, 45, 0, 101]
+    assert split.occupied_mask()[0, 0].tolist() == [False, False, False, True]
+    with pytest.raises(InputError, match="split_surfaces"):
+        OccupancyGrid(split_surfaces=1)

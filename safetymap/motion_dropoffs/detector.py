@@ -2,7 +2,9 @@
 
 :class:`MotionDropoffDetector` keeps the last ``N`` moving frames; for every new frame
 it finds line segments (LSD), keeps near-horizontal ones below the horizon within
-20 m, runs Algorithm 3 (with Algorithm 4) against the frame ``N`` frames earlier,
+20 m whose ground projection crosses the direction of travel (:func:`crossing_motion`),
+runs Algorithm 3 (with Algorithm 4) against the frame ``N`` frames earlier, tracking the
+features through the frames in between,
 projects the occluding edges onto the robot's ground plane (Eqs. 7.2-7.3) and votes
 them into a :class:`~.motion_grid.MotionGrid`.
 """

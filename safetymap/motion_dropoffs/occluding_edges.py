@@ -6,8 +6,9 @@ relative to the edge differently from features just below it (on the near surfac
 because new parts of the lower surface come into view. On a non-occluding edge (a
 painted line) both sides move alike. For each edge matched across two images ``N``
 frames apart (Algorithm 4), the distances of tracked features to the edge are compared
-between the images; the histogram modes ``delta_a`` (above) and ``delta_b`` (below) of
-those changes differ by more than ``delta_T`` on an occluding edge.
+between the images; the histogram mode ``delta_a`` (above) of those changes exceeds
+``delta_b`` (below) by more than ``delta_T`` on an occluding edge (``signed=False``:
+``|delta_a - delta_b|``, Algorithm 3's literal test).
 """
 
 from __future__ import annotations

@@ -75,7 +75,7 @@ class OccupancyInputError(InputError):
 def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
                   frame_id, incr1, incr2, decr, max_range2, clip_rays, slot, pool_pts,
                   pool_dist, pool_cnt, free, n_free, buf, deferred, hit_stamp, free_stamp,
-                  free_cnt, touched, n_touched):
+                  free_cnt, touched, n_touched, recent):
     """Cast every first-in-its-voxel reading from ``points[start:]``.
 
     ``log_odds`` (V,) int32, ``stamp`` (V,) int32 and ``slot`` (V,) int32 (point-list
@@ -162,8 +162,9 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
                 _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
             else:
                 log_odds[v] += decr
-        # point database: sorted by distance from the camera, nearest kept
-        dj = math.sqrt(r2)
+        # point database: sorted by distance from the camera, nearest kept (or, with
+        # ``recent``, by frame, most recent kept)
+        dj = -float(frame_id) if recent else math.sqrt(r2)
         c = pool_cnt[sl]
         if c < K:
             pos = c
@@ -307,6 +308,11 @@ class OccupancyGrid:
         exceed ``threshold``: a thin horizontal surface lying on a voxel boundary (a
         table top at 0.75 m with voxel centres on multiples of 0.1 m) splits its
         readings between two layers and otherwise appears late or never.
+    point_order : {"nearest", "recent"}
+        Which readings a full point list keeps: those seen from nearest the camera
+        (§5.2, default) or the most recent ones (a spatially more even sample while
+        the robot drives; nearest-first keeps the readings taken when the voxel was
+        closest, which on a ramp seen from below are biased the same way).
 
     Notes
     -----
@@ -323,7 +329,7 @@ class OccupancyGrid:
                  max_range: float | None = None, anchor=(0.0, 0.0), center=None,
                  log_odds_limits=(-30000, 30000), clip_rays: bool = False,
                  free_update: str = "per_ray", hit_wins: bool = False,
-                 split_surfaces: bool = False) -> None:
+                 split_surfaces: bool = False, point_order: str = "nearest") -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
             raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
@@ -366,6 +372,10 @@ class OccupancyGrid:
             raise OccupancyInputError(f"split_surfaces: must be true or false, got "
                                       f"{split_surfaces!r}")
         self.split_surfaces = bool(split_surfaces)
+        if point_order not in ("nearest", "recent"):
+            raise OccupancyInputError(f"point_order: must be 'nearest' or 'recent', got "
+                                      f"{point_order!r}")
+        self.point_order = point_order
         if max_range is not None:
             max_range = float(max_range)
             if not (max_range > 0):
@@ -486,7 +496,8 @@ class OccupancyGrid:
                 np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
                 self.clip_rays, self._slot.reshape(V), self._pool_pts, self._pool_dist, self._pool_cnt,
                 self._free, self._n_free, self._buf, deferred, self._hit_stamp,
-                self._free_stamp, self._free_cnt, self._touched, self._n_touched)
+                self._free_stamp, self._free_cnt, self._touched, self._n_touched,
+                self.point_order == "recent")
             rays += r
             if start >= len(pts):
                 break

@@ -435,3 +435,15 @@ def test_split_surfaces_counts_a_boundary_surface_once():
     assert split.occupied_mask()[0, 0].tolist() == [False, False, False, True]
     with pytest.raises(InputError, match="split_surfaces"):
         OccupancyGrid(split_surfaces=1)
+
+
+@pytest.mark.parametrize("order, kept", [("nearest", [5.1, 5.5]), ("recent", [5.5, 5.9])])
+def test_point_order_nearest_or_recent(order, kept):
+    # three frames, one reading each in voxel 5, from cameras at 4.6, 4.5, 4.4 m away;
+    # lists of 2: nearest-first keeps the two nearest readings, recent the last two
+    og = _line_grid(max_points=2, point_order=order)
+    for k, x in enumerate([5.1, 5.9, 5.5]):
+        og.insert(_fr([[x, 0.5, 0.5]], origin=(0.5 + 0.1 * k, 0.5, 0.5)))
+    assert np.allclose(og.column_points((5.5, 0.5), occupied_only=False)[:, 0], kept)
+    with pytest.raises(InputError, match="point_order"):
+        _line_grid(point_order="random")

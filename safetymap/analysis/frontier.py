@@ -11,6 +11,7 @@ those cells unsafe, ``margin`` cells deep.
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from safetygrid import INCLINED, LEVEL, NON_GROUND, UNKNOWN, GridSpec
 from safetygrid.labels import LABEL_MASK
@@ -112,21 +113,30 @@ def lower_ground_near(cells: np.ndarray, height: np.ndarray, evidence: np.ndarra
     (ny, nx) bool ndarray
     """
     out = np.zeros(cells.shape, dtype=bool)
-    cy, cx = np.nonzero(cells & np.isfinite(height))
     r = int(np.floor(radius / resolution + 1e-9))
-    if len(cy) == 0 or r < 1:
+    if r < 1:
+        return out
+    ev = np.where(np.isfinite(evidence), evidence, np.inf)
+    # conservative prefilter: the lowest evidence in the (2r+1)^2 square must already
+    # be lower than h - h_T (separable minimum filter, fast)
+    low = ndimage.minimum_filter(ev, size=2 * r + 1, mode="constant", cval=np.inf)
+    with np.errstate(invalid="ignore"):
+        cand = cells & np.isfinite(height) & (low < height - h_T)
+    cy, cx = np.nonzero(cand)
+    if len(cy) == 0:
         return out
     oy, ox = np.mgrid[-r:r + 1, -r:r + 1]
     dist = np.hypot(oy, ox).ravel() * resolution
     inside = (dist <= radius + 1e-9) & (dist > 0)
     oy, ox, dist = oy.ravel()[inside], ox.ravel()[inside], dist[inside]
     allow = h_T + dist * np.tan(theta_max)
-    ev = np.where(np.isfinite(evidence), evidence, np.inf)
     ep = np.pad(ev, r, constant_values=np.inf)
     hv = ep[cy[:, None] + r + oy[None, :], cx[:, None] + r + ox[None, :]]
     hc = height[cy, cx][:, None]
     ok = hv < hc - allow[None, :]
-    if cone < np.pi and grid is not None and robot_xy is not None:
+    keep = ok.any(axis=1)
+    cy, cx, ok = cy[keep], cx[keep], ok[keep]
+    if len(cy) and cone < np.pi and grid is not None and robot_xy is not None:
         xy = grid.cell_to_world(cy, cx)
         rx = xy[:, 0] - float(robot_xy[0])
         ry = xy[:, 1] - float(robot_xy[1])

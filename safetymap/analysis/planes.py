@@ -340,6 +340,10 @@ class PlaneAnalysis:
     frontier_cone : float, rad
         Half-angle around the direction from the robot through the frontier cell in
         which that lower ground must lie (default pi/3, 60 deg; pi: any direction).
+    frontier_inclined : bool
+        Also apply the margin to INCLINED cells (default: LEVEL cells only; a ramp
+        running down away from the robot beside lower ground kept losing its far
+        end).
 
     References
     ----------
@@ -362,7 +366,7 @@ class PlaneAnalysis:
                  potential_drop_offs: bool = True, potential_radius: float = 1.0,
                  boundary_heights: str = "local", frontier_margin: int = 2,
                  frontier_radius: float = 2.0, frontier_evidence: bool = True,
-                 frontier_cone: float = np.pi / 3) -> None:
+                 frontier_cone: float = np.pi / 3, frontier_inclined: bool = False) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -384,6 +388,7 @@ class PlaneAnalysis:
         self.frontier_margin = check_count("frontier_margin", frontier_margin)
         self.frontier_radius = check_positive("frontier_radius", frontier_radius)
         self.frontier_evidence = check_bool("frontier_evidence", frontier_evidence)
+        self.frontier_inclined = check_bool("frontier_inclined", frontier_inclined)
         self.frontier_cone = check_positive("frontier_cone", frontier_cone, allow_zero=True)
         if self.frontier_cone > np.pi:
             raise AnalysisInputError(f"frontier_cone: must be in [0, pi] rad, got {frontier_cone!r}")
@@ -406,6 +411,7 @@ class PlaneAnalysis:
             "frontier_radius": self.frontier_radius,
             "frontier_evidence": self.frontier_evidence,
             "frontier_cone": self.frontier_cone,
+            "frontier_inclined": self.frontier_inclined,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -477,6 +483,8 @@ class PlaneAnalysis:
             labels = cleaned
         if self.frontier_margin:
             band = far_frontier(labels, grid, pose[:2], margin=self.frontier_margin)
+            if not self.frontier_inclined:
+                band &= labels == LEVEL
             if self.frontier_evidence and band.any():
                 # lower ground seen anywhere in the model's window, also beyond the
                 # planning radius (evidence only; those cells stay UNEXAMINED)

@@ -123,10 +123,11 @@ def test_fig_6_2_threshold_vs_planes_on_a_ramp():
     assert np.mean(region(pf, *upper) == INCLINED) > 0.95
     assert np.mean(region(pf, 1.0, 3.4, 0.65, 1.35) == INCLINED) > 0.95
     # far-frontier margin: the ramp ends 0.4 m up with no data beyond and the floor
-    # 0.4 m lower beside it. Searched in every direction that lower floor marks the
-    # ramp's last two columns unsafe; in the default 60 deg cone beyond the frontier
-    # there is no lower ground, and the ramp stays INCLINED
-    pf2 = PlaneAnalysis(frontier_cone=math.pi)(vox, POSE, GRID, RobotLimits())
+    # 0.4 m lower beside it. With INCLINED cells included and searched in every
+    # direction, that lower floor marks the ramp's last two columns unsafe; by default
+    # (LEVEL cells only, a 60 deg cone beyond the frontier) the ramp stays INCLINED
+    pf2 = PlaneAnalysis(frontier_cone=math.pi, frontier_inclined=True)(vox, POSE, GRID,
+                                                                       RobotLimits())
     assert np.all(region(pf2, 3.3, 3.5, 0.65, 1.35) == NON_GROUND)
     assert np.mean(region(pf2, 1.0, 3.2, 0.65, 1.35) == INCLINED) > 0.95
     pf3 = PlaneAnalysis()(vox, POSE, GRID, RobotLimits())

@@ -10,6 +10,9 @@ those cells unsafe, ``margin`` cells deep.
 
 from __future__ import annotations
 
+import math
+
+import numba as nb
 import numpy as np
 from scipy import ndimage
 
@@ -130,20 +133,42 @@ def lower_ground_near(cells: np.ndarray, height: np.ndarray, evidence: np.ndarra
     inside = (dist <= radius + 1e-9) & (dist > 0)
     oy, ox, dist = oy.ravel()[inside], ox.ravel()[inside], dist[inside]
     allow = h_T + dist * np.tan(theta_max)
-    ep = np.pad(ev, r, constant_values=np.inf)
-    hv = ep[cy[:, None] + r + oy[None, :], cx[:, None] + r + ox[None, :]]
-    hc = height[cy, cx][:, None]
-    ok = hv < hc - allow[None, :]
-    keep = ok.any(axis=1)
-    cy, cx, ok = cy[keep], cx[keep], ok[keep]
-    if len(cy) and cone < np.pi and grid is not None and robot_xy is not None:
+    if cone < np.pi and grid is not None and robot_xy is not None:
         xy = grid.cell_to_world(cy, cx)
         rx = xy[:, 0] - float(robot_xy[0])
         ry = xy[:, 1] - float(robot_xy[1])
-        rn = np.maximum(np.hypot(rx, ry), 1e-9)
-        # offsets: ox along x (columns), oy along y (rows); cos of the angle to radial
-        cosang = (rx[:, None] * ox[None, :] + ry[:, None] * oy[None, :]) / (
-            rn[:, None] * np.hypot(ox, oy)[None, :])
-        ok &= cosang >= np.cos(cone)
-    out[cy, cx] = ok.any(axis=1)
+        cos_min = float(np.cos(cone))
+    else:
+        rx = np.ones(len(cy))
+        ry = np.zeros(len(cy))
+        cos_min = -2.0                      # every direction
+    hit = _lower_search(ev, height, cy.astype(np.int64), cx.astype(np.int64),
+                        oy.astype(np.int64), ox.astype(np.int64), allow, rx, ry, cos_min)
+    out[cy[hit], cx[hit]] = True
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _lower_search(ev, height, cy, cx, oy, ox, allow, rx, ry, cos_min):  # pragma: no cover
+    """Per candidate cell: is some offset cell (within the grid) lower than the cell by
+    more than ``allow`` of its offset, in the direction cone ``cos >= cos_min`` around
+    ``(rx, ry)``? Stops at the first hit."""
+    ny, nx = ev.shape
+    out = np.zeros(cy.shape[0], dtype=np.bool_)
+    for i in range(cy.shape[0]):
+        hc = height[cy[i], cx[i]]
+        rn = math.hypot(rx[i], ry[i])
+        for k in range(oy.shape[0]):
+            y = cy[i] + oy[k]
+            x = cx[i] + ox[k]
+            if y < 0 or y >= ny or x < 0 or x >= nx:
+                continue
+            if not (ev[y, x] < hc - allow[k]):
+                continue
+            if cos_min > -1.5:
+                on = math.hypot(oy[k], ox[k])
+                if rn <= 1e-12 or (rx[i] * ox[k] + ry[i] * oy[k]) < cos_min * rn * on:
+                    continue
+            out[i] = True
+            break
     return out

@@ -174,6 +174,9 @@ class MotionDropoffDetector:
     signed : bool, default True
         Occluding when ``delta_a - delta_b > delta_T`` (features beyond the edge move
         faster, §7.1) rather than ``|delta_a - delta_b|`` (Algorithm 3, step 17).
+    polarity_width : float or None, pixels at 480 rows, default 3
+        Edge matches must keep their contrast sign across the edge (strips this wide);
+        None = Algorithm 4 as written (see :func:`~.edge_matching.match_edges`).
     min_crossing_deg : float or None, degrees, default 30
         Only edges whose ground projection crosses the direction of travel at this
         angle or more are examined (:func:`crossing_motion`); None examines all.
@@ -194,6 +197,7 @@ class MotionDropoffDetector:
                  delta_t: float = 3.0, js_threshold: float = 0.1, min_length: float = 40.0,
                  search_across: float = 40.0, search_along: float = 40.0,
                  predicted_across: float = 8.0, predicted_along: float = 16.0,
+                 polarity_width: float | None = 3.0,
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
                  bin_width: float = 2.0, lk_window: int = 15,
                  min_distance: float = 4.0, max_features: int = 8000,
@@ -222,6 +226,7 @@ class MotionDropoffDetector:
                            search_across=search_across * s, search_along=search_along * s,
                            predicted_across=predicted_across * s,
                            predicted_along=predicted_along * s,
+                           polarity_width=None if polarity_width is None else max(1.5, polarity_width * s),
                            hist_band=max(3.0, hist_band * s), hist_gap=max(1.0, 2.0 * s),
                            feature_band=feature_band * s, feature_gap=max(2.0, feature_gap * s),
                            bin_width=bin_width * s, min_distance=max(2.0, min_distance * s),

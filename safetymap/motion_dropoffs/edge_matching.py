@@ -15,7 +15,7 @@ import numpy as np
 from safetymap.motion_dropoffs.jensen_shannon import js_divergence
 from safetymap.motion_dropoffs.segments import segment_frames
 
-__all__ = ["band_pixels", "edge_histograms", "match_edges"]
+__all__ = ["band_pixels", "edge_histograms", "edge_polarity", "match_edges"]
 
 
 def band_pixels(gray: np.ndarray, seg, t0: float, t1: float, step: float = 1.0
@@ -86,11 +86,26 @@ def edge_histograms(gray: np.ndarray, segs: np.ndarray, band: float = 10.0, gap:
     return out
 
 
+def edge_polarity(gray: np.ndarray, segs: np.ndarray, width: float = 3.0) -> np.ndarray:
+    """Mean grey level in a strip ``width`` pixels above each segment minus that in the
+    strip below (``(K,)``; NaN where a strip leaves the image). The sign tells the two
+    sides of a thin dark line apart, which LSD returns as two parallel segments with
+    alike surrounding histograms."""
+    segs = np.asarray(segs, dtype=np.float64).reshape(-1, 4)
+    out = np.full(len(segs), np.nan)
+    for k, seg in enumerate(segs):          # per segment, vectorised inside
+        a, _ = band_pixels(gray, seg, 0.5, 0.5 + width, step=0.5)
+        b, _ = band_pixels(gray, seg, -0.5 - width, -0.5, step=0.5)
+        if len(a) and len(b):
+            out[k] = float(np.mean(a)) - float(np.mean(b))
+    return out
+
+
 def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: np.ndarray, *,
                 threshold: float = 0.1, search_across: float = 40.0, search_along: float = 40.0,
                 overlap: float = 0.5, band: float = 10.0, gap: float = 2.0, bins: int = 32,
-                min_pixels: int = 20, hist1=None, hist2=None, shift=None
-                ) -> tuple[np.ndarray, np.ndarray]:
+                min_pixels: int = 20, hist1=None, hist2=None, shift=None,
+                polarity_width: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 4: match the segments of ``I1`` with those of ``I2``.
 
     Parameters
@@ -116,6 +131,12 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
         Algorithm 4 centres it on the segment itself (``None``); a prediction from the
         tracked features lets a small rectangle tell apart repeated edges (tile joints)
         whose histograms are alike.
+    polarity_width : float or None, pixels
+        When given, a candidate must have the same contrast sign across the edge
+        (:func:`edge_polarity` over strips this wide) as the segment. Not in Algorithm 4:
+        at 640x480 the two sides of a tile's grout line (2-3 px apart, opposite
+        polarity, alike histograms beyond ``gap``) matched each other, and an edge
+        displaced by ``o`` pixels in ``I2`` makes ``delta_a - delta_b`` about ``2 o``.
 
     Returns
     -------
@@ -153,6 +174,11 @@ def match_edges(gray1: np.ndarray, segs1: np.ndarray, gray2: np.ndarray, segs2: 
     along = np.broadcast_to(np.asarray(search_along, dtype=np.float64), (K1,))[:, None, None]
     inside = (np.abs(s) <= L1[:, None, None] / 2 + along) & (np.abs(t) <= across)
     cand = inside.mean(axis=2) >= overlap                                                  # (K1,K2)
+    if polarity_width is not None:
+        c1 = edge_polarity(gray1, segs1, polarity_width)
+        c2 = edge_polarity(gray2, segs2, polarity_width)
+        with np.errstate(invalid="ignore"):
+            cand &= (c1[:, None] * c2[None, :]) > 0
     # D = JS(above) + JS(below) for every pair (NaN histograms never match)
     D = (js_divergence(h1[:, None, 0, :], h2[None, :, 0, :])
          + js_divergence(h1[:, None, 1, :], h2[None, :, 1, :]))

@@ -254,7 +254,7 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                            max_features: int = 2000, min_distance: float = 4.0,
                            lk_window: int = 15, feature_quality: float = 0.001,
                            predict: bool = True, predicted_across: float = 8.0,
-                           predicted_along: float = 8.0,
+                           predicted_along: float = 8.0, polarity_width: float | None = 3.0,
                            flow_guess=None, via=(), signed: bool = True) -> OcclusionResult:
     """Algorithm 3: the occluding edges of ``I1`` given ``I2`` (``N`` frames earlier).
 
@@ -301,6 +301,9 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         the neighbouring tile matched; measured against that piece's line, extrapolated
         over the next tile, ``a_j2`` was off by 1-2 px (a flat floor gave
         ``delta_a - delta_b`` of about 3 px).
+    polarity_width : float or None, pixels
+        Matched edges must have the same contrast sign across them
+        (:func:`~.edge_matching.match_edges`); None = Algorithm 4 as written.
     flow_guess : callable or None
         Initial LK positions in ``I2`` (see :func:`track_features`); the detector passes
         the ground-plane prediction from the two camera poses.
@@ -347,7 +350,8 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                              search_across=search_across if across is None else across,
                              search_along=search_along if along is None else along,
                              overlap=overlap, band=hist_band,
-                             gap=hist_gap, bins=bins, shift=shift)
+                             gap=hist_gap, bins=bins, shift=shift,
+                             polarity_width=polarity_width)
     for i in np.nonzero(match >= 0)[0]:                   # per matched edge
         da[i], db[i], na[i], nb[i] = edge_feature_motion(
             segs1[i], segs2[match[i]], p1, p2, band=feature_band, gap=feature_gap,

@@ -91,3 +91,23 @@ def test_histograms_above_and_below():
 def test_rgb_input_is_accepted():
     rgb = cv2.cvtColor(_two_tone(0), cv2.COLOR_GRAY2RGB)
     assert len(detect_segments(rgb, min_length=40)) >= 1
+
+
+def test_polarity_tells_the_two_sides_of_a_thin_dark_line_apart():
+    from safetymap.motion_dropoffs.edge_matching import edge_polarity
+
+    rng = np.random.default_rng(1)
+    img = np.clip(170 + rng.normal(0, 8, (120, 160)), 0, 255)
+    img[60:62] = 40                                       # a grout line, 2 px wide
+    img = img.astype(np.uint8)
+    upper = np.array([[20.0, 59.5, 140.0, 59.5]])        # bright above, dark below
+    lower = np.array([[20.0, 62.5, 140.0, 62.5]])        # dark above, bright below
+    pu, pl = edge_polarity(img, upper, 2.0), edge_polarity(img, lower, 2.0)
+    assert pu[0] > 50 and pl[0] < -50
+    kw = dict(search_across=6.0, search_along=0.0, band=10.0, gap=3.0)
+    m, d = match_edges(img, upper, img, lower, **kw)     # the histograms alone accept it
+    assert m[0] == 0 and d[0] < 0.1
+    m, _ = match_edges(img, upper, img, lower, polarity_width=2.0, **kw)
+    assert m[0] == -1
+    m, _ = match_edges(img, upper, img, np.concatenate([lower, upper]), polarity_width=2.0, **kw)
+    assert m[0] == 1                                      # the same side still matches

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from warp_check import textured_grey_pair, warp_mad
 
 from safetygrid.labels import INCLINED, LABEL_MASK, LEVEL
 from scenes import ground_truth, library, raycast, scene_from_dict, scene_to_dict, support_height
@@ -99,7 +100,6 @@ def test_back_projected_points_lie_on_the_surfaces(first_frames, name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["aces-ramp", "os-cafe"])
 def test_right_image_warped_by_exact_disparity_reproduces_left(first_frames, name):
-    import cv2
 
     scene, T, intr, left, right, depth = first_frames[name]
     disp = depth_to_disparity(depth, intr)
@@ -112,18 +112,10 @@ def test_right_image_warped_by_exact_disparity_reproduces_left(first_frames, nam
     with np.errstate(invalid="ignore", divide="ignore"):
         t = raycast(scene, np.broadcast_to(o_r, ray.shape), ray / dist[:, None])
     visible = (np.abs(t - dist) < 1e-3).reshape(H, W) & np.isfinite(depth)
-    grey_l = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY).astype(np.float32)
-    grey_r = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY).astype(np.float32)
-    textured = np.abs(cv2.Sobel(grey_l, cv2.CV_32F, 1, 0)) > 20
-    rows, cols = np.mgrid[0:H, 0:W].astype(np.float32)
+    grey_l, grey_r, textured = textured_grey_pair(left, right)
 
     def mad(shift):
-        map_x = cols - (disp + shift)
-        warped = cv2.remap(grey_r, map_x, rows, cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-        ok = visible & textured & np.isfinite(warped) & (map_x > 1) & (map_x < W - 2)
-        assert ok.sum() > 500
-        return float(np.mean(np.abs(warped[ok] - grey_l[ok])))
+        return warp_mad(grey_l, grey_r, disp, visible & textured, shift, min_pixels=500)
 
     exact = mad(0.0)
     assert exact < 4.0

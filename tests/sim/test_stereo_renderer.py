@@ -12,6 +12,7 @@ import sys
 import cv2
 import numpy as np
 import pytest
+from warp_check import textured_grey_pair, warp_mad
 
 from safetygrid.errors import InputError
 from sim.camera import (
@@ -146,19 +147,10 @@ def test_right_image_warped_by_exact_disparity_reproduces_left(renderer):
     ray = pts - o_right
     t_first = analytic_depth(o_right, ray)     # in units of the point's distance
     visible = np.isfinite(depth) & (np.abs(t_first - 1.0) < 1e-3) & ~silhouette(depth)
-    grey_l = cv2.cvtColor(left, cv2.COLOR_RGB2GRAY).astype(np.float32)
-    grey_r = cv2.cvtColor(right, cv2.COLOR_RGB2GRAY).astype(np.float32)
-    gx = cv2.Sobel(grey_l, cv2.CV_32F, 1, 0)
-    textured = np.abs(gx) > 20
-    rows, cols = np.mgrid[0:H, 0:W].astype(np.float32)
+    grey_l, grey_r, textured = textured_grey_pair(left, right)
 
     def mad(shift):
-        map_x = cols - (disp + shift)
-        warped = cv2.remap(grey_r, map_x, rows, cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-        ok = visible & textured & np.isfinite(warped) & (map_x > 1) & (map_x < W - 2)
-        assert ok.sum() > 1000
-        return float(np.mean(np.abs(warped[ok] - grey_l[ok])))
+        return warp_mad(grey_l, grey_r, disp, visible & textured, shift, min_pixels=1000)
 
     exact = mad(0.0)
     assert exact < 3.0
@@ -166,6 +158,7 @@ def test_right_image_warped_by_exact_disparity_reproduces_left(renderer):
     assert mad(1.0) > 2.0 * exact
     assert mad(-1.0) > 2.0 * exact
     # rows agree: the pair is rectified (no vertical shift)
+    rows, cols = np.mgrid[0:H, 0:W].astype(np.float32)
     warped_up = cv2.remap(grey_r, cols - disp, rows + 1.0, cv2.INTER_LINEAR,
                           borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
     ok = visible & textured & np.isfinite(warped_up)

@@ -373,6 +373,24 @@ def grey_sum(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(img, dtype=np.float32)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def match_difference(left, right, r, c, x):  # pragma: no cover - numba
+    """Sum over channels of ``|left[r, c] - right[r, x]|``, the right image linearly
+    interpolated at column ``x`` (pixels, ``0 <= x <= W - 1``): the per-pixel matching
+    cost of a disparity ``c - x``, shared by the support count (Eq. 4.10) and the data
+    term of Eq. 4.13."""
+    w = left.shape[1]
+    x0 = int(x)
+    if x0 >= w - 1:
+        x0 = w - 2
+    t = x - x0
+    diff = 0.0
+    for ch in range(left.shape[2]):
+        v = (1.0 - t) * right[r, x0, ch] + t * right[r, x0 + 1, ch]
+        diff += abs(left[r, c, ch] - v)
+    return diff
+
+
 @numba.njit(cache=True, nogil=True)
 def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover - numba
     h, w, nch = left.shape
@@ -389,14 +407,7 @@ def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover
                 x = c - d
                 if x < 0.0 or x > w - 1:
                     continue
-                x0 = int(x)
-                if x0 >= w - 1:
-                    x0 = w - 2
-                t = x - x0
-                diff = 0.0
-                for ch in range(nch):
-                    v = (1.0 - t) * right[r, x0, ch] + t * right[r, x0 + 1, ch]
-                    diff += abs(left[r, c, ch] - v)
+                diff = match_difference(left, right, r, c, x)
                 if diff < threshold:
                     cnt += 1
         out[p] = cnt

@@ -29,6 +29,8 @@ import maxflow
 import numba
 import numpy as np
 
+from safetymap.stereo.disparity_planes import match_difference
+
 
 # --------------------------------------------------------------------- adjacency
 @dataclass(frozen=True)
@@ -214,14 +216,7 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
                 if not (d >= 0.0) or x < 0.0 or x > w - 1:
                     out[k] += oov
                     continue
-                x0 = int(x)
-                if x0 >= w - 1:
-                    x0 = w - 2
-                t = x - x0
-                diff = 0.0
-                for ch in range(nch):
-                    v = (1.0 - t) * right[r, x0, ch] + t * right[r, x0 + 1, ch]
-                    diff += abs(left[r, c, ch] - v)
+                diff = match_difference(left, right, r, c, x)
                 out[k] += diff if diff < trunc else trunc
     return out
 

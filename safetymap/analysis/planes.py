@@ -46,6 +46,7 @@ from safetymap.analysis.common import (
     shifted_pairs,
 )
 from safetymap.analysis.dropoffs import drop_off_flags
+from safetymap.analysis.edge_support import point_offsets, unsupported_edge_cells
 from safetymap.analysis.frontier import apply_far_frontier, far_frontier, lower_ground_near
 from safetymap.analysis.height_map import height_map
 from safetymap.analysis.islands import remove_islands as _remove_islands
@@ -344,6 +345,16 @@ class PlaneAnalysis:
         Also apply the margin to INCLINED cells (default: LEVEL cells only; a ramp
         running down away from the robot beside lower ground kept losing its far
         end).
+    edge_support : bool
+        Extension: safe cells on the edge of the observed ground whose surface points
+        crowd against one side, leaving most of the cell unsupported (a surface
+        ending inside the cell, its last readings carried past its edge by range
+        noise), become UNKNOWN (:mod:`safetymap.analysis.edge_support`).
+    edge_min_offset : float, cells
+        Mean offset of the surface points from the cell centre, away from an UNKNOWN
+        neighbour, above which the cell is unsupported (0.25: covered less than half).
+    edge_passes : int
+        Peeling passes of the edge-support test.
 
     References
     ----------
@@ -366,7 +377,9 @@ class PlaneAnalysis:
                  potential_drop_offs: bool = True, potential_radius: float = 1.0,
                  boundary_heights: str = "local", frontier_margin: int = 2,
                  frontier_radius: float = 2.0, frontier_evidence: bool = True,
-                 frontier_cone: float = np.pi / 3, frontier_inclined: bool = False) -> None:
+                 frontier_cone: float = np.pi / 3, frontier_inclined: bool = False,
+                 edge_support: bool = True, edge_min_offset: float = 0.25,
+                 edge_passes: int = 2) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -392,6 +405,11 @@ class PlaneAnalysis:
         self.frontier_cone = check_positive("frontier_cone", frontier_cone, allow_zero=True)
         if self.frontier_cone > np.pi:
             raise AnalysisInputError(f"frontier_cone: must be in [0, pi] rad, got {frontier_cone!r}")
+        self.edge_support = check_bool("edge_support", edge_support)
+        self.edge_min_offset = check_positive("edge_min_offset", edge_min_offset)
+        if self.edge_min_offset >= 0.5:
+            raise AnalysisInputError(f"edge_min_offset: must be < 0.5 cell, got {edge_min_offset!r}")
+        self.edge_passes = check_count("edge_passes", edge_passes, minimum=1)
 
     def resolved(self, limits: RobotLimits) -> dict:
         """All parameters with the robot-limit defaults filled in (radians, metres)."""
@@ -412,6 +430,8 @@ class PlaneAnalysis:
             "frontier_evidence": self.frontier_evidence,
             "frontier_cone": self.frontier_cone,
             "frontier_inclined": self.frontier_inclined,
+            "edge_support": self.edge_support, "edge_min_offset": self.edge_min_offset,
+            "edge_passes": self.edge_passes,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -476,6 +496,13 @@ class PlaneAnalysis:
             height[safe_cells] = plane_h[safe_cells]
             slope[on_plane] = fits.slope[sid][on_plane]
 
+        if self.edge_support:
+            dx, dy, _ = point_offsets(vox.points, hm.point_cell, hm.surface_z, grid,
+                                      depth=hm.voxel_size)
+            bare = unsupported_edge_cells(labels, dx, dy, min_offset=self.edge_min_offset,
+                                          passes=self.edge_passes)
+            labels[bare] = UNKNOWN
+            height[bare] = np.nan
         if self.remove_islands:
             cleaned = _remove_islands(labels, max_cells=self.island_max_cells)
             height[cleaned != labels] = np.nan      # re-labelled cells carry no surface

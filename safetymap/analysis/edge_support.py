@@ -1,0 +1,135 @@
+"""Edge support: safe cells at the edge of the observed ground whose surface covers
+less than half of the cell (extension, not in the dissertation).
+
+The safety map labels 10 cm cells, and a cell belongs to a surface when most of its
+area does (the ground truth's majority rule, SPEC §5). Where a surface ends inside the
+field of view next to a region without data (a walkway's side above occluded lower
+ground, a ramp's side), stereo range noise along the rays carries the readings of the
+surface's last centimetres a few centimetres past its edge, into the next cell out. That
+cell then holds points at the surface's height, becomes part of the surface's segment,
+and is labelled safe although the surface covers only a sliver of it; beyond it there
+is nothing to compare with (the lower ground is occluded), so neither a drop-off test
+nor the far-frontier margin can catch it.
+
+The cell's own readings show it: they crowd against the side facing the surface. For a
+surface that covers a fraction ``f`` of a cell from one side, evenly sampled, the mean
+offset of its points from the cell centre towards that side is ``(1 - f) / 2`` cells,
+so an offset of more than ``min_offset = 0.25`` cell means the surface covers less
+than half of the cell. Such a cell, on the boundary of the safe ground (a 4-neighbour
+in the direction away from its points is UNKNOWN), is relabelled UNKNOWN: the data do
+not show ground over most of it. UNKNOWN rather than NON_GROUND because the readings
+say nothing about what lies there.
+
+Only the points near the cell's top surface count (within one voxel of
+``surface_z``), so a vertical face below the surface does not shift the centroid.
+Peeling repeats (``passes``) because noise can carry readings two cells out, and each
+pass tests only the new boundary.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safetygrid import INCLINED, LEVEL, UNKNOWN, GridSpec
+from safetygrid.labels import LABEL_MASK
+
+__all__ = ["point_offsets", "unsupported_edge_cells"]
+
+#: 4-neighbour directions ``(dy, dx)``.
+_DIRS_4 = ((1, 0), (-1, 0), (0, 1), (0, -1))
+
+
+def point_offsets(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,
+                  grid: GridSpec, *, depth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean offset of each cell's surface points from the cell centre.
+
+    Parameters
+    ----------
+    points : (K, 3) float ndarray, metres, world frame
+        Model points.
+    point_cell : (K,) int ndarray
+        Flat cell index of each point (-1: none), e.g. :attr:`HeightMap.point_cell`.
+    surface_z : (ny, nx) float ndarray, metres
+        The cells' top-surface heights (NaN: none).
+    grid : GridSpec
+    depth : float, metres
+        Only points within ``depth`` of their cell's ``surface_z`` count.
+
+    Returns
+    -------
+    dx, dy : (ny, nx) float64 ndarrays, cells
+        Mean offset along x and y in cell units (NaN where no point counts).
+    n : (ny, nx) int64 ndarray
+        Number of points that count.
+    """
+    ny, nx = grid.shape
+    n_cells = ny * nx
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pc = np.asarray(point_cell, dtype=np.int64).ravel()
+    sz = np.asarray(surface_z, dtype=np.float64).ravel()
+    ok = pc >= 0
+    with np.errstate(invalid="ignore"):
+        ok[ok] &= np.abs(pts[ok, 2] - sz[pc[ok]]) <= depth
+    c = pc[ok]
+    iy, ix = np.divmod(c, nx)
+    res = grid.resolution
+    ox = (pts[ok, 0] - grid.origin[0]) / res - (ix + 0.5)
+    oy = (pts[ok, 1] - grid.origin[1]) / res - (iy + 0.5)
+    n = np.bincount(c, minlength=n_cells)
+    sx = np.bincount(c, weights=ox, minlength=n_cells)
+    sy = np.bincount(c, weights=oy, minlength=n_cells)
+    dx = np.full(n_cells, np.nan)
+    dy = np.full(n_cells, np.nan)
+    np.divide(sx, n, out=dx, where=n > 0)
+    np.divide(sy, n, out=dy, where=n > 0)
+    return dx.reshape(ny, nx), dy.reshape(ny, nx), n.reshape(ny, nx).astype(np.int64)
+
+
+def unsupported_edge_cells(labels: np.ndarray, dx: np.ndarray, dy: np.ndarray, *,
+                           min_offset: float = 0.25, passes: int = 2) -> np.ndarray:
+    """Safe boundary cells whose surface covers less than half of the cell.
+
+    Parameters
+    ----------
+    labels : (ny, nx) uint8 ndarray
+        Safety labels (flag bits ignored).
+    dx, dy : (ny, nx) float ndarrays, cells
+        Mean offset of each cell's surface points from its centre
+        (:func:`point_offsets`; NaN: no point).
+    min_offset : float, cells
+        A cell fails when its points are offset by more than this *away from* an
+        UNKNOWN 4-neighbour (0.25: the surface covers under half the cell).
+    passes : int
+        Peeling passes; each tests the boundary left by the previous one.
+
+    Returns
+    -------
+    (ny, nx) bool ndarray
+        The cells to relabel UNKNOWN (cells without points are never selected).
+
+    Notes
+    -----
+    The test looks at each UNKNOWN 4-neighbour separately: a cell with unknown on its
+    ``+y`` side fails when ``dy < -min_offset`` (its points crowd on the ``-y`` side),
+    and likewise for the other three directions.
+    """
+    base = np.asarray(labels) & LABEL_MASK
+    safe = (base == LEVEL) | (base == INCLINED)
+    unknown = base == UNKNOWN
+    ny, nx = base.shape
+    out = np.zeros((ny, nx), dtype=bool)
+    ddx = np.nan_to_num(np.asarray(dx, dtype=np.float64), nan=0.0)
+    ddy = np.nan_to_num(np.asarray(dy, dtype=np.float64), nan=0.0)
+    for _ in range(int(passes)):
+        pu = np.pad(unknown, 1, constant_values=False)
+        new = np.zeros((ny, nx), dtype=bool)
+        for sy, sx in _DIRS_4:
+            nb = pu[1 + sy:1 + sy + ny, 1 + sx:1 + sx + nx]
+            toward = sy * ddy + sx * ddx          # offset towards that neighbour, cells
+            new |= nb & (toward < -min_offset)
+        new &= safe & ~out
+        if not new.any():
+            break
+        out |= new
+        unknown = unknown | new
+    return out

@@ -37,7 +37,7 @@ METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
 
 #: Parameters the pipeline itself takes (they are not routed to the steps).
 PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
-                                    "map_resolution")
+                                    "map_resolution", "footprint")
 
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "total")
 
@@ -89,6 +89,11 @@ class Pipeline:
     max_range : float or None, metres
         Readings farther than this from the camera are dropped before the model
         (``None``: all kept).
+    footprint : bool
+        Extension: after each frame's readings, insert the ground under the robot's
+        footprint (``limits.radius``) into the model as ground evidence, for models
+        that take it (``insert_ground``: OG; DA ignores it). See
+        :mod:`safetymap.model.footprint`.
     method : str
         Stored in every map's ``method`` (default ``"<stereo>+<model>+<analysis>"``).
     params : dict
@@ -114,7 +119,7 @@ class Pipeline:
                  intrinsics=None, limits: RobotLimits | None = None,
                  disparity_source: str = "stereo", map_half_size: float = 5.0,
                  map_resolution: float = 0.1, max_range: float | None = None,
-                 method: str | None = None, params: dict[str, Any] | None = None) -> None:
+                 footprint: bool = True, method: str | None = None, params: dict[str, Any] | None = None) -> None:
         if disparity_source not in ("stereo", "exact"):
             raise PipelineInputError(
                 f"disparity_source: must be 'stereo' or 'exact', got {disparity_source!r}")
@@ -142,6 +147,9 @@ class Pipeline:
         self.map_half_size = float(map_half_size)
         self.map_resolution = float(map_resolution)
         self.max_range = None if max_range is None else float(max_range)
+        if not isinstance(footprint, (bool, np.bool_)):
+            raise PipelineInputError(f"footprint: must be true or false, got {footprint!r}")
+        self.footprint = bool(footprint)
         if limits is None:
             limits = RobotLimits.from_scene(scene) if scene is not None else RobotLimits()
         self.limits = limits
@@ -257,6 +265,7 @@ class Pipeline:
             frame's robot pose, ``method`` and ``params`` the pipeline's.
         """
         from safetymap.geometry import frame_readings
+        from safetymap.model.footprint import footprint_points
 
         intr = getattr(frame, "intrinsics", None) or self.intrinsics
         if intr is None:
@@ -276,6 +285,10 @@ class Pipeline:
         t2 = time.perf_counter()
         self.model.recenter(pose[:2])
         self.model.insert(readings)
+        insert_ground = getattr(self.model, "insert_ground", None)
+        if self.footprint and callable(insert_ground):
+            insert_ground(footprint_points(pose, self.limits.radius, self.lattice),
+                          stationary=readings.stationary)
         voxels = self.model.occupied()
         t3 = time.perf_counter()
         smap = self.analysis(voxels, pose, self.window(pose[:2]), self.limits)

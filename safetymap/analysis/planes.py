@@ -189,7 +189,7 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
                    h_T: float = 0.05, num_T: int = 5,
                    theta_T: float = np.radians(3.0),
                    measured: np.ndarray | None = None,
-                   local: bool = False) -> tuple[np.ndarray, int]:
+                   local: bool = False, seeds=()) -> tuple[np.ndarray, int]:
     """Algorithm 2: label segments and their planes for connectivity and safety.
 
     Parameters
@@ -211,6 +211,9 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
     local : bool
         With ``measured``: compare the measured surfaces of adjacent cells across the
         boundary (:func:`boundary_agreement` ``local``).
+    seeds : sequence of (iy, ix)
+        Further cells whose segments, if examinable, reachability also starts from
+        (Algorithm 1's :attr:`~safetymap.analysis.segments.Segmentation.seed_cells`).
 
     Returns
     -------
@@ -263,13 +266,21 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
         if cand.any():
             start = int(np.flatnonzero(cand)[np.argmin(dmin[cand])])
 
+    starts = [start] if start >= 0 else []
+    for cy, cx in seeds:
+        sid = int(seg[cy, cx])
+        if sid >= 0 and valid[sid] and sid not in starts:
+            starts.append(sid)
+    if start < 0 and starts:
+        start = starts[0]
+
     # Steps 7-26: reachability over the boundary-agreement graph of examinable segments.
-    if start >= 0:
+    if starts:
         a, b, num = boundary_agreement(seg, fits, grid, h_T=h_T, measured=measured,
                                        local=local and measured is not None)
         e = (num >= num_T) & valid[a] & valid[b]
         comp = connected_labels(S, a[e], b[e])
-        status[valid & (comp == comp[start])] = _SAFE
+        status[valid & np.isin(comp, comp[starts])] = _SAFE
     status[status == UNEXAMINED] = NON_GROUND                          # step 27
     safe = status == _SAFE                                             # step 28
     status[safe & (slope > theta_T)] = INCLINED
@@ -467,7 +478,8 @@ class PlaneAnalysis:
         hm = height_map(vox, grid, max_z=pose[2] + limits.height, examined=examined)
         w_g = int(hm.z_index(pose[2]))
         segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
-                                    mean_height=self.mean_height, theta_max=p["theta_max"])
+                                    mean_height=self.mean_height, theta_max=p["theta_max"],
+                                    seed_across_gaps=True)
         labels = traversability_labels(hm, segs, examined)
         S = segs.n_segments
         seg = segs.labels
@@ -480,7 +492,7 @@ class PlaneAnalysis:
             n_small=self.n_small, r_thin=self.r_thin, h_T=p["h_T"], num_T=self.num_T,
             theta_T=p["theta_T"],
             measured=None if self.boundary_heights == "planes" else measured,
-            local=self.boundary_heights == "local")
+            local=self.boundary_heights == "local", seeds=segs.seed_cells)
         inseg = seg >= 0
         labels[inseg] = status[seg[inseg]]
 

@@ -47,16 +47,21 @@ class Segmentation:
         are no segments).
     start_segment : int
         Segment id of ``start_cell`` (-1 when None).
+    seed_cells : tuple of (iy, ix)
+        Every cell reachability started from: ``start_cell`` and, with
+        ``seed_across_gaps``, the ground seen beyond the robot's own patch of data.
     """
 
     labels: np.ndarray
     n_segments: int
     start_cell: tuple[int, int] | None
     start_segment: int
+    seed_cells: tuple[tuple[int, int], ...] = ()
 
 
 def find_start_cell(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
-                    theta_max: float = math.radians(10.0)) -> tuple[int, int] | None:
+                    theta_max: float = math.radians(10.0),
+                    exclude: np.ndarray | None = None) -> tuple[int, int] | None:
     """The cell Algorithm 1 starts from (its step 2: ``c = (u_r, v_r)``).
 
     Parameters
@@ -68,6 +73,10 @@ def find_start_cell(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     w_T : int, voxels
     theta_max : float, rad
         Steepest traversable slope.
+    exclude : (ny, nx) bool ndarray, optional
+        Cells not to start from; given, the robot's own cell is not preferred either
+        and the height must be within ``w_T`` of ``w_g`` with no slope allowance
+        (the search for the robot's ground beyond its own patch of data).
 
     Returns
     -------
@@ -85,12 +94,15 @@ def find_start_cell(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     grid = hm.grid
     iy, ix = grid.world_to_cell(np.asarray(robot_xy, dtype=np.float64))
     iy, ix = int(iy), int(ix)
-    if grid.contains_cell(iy, ix) and hm.has_data[iy, ix] and abs(int(hm.top[iy, ix]) - w_g) <= w_T:
+    if (exclude is None and grid.contains_cell(iy, ix) and hm.has_data[iy, ix]
+            and abs(int(hm.top[iy, ix]) - w_g) <= w_T):
         return iy, ix
     d = grid.distance_from(robot_xy)
-    tol = w_T + d * math.tan(theta_max) / hm.voxel_size
+    tol = w_T + (0.0 if exclude is not None else d * math.tan(theta_max) / hm.voxel_size)
     dw = np.where(hm.has_data, np.abs(hm.top - w_g), np.inf)
     cand = hm.has_data & (dw <= tol + 1e-9)
+    if exclude is not None:
+        cand &= ~np.asarray(exclude, dtype=bool)
     if not cand.any():
         return None
     flat = np.flatnonzero(cand)
@@ -130,7 +142,8 @@ def segment_cells(hm: HeightMap, *, w_T: int = 1, mean_height: bool = False) -> 
 
 def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
                          mean_height: bool = False,
-                         theta_max: float = math.radians(10.0)) -> Segmentation:
+                         theta_max: float = math.radians(10.0),
+                         seed_across_gaps: bool = False) -> Segmentation:
     """Algorithm 1: the traversable ground segments reachable from the robot.
 
     Parameters
@@ -147,6 +160,15 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
         Use the mean-height variant of §6.2 (fewer, larger segments).
     theta_max : float, rad
         Only used to find the start cell (:func:`find_start_cell`).
+    seed_across_gaps : bool
+        Extension. When the robot's own cell has data (the footprint a model was
+        given, :mod:`safetymap.model.footprint`), also start from the nearest cell
+        with data within ``w_T`` of ``w_g`` outside the robot's own 8-connected patch
+        of data (:func:`find_start_cell` with ``exclude``; no slope allowance, so
+        lower ground seen across a gap is never a start). The camera's blind zone in front of the robot
+        separates that patch (footprint and the path behind) from the ground seen
+        ahead; a cell in the same patch is left to the algorithm's own adjacency
+        tests.
 
     Returns
     -------
@@ -166,6 +188,14 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     labels = np.full((ny, nx), -1, dtype=np.int64)
     if start is None:
         return Segmentation(labels, 0, None, -1)
+    seeds = [start]
+    ry, rx = hm.grid.world_to_cell(np.asarray(robot_xy, dtype=np.float64))
+    if seed_across_gaps and start == (int(ry), int(rx)):
+        patches = measure.label(hm.has_data, background=0, connectivity=2)
+        beyond = find_start_cell(hm, robot_xy, w_g, w_T=w_T, theta_max=theta_max,
+                                 exclude=patches == patches[start])
+        if beyond is not None:
+            seeds.append(beyond)
     comp = segment_cells(hm, w_T=w_T, mean_height=mean_height).ravel()
     ncomp = int(comp.max()) + 1 if comp.size else 0
     top = hm.top.ravel()
@@ -175,7 +205,8 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     link = (comp[a] != comp[b]) & (np.abs(top[a] - top[b]) <= w_T)
     group = connected_labels(ncomp, comp[a[link]], comp[b[link]])
     start_comp = comp[start[0] * nx + start[1]]
-    reach_comp = np.flatnonzero(group == group[start_comp])
+    seed_groups = [group[comp[c[0] * nx + c[1]]] for c in seeds]
+    reach_comp = np.flatnonzero(np.isin(group, seed_groups))
     in_reach = np.zeros(ncomp, dtype=bool)
     in_reach[reach_comp] = True
     cells = np.flatnonzero((comp >= 0) & in_reach[np.maximum(comp, 0)])
@@ -184,4 +215,4 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     flat = labels.ravel()
     flat[cells] = compact[comp[cells]]
     return Segmentation(flat.reshape(ny, nx), len(reach_comp), start,
-                        int(compact[start_comp]))
+                        int(compact[start_comp]), tuple(seeds))

@@ -111,7 +111,8 @@ class TraversabilityAnalysis:
         w_g = int(hm.z_index(pose[2]))
         seg = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
                                    mean_height=self.mean_height,
-                                   theta_max=self._theta_max(limits))
+                                   theta_max=self._theta_max(limits),
+                                   seed_across_gaps=True)
         labels = traversability_labels(hm, seg, examined)
         if self.remove_islands:
             labels = _remove_islands(labels, max_cells=self.island_max_cells)

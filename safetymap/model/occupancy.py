@@ -97,7 +97,6 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
     processed (``len(points)`` when done; earlier when the pool ran out of slots, so
     the caller grows it and calls again from there).
     """
-    K = pool_pts.shape[1]
     rays = 0
     for j in range(start, points.shape[0]):
         p0 = points[j, 0]
@@ -165,25 +164,80 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         # point database: sorted by distance from the camera, nearest kept (or, with
         # ``recent``, by frame, most recent kept)
         dj = -float(frame_id) if recent else math.sqrt(r2)
-        c = pool_cnt[sl]
-        if c < K:
-            pos = c
-            pool_cnt[sl] = c + 1
-        elif dj < pool_dist[sl, K - 1]:
-            pos = K - 1
-        else:
-            continue
-        while pos > 0 and pool_dist[sl, pos - 1] > dj:
-            pool_dist[sl, pos] = pool_dist[sl, pos - 1]
-            pool_pts[sl, pos, 0] = pool_pts[sl, pos - 1, 0]
-            pool_pts[sl, pos, 1] = pool_pts[sl, pos - 1, 1]
-            pool_pts[sl, pos, 2] = pool_pts[sl, pos - 1, 2]
-            pos -= 1
-        pool_dist[sl, pos] = dj
-        pool_pts[sl, pos, 0] = p0
-        pool_pts[sl, pos, 1] = p1
-        pool_pts[sl, pos, 2] = p2
+        _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt)
     return rays, points.shape[0]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt):
+    """Insert a point into the sorted point list of slot ``sl`` (key ``dj``, smallest
+    first; a full list drops its largest key)."""
+    K = pool_pts.shape[1]
+    c = pool_cnt[sl]
+    if c < K:
+        pos = c
+        pool_cnt[sl] = c + 1
+    elif dj < pool_dist[sl, K - 1]:
+        pos = K - 1
+    else:
+        return
+    while pos > 0 and pool_dist[sl, pos - 1] > dj:
+        pool_dist[sl, pos] = pool_dist[sl, pos - 1]
+        pool_pts[sl, pos, 0] = pool_pts[sl, pos - 1, 0]
+        pool_pts[sl, pos, 1] = pool_pts[sl, pos - 1, 1]
+        pool_pts[sl, pos, 2] = pool_pts[sl, pos - 1, 2]
+        pos -= 1
+    pool_dist[sl, pos] = dj
+    pool_pts[sl, pos, 0] = p0
+    pool_pts[sl, pos, 1] = p1
+    pool_pts[sl, pos, 2] = p2
+
+
+#: Point-list key of ground points (:meth:`OccupancyGrid.insert_ground`): after every
+#: stereo reading, so a full list drops them first.
+_GROUND_KEY = np.float32(3.0e38)
+
+
+@nb.njit(cache=True, nogil=True)
+def _insert_ground(points, start, g0, g1, g2, res, n0, n1, n2, log_odds, stamp, frame_id,
+                   incr, floor_value, slot, pool_pts, pool_dist, pool_cnt, free, n_free,
+                   hit_stamp):
+    """``incr`` to the voxel of each point of ``points[start:]`` not yet updated this
+    frame (no ray), and at least ``floor_value``; the point joins the voxel's list with
+    the lowest priority.
+    Returns the index of the first point not processed (pool full: grow, call again)."""
+    for j in range(start, points.shape[0]):
+        p0 = points[j, 0]
+        p1 = points[j, 1]
+        p2 = points[j, 2]
+        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+            continue
+        u0 = (p0 - g0) / res
+        u1 = (p1 - g1) / res
+        u2 = (p2 - g2) / res
+        if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
+            continue
+        f0 = int(math.floor(u0))
+        f1 = int(math.floor(u1))
+        f2 = int(math.floor(u2))
+        if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
+            continue
+        lin = (f0 * n1 + f1) * n2 + f2
+        if stamp[lin] == frame_id:
+            continue
+        sl = slot[lin]
+        if sl < 0:
+            if n_free[0] == 0:
+                return j
+            n_free[0] -= 1
+            sl = free[n_free[0]]
+            slot[lin] = sl
+            pool_cnt[sl] = 0
+        stamp[lin] = frame_id
+        log_odds[lin] = max(log_odds[lin] + incr, floor_value)
+        hit_stamp[lin] = frame_id
+        _store_point(sl, p0, p1, p2, _GROUND_KEY, pool_pts, pool_dist, pool_cnt)
+    return points.shape[0]
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -307,7 +361,10 @@ class OccupancyGrid:
         the stronger of itself and its upper / lower neighbour, and the two together
         exceed ``threshold``: a thin horizontal surface lying on a voxel boundary (a
         table top at 0.75 m with voxel centres on multiples of 0.1 m) splits its
-        readings between two layers and otherwise appears late or never.
+        readings between two layers and otherwise appears late or never. On by
+        default (extension; ``False`` is §5.2's plain threshold): with it cs+og+pf's
+        mean FN over the five library scenes falls from 4.5 to 3.0 % (os-cafe's
+        table tops 6.3 -> 4.2 %, aces-ramp 3.0 -> 1.3 %) at FP 5.6 -> 6.2 %.
     point_order : {"nearest", "recent"}
         Which readings a full point list keeps: those seen from nearest the camera
         (§5.2, default) or the most recent ones (a spatially more even sample while
@@ -329,7 +386,7 @@ class OccupancyGrid:
                  max_range: float | None = None, anchor=(0.0, 0.0), center=None,
                  log_odds_limits=(-30000, 30000), clip_rays: bool = False,
                  free_update: str = "per_ray", hit_wins: bool = False,
-                 split_surfaces: bool = False, point_order: str = "nearest") -> None:
+                 split_surfaces: bool = True, point_order: str = "nearest") -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
             raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
@@ -510,6 +567,46 @@ class OccupancyGrid:
         np.clip(self._log_odds, lo, hi, out=self._log_odds)
         self.frames_inserted += 1
         self.rays_cast += int(rays)
+
+    def insert_ground(self, points, *, stationary: bool = False) -> None:
+        """Add ground the robot stands on (its footprint, :mod:`safetymap.model.footprint`)
+        to the frame last inserted.
+
+        Each point's voxel gets ``incr1``, and at least ``threshold + incr1`` (the robot
+        standing there is certain evidence: the voxel is occupied at once), unless a
+        reading of the same frame already updated it (one update per voxel per frame,
+        as for stereo readings); no ray is cast, so nothing is cleared. The point joins the voxel's point list behind every
+        stereo reading (a full list drops it first), so plane fits keep using stereo
+        readings where there are enough. Call after :meth:`insert` of the same frame;
+        nothing happens for a stationary frame when ``skip_stationary`` (the frame was
+        skipped) or before any frame.
+
+        Parameters
+        ----------
+        points : (N, 3) float array, metres, world frame
+            Ground points; NaN/inf and points outside the grid are ignored.
+        stationary : bool
+            The frame's ``stationary`` flag.
+        """
+        if (self.skip_stationary and stationary) or self._frame_id == 0:
+            return
+        pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        n0, n1, n2 = self.shape
+        V = n0 * n1 * n2
+        g = self._origin
+        start = 0
+        while start < len(pts):
+            start = _insert_ground(
+                pts, start, g[0], g[1], g[2], self.resolution, n0, n1, n2,
+                self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
+                np.int32(self.incr1), np.int32(min(math.floor(self.threshold) + self.incr1,
+                                                   self.log_odds_limits[1])),
+                self._slot.reshape(V), self._pool_pts, self._pool_dist,
+                self._pool_cnt, self._free, self._n_free, self._hit_stamp)
+            if start < len(pts):
+                self._grow_pool(max(len(self._pool_cnt), 1024))
+        lo, hi = self.log_odds_limits
+        np.clip(self._log_odds, lo, hi, out=self._log_odds)
 
     def occupied_mask(self) -> np.ndarray:
         """``(nx, ny, nz)`` bool: log-odds above ``threshold``."""

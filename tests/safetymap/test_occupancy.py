@@ -422,8 +422,9 @@ def test_split_surfaces_counts_a_boundary_surface_once():
     # a column of 1 m voxels; a surface on the boundary z = 1 between voxels 0 and 1
     # whose readings split 60 / 50 after a few frames: neither passes 100 alone
     args = dict(resolution=1.0, size=(1, 1, 4), z_min=0.0, center=(0.5, 0.5))
-    plain = OccupancyGrid(**args)
-    split = OccupancyGrid(split_surfaces=True, **args)
+    plain = OccupancyGrid(split_surfaces=False, **args)
+    split = OccupancyGrid(**args)                   # the default
+    assert split.split_surfaces
     for og in (plain, split):
         og._log_odds[0, 0, :] = [60, 50, 0, 0]
     assert not plain.occupied_mask().any()

@@ -108,12 +108,24 @@ def test_exact_disparity_and_an_outside_stereo_callable(scene, frames):
     assert pipe.params["disparity_source"] == "exact"
     assert np.count_nonzero(m.safe_mask()) > 50
     # the same outside callable as the stereo step: no readings, nothing safe
-    pipe2 = Pipeline(stereo, OccupancyGrid(), ThresholdAnalysis(), scene=scene)
+    pipe2 = Pipeline(stereo, OccupancyGrid(), ThresholdAnalysis(), scene=scene,
+                     footprint=False)
     m2 = [m for _, m in pipe2.run(frames, progress=False)][-1]
     assert len(calls) == N_FRAMES
     assert pipe2.method == "stereo+og+th"
     assert not m2.safe_mask().any()
     assert np.isnan(pipe2.last_disparity).all()
+    # with the footprint (default) the only ground is where the robot stood
+    pipe3 = Pipeline(stereo, OccupancyGrid(), ThresholdAnalysis(), scene=scene)
+    runs = list(pipe3.run(frames, progress=False))
+    m3 = runs[-1][1]
+    X, Y = m3.grid.cell_centers()
+    near = np.zeros(m3.shape, bool)
+    for f, _ in runs:
+        if not f.stationary:
+            near |= np.hypot(X - f.pose[0], Y - f.pose[1]) <= pipe3.limits.radius + 1e-9
+    assert m3.safe_mask().any()
+    assert not np.any(m3.safe_mask() & ~near)
 
 
 # ---------------------------------------------------------------------------------------

@@ -479,7 +479,7 @@ class PlaneAnalysis:
         w_g = int(hm.z_index(pose[2]))
         segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
                                     mean_height=self.mean_height, theta_max=p["theta_max"],
-                                    seed_across_gaps=True)
+                                    seed_across_gaps=True, min_seed_cells=self.n_small)
         labels = traversability_labels(hm, segs, examined)
         S = segs.n_segments
         seg = segs.labels

@@ -143,7 +143,8 @@ def segment_cells(hm: HeightMap, *, w_T: int = 1, mean_height: bool = False) -> 
 def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
                          mean_height: bool = False,
                          theta_max: float = math.radians(10.0),
-                         seed_across_gaps: bool = False) -> Segmentation:
+                         seed_across_gaps: bool = False,
+                         min_seed_cells: int = 6) -> Segmentation:
     """Algorithm 1: the traversable ground segments reachable from the robot.
 
     Parameters
@@ -169,6 +170,10 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
         separates that patch (footprint and the path behind) from the ground seen
         ahead; a cell in the same patch is left to the algorithm's own adjacency
         tests.
+    min_seed_cells : int
+        With ``seed_across_gaps``: the second start cell's equal-height segment must
+        have at least this many cells (Algorithm 2's ``n_small``), so a stray
+        fragment does not stand in for the ground ahead.
 
     Returns
     -------
@@ -188,15 +193,17 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     labels = np.full((ny, nx), -1, dtype=np.int64)
     if start is None:
         return Segmentation(labels, 0, None, -1)
+    comp = segment_cells(hm, w_T=w_T, mean_height=mean_height).ravel()
     seeds = [start]
     ry, rx = hm.grid.world_to_cell(np.asarray(robot_xy, dtype=np.float64))
     if seed_across_gaps and start == (int(ry), int(rx)):
         patches = measure.label(hm.has_data, background=0, connectivity=2)
+        size = np.bincount(comp[comp >= 0], minlength=1)
+        small = (comp < 0) | (size[np.maximum(comp, 0)] < min_seed_cells)
         beyond = find_start_cell(hm, robot_xy, w_g, w_T=w_T, theta_max=theta_max,
-                                 exclude=patches == patches[start])
+                                 exclude=(patches == patches[start]) | small.reshape(ny, nx))
         if beyond is not None:
             seeds.append(beyond)
-    comp = segment_cells(hm, w_T=w_T, mean_height=mean_height).ravel()
     ncomp = int(comp.max()) + 1 if comp.size else 0
     top = hm.top.ravel()
     a, b = shifted_pairs((ny, nx), HALF_OFFSETS_8)

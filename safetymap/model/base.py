@@ -88,6 +88,10 @@ class Model3D(Protocol):
     ``insert(readings)`` adds one frame; ``occupied()`` returns the current snapshot;
     ``recenter(xy)`` moves a scrolling local model so that it is centred on ``xy``
     (metres, map frame), keeping what overlaps; ``reset()`` forgets everything.
+
+    Optional: ``insert_ground(points, stationary=False)`` adds the ground under the
+    robot's footprint after a frame's readings (world-frame points, metres; see
+    :mod:`safetymap.model.footprint`); the pipeline calls it when the model has it.
     """
 
     name: str

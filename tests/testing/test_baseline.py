@@ -172,6 +172,9 @@ def test_outside_model_is_scored_by_the_same_machinery(recorded, safetymap_cache
         def insert(self, readings):
             self.og.insert(readings)
 
+        def insert_ground(self, points, stationary=False):   # optional (footprint)
+            self.og.insert_ground(points, stationary=stationary)
+
         def occupied(self):
             return self.og.occupied()
 

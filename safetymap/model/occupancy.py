@@ -363,8 +363,9 @@ class OccupancyGrid:
         table top at 0.75 m with voxel centres on multiples of 0.1 m) splits its
         readings between two layers and otherwise appears late or never. On by
         default (extension; ``False`` is §5.2's plain threshold): with it cs+og+pf's
-        mean FN over the five library scenes falls from 4.5 to 3.0 % (os-cafe's
-        table tops 6.3 -> 4.2 %, aces-ramp 3.0 -> 1.3 %) at FP 5.6 -> 6.2 %.
+        mean FN over the five library scenes (error-rates experiment settings) falls
+        from 4.5 to 3.0 % (os-cafe's table tops 6.3 -> 4.2 %, aces-ramp 3.0 -> 1.3 %)
+        at FP 5.5 -> 6.1 %.
     point_order : {"nearest", "recent"}
         Which readings a full point list keeps: those seen from nearest the camera
         (§5.2, default) or the most recent ones (a spatially more even sample while

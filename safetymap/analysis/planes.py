@@ -212,8 +212,10 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
         With ``measured``: compare the measured surfaces of adjacent cells across the
         boundary (:func:`boundary_agreement` ``local``).
     seeds : sequence of (iy, ix)
-        Further cells whose segments, if examinable, reachability also starts from
-        (Algorithm 1's :attr:`~safetymap.analysis.segments.Segmentation.seed_cells`).
+        Further cells whose segments reachability also starts from (Algorithm 1's
+        :attr:`~safetymap.analysis.segments.Segmentation.seed_cells`), if examinable
+        and if their plane, extended to the robot's xy, is within ``h_T`` of the
+        robot's z (the test of the nearest-segment rule below).
 
     Returns
     -------
@@ -267,9 +269,11 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
             start = int(np.flatnonzero(cand)[np.argmin(dmin[cand])])
 
     starts = [start] if start >= 0 else []
+    c = np.where(fits.ok[:, None], fits.coeffs, 0.0)
+    under = np.abs(c[:, 0] * robot_xy[0] + c[:, 1] * robot_xy[1] + c[:, 2] - robot_z)
     for cy, cx in seeds:
         sid = int(seg[cy, cx])
-        if sid >= 0 and valid[sid] and sid not in starts:
+        if sid >= 0 and valid[sid] and under[sid] <= h_T and sid not in starts:
             starts.append(sid)
     if start < 0 and starts:
         start = starts[0]

@@ -93,9 +93,10 @@ def test_check_scene_not_in_baseline_exits_2(baseline_file, capsys):
 @pytest.mark.slow
 def test_process_backend_gives_the_same_baseline(tmp_path, safetymap_cache, capsys):
     common = ["latency-board", "--frames", "3", "--width", "96", "--height", "72",
-              "--cache-dir", str(safetymap_cache.root)]
+              "--param", "footprint=false", "--cache-dir", str(safetymap_cache.root)]
     assert main(["baseline", "record", *common, "--out", str(tmp_path / "local.json")]) == 0
-    assert "classifies nothing" in capsys.readouterr().err   # 3 frames: OG not there yet
+    # 3 frames: OG not there yet (and, without the footprint, nothing else either)
+    assert "classifies nothing" in capsys.readouterr().err
     assert main(["baseline", "record", *common, "--out", str(tmp_path / "proc.json"),
                  "--backend", "process", "--workers", "1"]) == 0
     a = json.loads((tmp_path / "local.json").read_text())

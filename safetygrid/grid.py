@@ -139,5 +139,6 @@ class GridSpec:
 
     def distance_from(self, center) -> np.ndarray:
         """Distance (m) from world ``center = (x, y)`` to every cell centre, ``(ny, nx)``."""
-        X, Y = self.cell_centers()
-        return np.hypot(X - center[0], Y - center[1])
+        xs = self.origin[0] + (np.arange(self.nx) + 0.5) * self.resolution - float(center[0])
+        ys = self.origin[1] + (np.arange(self.ny) + 0.5) * self.resolution - float(center[1])
+        return np.sqrt(xs[None, :] ** 2 + ys[:, None] ** 2)

@@ -41,6 +41,15 @@ def check_pose(pose) -> np.ndarray:
     return p
 
 
+def pad(a: np.ndarray, width: int, value) -> np.ndarray:
+    """``np.pad(a, width, constant_values=value)`` for a 2D array, without ``np.pad``'s
+    per-call overhead (about 80 us; this is a plain allocation and one copy)."""
+    a = np.asarray(a)
+    out = np.full((a.shape[0] + 2 * width, a.shape[1] + 2 * width), value, dtype=a.dtype)
+    out[width:width + a.shape[0], width:width + a.shape[1]] = a
+    return out
+
+
 def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     """``value`` as a float that is > 0 (or >= 0), else :class:`AnalysisInputError`."""
     try:

@@ -24,7 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from safetygrid import DROP_OFF, INCLINED, LEVEL, POTENTIAL_DROP_OFF, UNKNOWN
-from safetymap.analysis.common import OFFSETS_8
+from safetymap.analysis.common import OFFSETS_8, pad
 
 
 def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | None = None,
@@ -77,9 +77,9 @@ def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | N
     safe = ((base == LEVEL) | (base == INCLINED)) & np.isfinite(h)
     drop = np.zeros(base.shape, dtype=bool)
     near_unknown = np.zeros(base.shape, dtype=bool)
-    hp = np.pad(h, 1, constant_values=np.nan)
-    sp = np.pad(seg, 1, constant_values=-2)
-    bp = np.pad(base, 1, constant_values=255)
+    hp = pad(h, 1, np.nan)
+    sp = pad(seg, 1, -2)
+    bp = pad(base, 1, 255)
     lowered = h - h_T
     own_seg_ok = seg >= 0
     for dy, dx in OFFSETS_8:
@@ -113,7 +113,7 @@ def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | N
     inside = (dist <= potential_radius + 1e-9) & (dist > 0)
     oy, ox, dist = oy.ravel()[inside], ox.ravel()[inside], dist[inside]
     allow = h_T + dist * math.tan(theta_max)
-    hp = np.pad(h_inf, r, constant_values=np.inf)
+    hp = pad(h_inf, r, np.inf)
     hv = hp[cy[:, None] + r + oy[None, :], cx[:, None] + r + ox[None, :]]
     hc = h[cy, cx][:, None]
     hit = (hv < hc - allow[None, :]).any(axis=1)

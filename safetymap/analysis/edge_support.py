@@ -28,10 +28,12 @@ pass tests only the new boundary.
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from safetygrid import INCLINED, LEVEL, UNKNOWN, GridSpec
 from safetygrid.labels import LABEL_MASK
+from safetymap.analysis.common import pad
 
 __all__ = ["point_offsets", "unsupported_edge_cells"]
 
@@ -63,26 +65,37 @@ def point_offsets(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndar
         Number of points that count.
     """
     ny, nx = grid.shape
-    n_cells = ny * nx
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    pc = np.asarray(point_cell, dtype=np.int64).ravel()
-    sz = np.asarray(surface_z, dtype=np.float64).ravel()
-    ok = pc >= 0
-    with np.errstate(invalid="ignore"):
-        ok[ok] &= np.abs(pts[ok, 2] - sz[pc[ok]]) <= depth
-    c = pc[ok]
-    iy, ix = np.divmod(c, nx)
-    res = grid.resolution
-    ox = (pts[ok, 0] - grid.origin[0]) / res - (ix + 0.5)
-    oy = (pts[ok, 1] - grid.origin[1]) / res - (iy + 0.5)
-    n = np.bincount(c, minlength=n_cells)
-    sx = np.bincount(c, weights=ox, minlength=n_cells)
-    sy = np.bincount(c, weights=oy, minlength=n_cells)
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    pc = np.ascontiguousarray(np.asarray(point_cell, dtype=np.int64).ravel())
+    sz = np.ascontiguousarray(np.asarray(surface_z, dtype=np.float64).ravel())
+    dx, dy, n = _offsets(pts, pc, sz, nx, float(grid.origin[0]), float(grid.origin[1]),
+                         float(grid.resolution), float(depth))
+    return dx.reshape(ny, nx), dy.reshape(ny, nx), n.reshape(ny, nx)
+
+
+@nb.njit(cache=True, nogil=True)
+def _offsets(pts, pc, sz, nx, x0, y0, res, depth):  # pragma: no cover - compiled
+    """One pass over the points: per-cell mean offset (cells) and count."""
+    n_cells = sz.shape[0]
+    sx = np.zeros(n_cells)
+    sy = np.zeros(n_cells)
+    n = np.zeros(n_cells, dtype=np.int64)
+    for k in range(pc.shape[0]):
+        c = pc[k]
+        if c < 0 or not abs(pts[k, 2] - sz[c]) <= depth:      # NaN surface: no
+            continue
+        iy = c // nx
+        ix = c - iy * nx
+        sx[c] += (pts[k, 0] - x0) / res - (ix + 0.5)
+        sy[c] += (pts[k, 1] - y0) / res - (iy + 0.5)
+        n[c] += 1
     dx = np.full(n_cells, np.nan)
     dy = np.full(n_cells, np.nan)
-    np.divide(sx, n, out=dx, where=n > 0)
-    np.divide(sy, n, out=dy, where=n > 0)
-    return dx.reshape(ny, nx), dy.reshape(ny, nx), n.reshape(ny, nx).astype(np.int64)
+    for c in range(n_cells):
+        if n[c] > 0:
+            dx[c] = sx[c] / n[c]
+            dy[c] = sy[c] / n[c]
+    return dx, dy, n
 
 
 def unsupported_edge_cells(labels: np.ndarray, dx: np.ndarray, dy: np.ndarray, *,
@@ -121,7 +134,7 @@ def unsupported_edge_cells(labels: np.ndarray, dx: np.ndarray, dy: np.ndarray, *
     ddx = np.nan_to_num(np.asarray(dx, dtype=np.float64), nan=0.0)
     ddy = np.nan_to_num(np.asarray(dy, dtype=np.float64), nan=0.0)
     for _ in range(int(passes)):
-        pu = np.pad(unknown, 1, constant_values=False)
+        pu = pad(unknown, 1, False)
         new = np.zeros((ny, nx), dtype=bool)
         for sy, sx in _DIRS_4:
             nb = pu[1 + sy:1 + sy + ny, 1 + sx:1 + sx + nx]

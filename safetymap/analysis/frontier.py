@@ -18,7 +18,7 @@ from scipy import ndimage
 
 from safetygrid import INCLINED, LEVEL, NON_GROUND, UNKNOWN, GridSpec
 from safetygrid.labels import LABEL_MASK
-from safetymap.analysis.common import OFFSETS_8
+from safetymap.analysis.common import OFFSETS_8, pad
 
 __all__ = ["far_frontier"]
 
@@ -62,10 +62,10 @@ def far_frontier(labels: np.ndarray, grid: GridSpec, robot_xy, *, margin: int = 
     band = np.zeros((ny, nx), dtype=bool)
     front = src.copy()
     tol = 0.25 * grid.resolution
+    pd = pad(d, 1, -np.inf)
     for _ in range(int(margin)):
         new = np.zeros((ny, nx), dtype=bool)
-        pf = np.pad(front, 1, constant_values=False)
-        pd = np.pad(d, 1, constant_values=-np.inf)
+        pf = pad(front, 1, False)
         for dy, dx in OFFSETS_8:
             nb = pf[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
             nd = pd[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]

@@ -12,7 +12,7 @@ import numpy as np
 from scipy import ndimage
 
 from safetygrid import LABEL_MASK, LEVEL, NON_GROUND, UNKNOWN
-from safetymap.analysis.common import OFFSETS_8
+from safetymap.analysis.common import OFFSETS_8, pad
 
 
 def remove_islands(labels: np.ndarray, *, max_cells: int = 4) -> np.ndarray:
@@ -48,7 +48,7 @@ def remove_islands(labels: np.ndarray, *, max_cells: int = 4) -> np.ndarray:
         return out
     ny, nx = base.shape
     size = np.bincount(comp.ravel(), minlength=n + 1)
-    padded = np.pad(base, 1, constant_values=255)
+    padded = pad(base, 1, 255)
     bad = np.zeros(n + 1, dtype=bool)
     for dy, dx in OFFSETS_8:
         nb = padded[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]

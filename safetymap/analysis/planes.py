@@ -43,6 +43,7 @@ from safetymap.analysis.common import (
     connected_labels,
     examined_mask,
     jsonable,
+    pad,
     shifted_pairs,
 )
 from safetymap.analysis.dropoffs import drop_off_flags
@@ -74,7 +75,7 @@ def segment_stats(seg: np.ndarray, n_segments: int) -> SegmentStats:
     int, -1 none). A cell next to the grid border is a boundary cell (it has fewer than
     8 neighbours)."""
     ny, nx = seg.shape
-    padded = np.pad(seg, 1, constant_values=-2)
+    padded = pad(seg, 1, -2)
     interior = seg >= 0
     for dy, dx in OFFSETS_8:
         interior &= padded[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx] == seg

@@ -200,11 +200,11 @@ _GROUND_KEY = np.float32(3.0e38)
 
 @nb.njit(cache=True, nogil=True)
 def _insert_ground(points, start, g0, g1, g2, res, n0, n1, n2, log_odds, stamp, frame_id,
-                   incr, floor_value, slot, pool_pts, pool_dist, pool_cnt, free, n_free,
+                   incr, floor_value, high, slot, pool_pts, pool_dist, pool_cnt, free, n_free,
                    hit_stamp):
     """``incr`` to the voxel of each point of ``points[start:]`` not yet updated this
-    frame (no ray), and at least ``floor_value``; the point joins the voxel's list with
-    the lowest priority.
+    frame (no ray), at least ``floor_value`` and at most ``high``; the point joins the
+    voxel's list with the lowest priority.
     Returns the index of the first point not processed (pool full: grow, call again)."""
     for j in range(start, points.shape[0]):
         p0 = points[j, 0]
@@ -234,7 +234,7 @@ def _insert_ground(points, start, g0, g1, g2, res, n0, n1, n2, log_odds, stamp, 
             slot[lin] = sl
             pool_cnt[sl] = 0
         stamp[lin] = frame_id
-        log_odds[lin] = max(log_odds[lin] + incr, floor_value)
+        log_odds[lin] = min(max(log_odds[lin] + incr, floor_value), high)
         hit_stamp[lin] = frame_id
         _store_point(sl, p0, p1, p2, _GROUND_KEY, pool_pts, pool_dist, pool_cnt)
     return points.shape[0]
@@ -270,6 +270,32 @@ def _apply_free(log_odds, hit_stamp, free_cnt, touched, n_touched, frame_id, dec
         n += 1
     n_touched[0] = 0
     return n
+
+
+@nb.njit(cache=True, nogil=True)
+def _occupied_flat(L, n2, threshold, split):  # pragma: no cover - compiled
+    """Linear indices (ascending) of the occupied voxels of the flat log-odds ``L``
+    (columns of ``n2`` voxels along z): ``L > threshold``, or with ``split`` the
+    boundary-surface rule of :meth:`OccupancyGrid.occupied_mask`."""
+    out = np.empty(L.shape[0], dtype=np.int64)
+    n = 0
+    half = 0.5 * threshold
+    for v in range(L.shape[0]):
+        lv = L[v]
+        if lv > threshold:
+            out[n] = v
+            n += 1
+            continue
+        if not split or not lv > half:
+            continue
+        k = v % n2
+        up = L[v + 1] if k + 1 < n2 else 0
+        down = L[v - 1] if k > 0 else 0
+        partner = max(max(up, down), 0)
+        if lv >= partner and float(lv) + float(partner) > threshold:
+            out[n] = v
+            n += 1
+    return out[:n]
 
 
 def _shift_axis(a: np.ndarray, axis: int, s: int, fill) -> None:
@@ -602,29 +628,20 @@ class OccupancyGrid:
                 self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
                 np.int32(self.incr1), np.int32(min(math.floor(self.threshold) + self.incr1,
                                                    self.log_odds_limits[1])),
+                np.int32(self.log_odds_limits[1]),
                 self._slot.reshape(V), self._pool_pts, self._pool_dist,
                 self._pool_cnt, self._free, self._n_free, self._hit_stamp)
             if start < len(pts):
                 self._grow_pool(max(len(self._pool_cnt), 1024))
-        lo, hi = self.log_odds_limits
-        np.clip(self._log_odds, lo, hi, out=self._log_odds)
 
     def occupied_mask(self) -> np.ndarray:
-        """``(nx, ny, nz)`` bool: log-odds above ``threshold``."""
-        L = self._log_odds
-        occ = L > self.threshold
-        if self.split_surfaces:
-            # a thin horizontal surface on a voxel boundary splits its readings between
-            # the two layers: count the pair's evidence together
-            half = L > 0.5 * self.threshold
-            up = np.zeros_like(L)
-            up[:, :, :-1] = L[:, :, 1:]
-            down = np.zeros_like(L)
-            down[:, :, 1:] = L[:, :, :-1]
-            partner = np.maximum(np.maximum(up, down), 0)
-            # only the stronger voxel of the pair: the surface appears in one layer
-            occ |= half & (L >= partner) & (L.astype(np.int64) + partner > self.threshold)
-        return occ
+        """``(nx, ny, nz)`` bool: log-odds above ``threshold`` (with ``split_surfaces``
+        also the stronger voxel of a vertically adjacent pair above ``threshold / 2``
+        whose sum exceeds ``threshold``: a thin surface on a voxel boundary)."""
+        mask = np.zeros(self.shape, dtype=bool)
+        mask.reshape(-1)[_occupied_flat(self._log_odds.reshape(-1), self.shape[2],
+                                        float(self.threshold), self.split_surfaces)] = True
+        return mask
 
     def free_mask(self, free_threshold: float = 0.0) -> np.ndarray:
         """``(nx, ny, nz)`` bool: log-odds below ``free_threshold`` (seen through)."""
@@ -633,7 +650,8 @@ class OccupancyGrid:
     def occupied(self) -> OccupiedVoxels:
         """Snapshot: centres of the occupied voxels (ordered by linear index
         ``[u, v, w]``) and their stored points (nearest first within each voxel)."""
-        flat = np.flatnonzero(self.occupied_mask().ravel())
+        flat = _occupied_flat(self._log_odds.reshape(-1), self.shape[2], float(self.threshold),
+                              self.split_surfaces)
         idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
         centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
         K = self.max_points

@@ -252,7 +252,10 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
     status[~fits.ok] = UNKNOWN
     valid = status == UNEXAMINED
 
-    # Step 6: the start segment.
+    # Step 6: the start segment. ``under``: each plane's height gap to the robot's
+    # contact point, extended to the robot's xy.
+    c = np.where(fits.ok[:, None], fits.coeffs, 0.0)
+    under = np.abs(c[:, 0] * robot_xy[0] + c[:, 1] * robot_xy[1] + c[:, 2] - robot_z)
     start = -1
     iy, ix = grid.world_to_cell(np.asarray(robot_xy, dtype=np.float64))
     if grid.contains_cell(iy, ix) and seg[int(iy), int(ix)] >= 0 and valid[seg[int(iy), int(ix)]]:
@@ -263,15 +266,11 @@ def label_segments(seg: np.ndarray, fits: PlaneFits, grid: GridSpec, robot_xy, r
         inseg = flat >= 0
         dmin = np.full(S, np.inf)
         np.minimum.at(dmin, flat[inseg], d[inseg])
-        c = np.where(fits.ok[:, None], fits.coeffs, 0.0)
-        under = np.abs(c[:, 0] * robot_xy[0] + c[:, 1] * robot_xy[1] + c[:, 2] - robot_z)
         cand = valid & (under <= h_T)
         if cand.any():
             start = int(np.flatnonzero(cand)[np.argmin(dmin[cand])])
 
     starts = [start] if start >= 0 else []
-    c = np.where(fits.ok[:, None], fits.coeffs, 0.0)
-    under = np.abs(c[:, 0] * robot_xy[0] + c[:, 1] * robot_xy[1] + c[:, 2] - robot_z)
     for cy, cx in seeds:
         sid = int(seg[cy, cx])
         if sid >= 0 and valid[sid] and under[sid] <= h_T and sid not in starts:

@@ -166,10 +166,10 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
         given, :mod:`safetymap.model.footprint`), also start from the nearest cell
         with data within ``w_T`` of ``w_g`` outside the robot's own 8-connected patch
         of data (:func:`find_start_cell` with ``exclude``; no slope allowance, so
-        lower ground seen across a gap is never a start). The camera's blind zone in front of the robot
-        separates that patch (footprint and the path behind) from the ground seen
-        ahead; a cell in the same patch is left to the algorithm's own adjacency
-        tests.
+        lower ground seen across a gap is never a start). The camera's blind zone in
+        front of the robot separates that patch (footprint and the path behind) from
+        the ground seen ahead; a cell in the same patch is left to the algorithm's
+        own adjacency tests.
     min_seed_cells : int
         With ``seed_across_gaps``: the second start cell's equal-height segment must
         have at least this many cells (Algorithm 2's ``n_small``), so a stray

@@ -107,14 +107,9 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
         if r2 > max_range2:
             continue
-        u0 = (p0 - g0) / res
-        u1 = (p1 - g1) / res
-        u2 = (p2 - g2) / res
-        if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
+        ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
+        if not ok:
             continue  # absurdly far: no int voxel index (and no ray, see _walk)
-        f0 = math.floor(u0)
-        f1 = math.floor(u1)
-        f2 = math.floor(u2)
         if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
             if clip_rays:
                 count, _ = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
@@ -132,17 +127,12 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
                     else:
                         log_odds[v] += decr
             continue
-        lin = (int(f0) * n1 + int(f1)) * n2 + int(f2)
+        lin = (f0 * n1 + f1) * n2 + f2
         if stamp[lin] == frame_id:
             continue  # one reading per voxel per frame: the first one
-        sl = slot[lin]
+        sl = _take_slot(lin, slot, free, n_free, pool_cnt)
         if sl < 0:
-            if n_free[0] == 0:
-                return rays, j  # pool full: grow and resume at this point
-            n_free[0] -= 1
-            sl = free[n_free[0]]
-            slot[lin] = sl
-            pool_cnt[sl] = 0
+            return rays, j  # pool full: grow and resume at this point
         stamp[lin] = frame_id
         count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
                              True, buf)
@@ -166,6 +156,34 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         dj = -float(frame_id) if recent else math.sqrt(r2)
         _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt)
     return rays, points.shape[0]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _voxel_of(p0, p1, p2, g0, g1, g2, res):
+    """``(ok, i, j, k)``: the voxel index of a point on the lattice with corner ``g``
+    (may lie outside the grid); ``ok`` False for a NaN / inf coordinate or an absurd
+    index (more than 1e9 voxels away)."""
+    u0 = (p0 - g0) / res
+    u1 = (p1 - g1) / res
+    u2 = (p2 - g2) / res
+    if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
+        return False, 0, 0, 0
+    return True, int(math.floor(u0)), int(math.floor(u1)), int(math.floor(u2))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _take_slot(lin, slot, free, n_free, pool_cnt):
+    """The point-list slot of voxel ``lin``, taking an empty one from the free stack
+    when it has none; -1 when the pool is full."""
+    sl = slot[lin]
+    if sl < 0:
+        if n_free[0] == 0:
+            return -1
+        n_free[0] -= 1
+        sl = free[n_free[0]]
+        slot[lin] = sl
+        pool_cnt[sl] = 0
+    return sl
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -210,29 +228,15 @@ def _insert_ground(points, start, g0, g1, g2, res, n0, n1, n2, log_odds, stamp, 
         p0 = points[j, 0]
         p1 = points[j, 1]
         p2 = points[j, 2]
-        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
-            continue
-        u0 = (p0 - g0) / res
-        u1 = (p1 - g1) / res
-        u2 = (p2 - g2) / res
-        if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
-            continue
-        f0 = int(math.floor(u0))
-        f1 = int(math.floor(u1))
-        f2 = int(math.floor(u2))
-        if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
+        ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)   # False for NaN / inf
+        if not ok or f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
             continue
         lin = (f0 * n1 + f1) * n2 + f2
         if stamp[lin] == frame_id:
             continue
-        sl = slot[lin]
+        sl = _take_slot(lin, slot, free, n_free, pool_cnt)
         if sl < 0:
-            if n_free[0] == 0:
-                return j
-            n_free[0] -= 1
-            sl = free[n_free[0]]
-            slot[lin] = sl
-            pool_cnt[sl] = 0
+            return j
         stamp[lin] = frame_id
         log_odds[lin] = min(max(log_odds[lin] + incr, floor_value), high)
         hit_stamp[lin] = frame_id

@@ -75,6 +75,27 @@ class HeightMap:
     voxel_cell: np.ndarray
     point_cell: np.ndarray
 
+    def restricted(self, cells: np.ndarray) -> HeightMap:
+        """This map with every cell outside ``cells`` ((ny, nx) bool) emptied: the same
+        as building it with ``examined=cells`` (each cell depends only on its own
+        column), without a second pass over the voxels."""
+        keep = np.asarray(cells, dtype=bool)
+        flat = keep.reshape(-1)
+        gone = ~keep
+        top = self.top.copy()
+        top[gone] = NO_DATA
+        mean_index = self.mean_index.copy()
+        mean_index[gone] = NO_DATA
+        nan = np.where(gone, np.nan, 0.0)
+        vc = np.where(self.voxel_cell >= 0, self.voxel_cell, 0)
+        pc = np.where(self.point_cell >= 0, self.point_cell, 0)
+        return HeightMap(grid=self.grid, voxel_size=self.voxel_size, origin_z=self.origin_z,
+                         top=top, has_data=self.has_data & keep, top_z=self.top_z + nan,
+                         surface_z=self.surface_z + nan, mean_z=self.mean_z + nan,
+                         mean_index=mean_index, n_points=np.where(keep, self.n_points, 0),
+                         voxel_cell=np.where(flat[vc], self.voxel_cell, -1),
+                         point_cell=np.where(flat[pc], self.point_cell, -1))
+
     def z_index(self, z) -> np.ndarray:
         """Voxel z index containing height ``z`` (m)."""
         return np.floor((np.asarray(z, dtype=np.float64) - self.origin_z) / self.voxel_size

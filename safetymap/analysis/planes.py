@@ -479,7 +479,10 @@ class PlaneAnalysis:
         pose = check_pose(pose)
         vox = clean_voxels(voxels)
         examined = examined_mask(grid, pose[:2], self.planning_radius)
-        hm = height_map(vox, grid, max_z=pose[2] + limits.height, examined=examined)
+        # the whole window's height map (the far-frontier evidence also looks beyond
+        # the planning radius), and the examined part that the algorithms work on
+        every = height_map(vox, grid, max_z=pose[2] + limits.height)
+        hm = every.restricted(examined)
         w_g = int(hm.z_index(pose[2]))
         segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
                                     mean_height=self.mean_height, theta_max=p["theta_max"],
@@ -531,7 +534,6 @@ class PlaneAnalysis:
             if self.frontier_evidence and band.any():
                 # lower ground seen anywhere in the model's window, also beyond the
                 # planning radius (evidence only; those cells stay UNEXAMINED)
-                every = height_map(vox, grid, max_z=pose[2] + limits.height)
                 seen = np.where(every.has_data, every.surface_z, np.nan)
                 band &= lower_ground_near(band, measured, seen, radius=self.frontier_radius,
                                           resolution=grid.resolution, h_T=p["h_T"],

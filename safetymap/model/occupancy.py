@@ -391,11 +391,15 @@ class OccupancyGrid:
         the stronger of itself and its upper / lower neighbour, and the two together
         exceed ``threshold``: a thin horizontal surface lying on a voxel boundary (a
         table top at 0.75 m with voxel centres on multiples of 0.1 m) splits its
-        readings between two layers and otherwise appears late or never. On by
+        readings between two layers and otherwise appears late or never. The rule
+        pools any vertically adjacent pair, so it also makes vertical surfaces
+        (walls, the latency board) occupied after about half the frames (Fig. 8.9:
+        the textured board 50 % occupied after 2-3 frames instead of 5-6). On by
         default (extension; ``False`` is §5.2's plain threshold): with it cs+og+pf's
         mean FN over the five library scenes (error-rates experiment settings) falls
         from 4.5 to 3.0 % (os-cafe's table tops 6.3 -> 4.2 %, aces-ramp 3.0 -> 1.3 %)
-        at FP 5.5 -> 6.1 %.
+        at FP 5.5 -> 6.3 %. Restricting it to thin surfaces (both voxels beyond the
+        pair at most ``threshold / 2``) measured FN 3.02 % / FP 6.2 % (not kept).
     point_order : {"nearest", "recent"}
         Which readings a full point list keeps: those seen from nearest the camera
         (§5.2, default) or the most recent ones (a spatially more even sample while

@@ -66,3 +66,18 @@ def test_surface_from_the_highest_voxel_with_points():
     # readings three layers below the top: the top voxel's centre
     assert hm.top[0, 1] == 3 and hm.surface_z[0, 1] == pytest.approx(0.3)
     assert height_map(v, GRID, surface_depth=0).surface_z[0, 0] == pytest.approx(0.1)
+
+
+def test_restricted_equals_building_with_examined():
+    from safetygrid import GridSpec
+    from safetymap.analysis.synthetic import demo_voxels
+
+    vox = demo_voxels()
+    grid = GridSpec((-5.0, -5.0), 0.1, (100, 100))
+    examined = grid.distance_from((0.3, -0.2)) <= 3.0
+    a = height_map(vox, grid, max_z=1.4, examined=examined)
+    b = height_map(vox, grid, max_z=1.4).restricted(examined)
+    for name in ("top", "has_data", "top_z", "surface_z", "mean_z", "mean_index", "n_points",
+                 "voxel_cell", "point_cell"):
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    assert a.has_data.sum() < height_map(vox, grid, max_z=1.4).has_data.sum()

@@ -121,7 +121,7 @@ def _count_valid(disp):
 
 @nb.njit(cache=True, nogil=True)
 def _readings_kernel(disp, bf, fx, fy, cx, cy, R, t, max_r2, img, want_colors,
-                     want_cov, b, vr, vc, vd, points, pixels, colors, cov):
+                     want_cov, b, vr, vc, vd, points, pixels, colors, cov, want_pixels=True):
     """One pass over the valid pixels of ``disp`` in row-major order: Eq. 4.1, the
     range test, Eq. 4.3/4.4 (``R``, ``t`` of ``T_world_camera``), the pixel, and when
     asked the colour and the Eq. 4.6 covariance, written straight into the outputs.
@@ -150,8 +150,9 @@ def _readings_kernel(disp, bf, fx, fy, cx, cy, R, t, max_r2, img, want_colors,
             points[k, 0] = (R[0, 0] * x + R[0, 1] * y + R[0, 2] * z) + t[0]
             points[k, 1] = (R[1, 0] * x + R[1, 1] * y + R[1, 2] * z) + t[1]
             points[k, 2] = (R[2, 0] * x + R[2, 1] * y + R[2, 2] * z) + t[2]
-            pixels[k, 0] = r
-            pixels[k, 1] = c
+            if want_pixels:
+                pixels[k, 0] = r
+                pixels[k, 1] = c
             if want_colors:
                 if grey:
                     g = img[r, c, 0]
@@ -262,7 +263,7 @@ def map_covariances(cov_cam, T_world_camera) -> np.ndarray:
 def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
                    with_covariances: bool = False, stationary: bool = False, index: int = 0,
                    sigma_r: float = 1.0, sigma_c: float = 1.0, sigma_d: float = 0.5,
-                   max_range: float | None = None) -> FrameReadings:
+                   max_range: float | None = None, with_pixels: bool = True) -> FrameReadings:
     """One frame's stereo readings in the map frame, as the 3D models consume them.
 
     Parameters
@@ -288,13 +289,16 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     max_range : float or None, metres
         Drop readings farther than this from the camera (Euclidean norm of the
         camera-frame point, §5.2's ``D_j``); ``None`` keeps all.
+    with_pixels : bool
+        Also return each reading's ``(row, col)`` (``pixels``; None without). The
+        pipeline asks for them only for models that use them (DA).
 
     Returns
     -------
     FrameReadings
-        ``points`` (N, 3) map frame, ``origin`` the camera centre, ``pixels``
-        ``(row, col)`` in row-major pixel order, ``colors`` and ``covariances`` when
-        asked for.
+        ``points`` (N, 3) map frame, ``origin`` the camera centre, and when asked for
+        ``pixels`` ``(row, col)`` in row-major pixel order, ``colors`` and
+        ``covariances``.
 
     Notes
     -----
@@ -344,7 +348,7 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
         img = _NO_IMAGE
     n = _count_valid(disp)
     points = np.empty((n, 3))
-    pixels = np.empty((n, 2), dtype=np.int64)
+    pixels = np.empty((n if with_pixels else 0, 2), dtype=np.int64)
     colors = np.empty((n if want_colors else 0, 3), dtype=np.uint8)
     cov = np.empty((n if with_covariances else 0, 3, 3))
     R = np.ascontiguousarray(T[:3, :3])
@@ -353,13 +357,16 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     k = _readings_kernel(disp, float(intr.bf), float(intr.fx), float(intr.fy),
                          float(intr.cx), float(intr.cy), R, t, max_r2, img, want_colors,
                          bool(with_covariances), float(intr.baseline), float(sigma_r) ** 2,
-                         float(sigma_c) ** 2, float(sigma_d) ** 2, points, pixels, colors, cov)
+                         float(sigma_c) ** 2, float(sigma_d) ** 2, points, pixels, colors, cov,
+                         bool(with_pixels))
     if k < n:  # max_range dropped some: copy, so the big buffers are not kept alive
-        points, pixels = points[:k].copy(), pixels[:k].copy()
+        points = points[:k].copy()
+        pixels = pixels[:k].copy() if with_pixels else pixels
         colors = colors[:k].copy() if want_colors else colors
         cov = cov[:k].copy() if with_covariances else cov
     colors = colors if want_colors else None
     covariances = cov if with_covariances else None
     return FrameReadings(points=points, origin=T[:3, 3].copy(), covariances=covariances,
-                         colors=colors, pixels=pixels, stationary=bool(stationary),
+                         colors=colors, pixels=pixels if with_pixels else None,
+                         stationary=bool(stationary),
                          index=int(index))

@@ -166,6 +166,7 @@ class Pipeline:
         self.needs_covariances = bool(getattr(model, "needs_covariances",
                                               _name_of(model, "") == "da"))
         self.needs_colors = bool(getattr(model, "needs_colors", self.needs_covariances))
+        self.needs_pixels = bool(getattr(model, "needs_pixels", True))
         self.stage_times: dict[str, list[float]] = {k: [] for k in STAGES}
         self.last_disparity: np.ndarray | None = None
         self.last_voxels = None
@@ -281,7 +282,8 @@ class Pipeline:
             left_rgb=frame.left if self.needs_colors else None,
             with_covariances=self.needs_covariances,
             stationary=bool(getattr(frame, "stationary", False)),
-            index=int(getattr(frame, "index", 0)), max_range=self.max_range)
+            index=int(getattr(frame, "index", 0)), max_range=self.max_range,
+            with_pixels=self.needs_pixels)
         t2 = time.perf_counter()
         self.model.recenter(pose[:2])
         self.model.insert(readings)

@@ -21,10 +21,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from safetygrid import DROP_OFF, INCLINED, LEVEL, POTENTIAL_DROP_OFF, UNKNOWN
 from safetymap.analysis.common import OFFSETS_8, pad
+from safetymap.analysis.frontier import lower_ground_near
 
 
 def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | None = None,
@@ -96,26 +96,8 @@ def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | N
     cand = safe & ~drop & near_unknown
     if not cand.any():
         return flags
-    r = int(math.floor(potential_radius / resolution + 1e-9))
-    if r < 1:
-        return flags
-    # Conservative prefilter: the lowest surface in the (2r+1)^2 square (separable, fast)
-    # must already be lower than h - h_T for the disk test below to succeed.
-    h_inf = np.where(np.isfinite(h), h, np.inf)
-    low = ndimage.minimum_filter(h_inf, size=2 * r + 1, mode="constant", cval=np.inf)
-    with np.errstate(invalid="ignore"):
-        cand &= low < h - h_T
-    cy, cx = np.nonzero(cand)
-    if len(cy) == 0:
-        return flags
-    oy, ox = np.mgrid[-r:r + 1, -r:r + 1]
-    dist = np.hypot(oy, ox).ravel() * resolution
-    inside = (dist <= potential_radius + 1e-9) & (dist > 0)
-    oy, ox, dist = oy.ravel()[inside], ox.ravel()[inside], dist[inside]
-    allow = h_T + dist * math.tan(theta_max)
-    hp = pad(h_inf, r, np.inf)
-    hv = hp[cy[:, None] + r + oy[None, :], cx[:, None] + r + ox[None, :]]
-    hc = h[cy, cx][:, None]
-    hit = (hv < hc - allow[None, :]).any(axis=1)
-    flags[cy[hit], cx[hit]] |= POTENTIAL_DROP_OFF
+    # the same search as the far-frontier evidence (every direction)
+    hit = lower_ground_near(cand, h, h, radius=potential_radius, resolution=resolution,
+                            h_T=h_T, theta_max=theta_max)
+    flags[hit] |= POTENTIAL_DROP_OFF
     return flags

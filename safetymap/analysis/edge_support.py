@@ -33,7 +33,6 @@ import numpy as np
 
 from safetygrid import INCLINED, LEVEL, UNKNOWN, GridSpec
 from safetygrid.labels import LABEL_MASK
-from safetymap.analysis.common import pad
 
 __all__ = ["point_offsets", "unsupported_edge_cells"]
 
@@ -129,20 +128,44 @@ def unsupported_edge_cells(labels: np.ndarray, dx: np.ndarray, dy: np.ndarray, *
     base = np.asarray(labels) & LABEL_MASK
     safe = (base == LEVEL) | (base == INCLINED)
     unknown = base == UNKNOWN
-    ny, nx = base.shape
-    out = np.zeros((ny, nx), dtype=bool)
     ddx = np.nan_to_num(np.asarray(dx, dtype=np.float64), nan=0.0)
     ddy = np.nan_to_num(np.asarray(dy, dtype=np.float64), nan=0.0)
-    for _ in range(int(passes)):
-        pu = pad(unknown, 1, False)
-        new = np.zeros((ny, nx), dtype=bool)
-        for sy, sx in _DIRS_4:
-            nb = pu[1 + sy:1 + sy + ny, 1 + sx:1 + sx + nx]
-            toward = sy * ddy + sx * ddx          # offset towards that neighbour, cells
-            new |= nb & (toward < -min_offset)
-        new &= safe & ~out
-        if not new.any():
+    return _peel(safe, unknown, ddx, ddy, float(min_offset), int(passes))
+
+
+@nb.njit(cache=True, nogil=True)
+def _peel(safe, unknown, ddx, ddy, min_offset, passes):  # pragma: no cover - compiled
+    """The passes of :func:`unsupported_edge_cells` (4-neighbours inside the grid)."""
+    ny, nx = safe.shape
+    out = np.zeros((ny, nx), dtype=np.bool_)
+    unk = unknown.copy()
+    new = np.zeros((ny, nx), dtype=np.bool_)
+    dys = (1, -1, 0, 0)
+    dxs = (0, 0, 1, -1)
+    for _ in range(passes):
+        any_new = False
+        for y in range(ny):
+            for x in range(nx):
+                new[y, x] = False
+                if not safe[y, x] or out[y, x]:
+                    continue
+                for q in range(4):
+                    sy = dys[q]
+                    sx = dxs[q]
+                    yy = y + sy
+                    xx = x + sx
+                    if yy < 0 or yy >= ny or xx < 0 or xx >= nx or not unk[yy, xx]:
+                        continue
+                    toward = sy * ddy[y, x] + sx * ddx[y, x]     # cells, towards it
+                    if toward < -min_offset:
+                        new[y, x] = True
+                        break
+                any_new = any_new or new[y, x]
+        if not any_new:
             break
-        out |= new
-        unknown = unknown | new
+        for y in range(ny):
+            for x in range(nx):
+                if new[y, x]:
+                    out[y, x] = True
+                    unk[y, x] = True
     return out

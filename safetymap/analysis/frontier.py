@@ -18,7 +18,6 @@ from scipy import ndimage
 
 from safetygrid import INCLINED, LEVEL, NON_GROUND, UNKNOWN, GridSpec
 from safetygrid.labels import LABEL_MASK
-from safetymap.analysis.common import OFFSETS_8, pad
 
 __all__ = ["far_frontier"]
 
@@ -58,23 +57,47 @@ def far_frontier(labels: np.ndarray, grid: GridSpec, robot_xy, *, margin: int = 
     safe = (base == LEVEL) | (base == INCLINED)
     src = (base == UNKNOWN) if no_data is None else np.asarray(no_data, dtype=bool)
     d = grid.distance_from(robot_xy)
-    ny, nx = base.shape
-    band = np.zeros((ny, nx), dtype=bool)
+    return _frontier_band(np.ascontiguousarray(safe), np.ascontiguousarray(src), d,
+                          int(margin), 0.25 * grid.resolution)
+
+
+@nb.njit(cache=True, nogil=True)
+def _frontier_band(safe, src, d, margin, tol):  # pragma: no cover - compiled
+    """The band of :func:`far_frontier`: ``margin`` steps inwards from ``src``, each
+    adding the safe cells not yet in the band that have an 8-neighbour (inside the
+    grid) in the previous front farther from the robot than themselves by ``tol``."""
+    ny, nx = safe.shape
+    band = np.zeros((ny, nx), dtype=np.bool_)
     front = src.copy()
-    tol = 0.25 * grid.resolution
-    pd = pad(d, 1, -np.inf)
-    for _ in range(int(margin)):
-        new = np.zeros((ny, nx), dtype=bool)
-        pf = pad(front, 1, False)
-        for dy, dx in OFFSETS_8:
-            nb = pf[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
-            nd = pd[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
-            new |= nb & (nd > d + tol)
-        new &= safe & ~band
-        if not new.any():
+    new = np.zeros((ny, nx), dtype=np.bool_)
+    for _ in range(margin):
+        any_new = False
+        for y in range(ny):
+            for x in range(nx):
+                new[y, x] = False
+                if not safe[y, x] or band[y, x]:
+                    continue
+                lim = d[y, x] + tol
+                for dy in range(-1, 2):
+                    yy = y + dy
+                    if yy < 0 or yy >= ny:
+                        continue
+                    for dx in range(-1, 2):
+                        xx = x + dx
+                        if (dy == 0 and dx == 0) or xx < 0 or xx >= nx:
+                            continue
+                        if front[yy, xx] and d[yy, xx] > lim:
+                            new[y, x] = True
+                            break
+                    if new[y, x]:
+                        break
+                any_new = any_new or new[y, x]
+        if not any_new:
             break
-        band |= new
-        front = new
+        for y in range(ny):
+            for x in range(nx):
+                band[y, x] = band[y, x] or new[y, x]
+                front[y, x] = new[y, x]
     return band
 
 

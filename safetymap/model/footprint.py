@@ -59,8 +59,10 @@ def footprint_points(pose, radius: float, lattice: GridSpec) -> np.ndarray:
     x0, y0 = lattice.origin
     ix = np.arange(np.floor((pose[0] - r - x0) / res), np.ceil((pose[0] + r - x0) / res) + 1)
     iy = np.arange(np.floor((pose[1] - r - y0) / res), np.ceil((pose[1] + r - y0) / res) + 1)
-    X, Y = np.meshgrid(x0 + (ix + 0.5) * res, y0 + (iy + 0.5) * res)
-    inside = np.hypot(X - pose[0], Y - pose[1]) <= r + 1e-9
-    X, Y = X[inside], Y[inside]
+    xs = x0 + (ix + 0.5) * res
+    ys = y0 + (iy + 0.5) * res
+    inside = np.hypot(xs[None, :] - pose[0], ys[:, None] - pose[1]) <= r + 1e-9
+    rows, cols = np.nonzero(inside)                 # row-major, as a meshgrid mask
+    X, Y = xs[cols], ys[rows]
     Z = pose[2] - (up[0] * (X - pose[0]) + up[1] * (Y - pose[1])) / up[2]
     return np.stack([X, Y, Z], axis=1)

@@ -102,15 +102,22 @@ def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_od
         p0 = points[j, 0]
         p1 = points[j, 1]
         p2 = points[j, 2]
-        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
-            continue
         r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
         if r2 > max_range2:
-            continue
-        ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
-        if not ok:
-            continue  # absurdly far: no int voxel index (and no ray, see _walk)
-        if f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
+            continue           # (NaN / inf points fail the grid test below instead)
+        u0 = (p0 - g0) / res
+        u1 = (p1 - g1) / res
+        u2 = (p2 - g2) / res
+        if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
+            f0 = int(u0)       # truncation is floor for u >= 0: the voxel of _voxel_of
+            f1 = int(u1)
+            f2 = int(u2)
+        else:              # outside the grid, or NaN / inf
+            if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+                continue
+            ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
+            if not ok:
+                continue  # absurdly far: no int voxel index (and no ray, see _walk)
             if clip_rays:
                 count, _ = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
                                  False, buf)
@@ -302,6 +309,30 @@ def _occupied_flat(L, n2, threshold, split):  # pragma: no cover - compiled
     return out[:n]
 
 
+@nb.njit(cache=True, nogil=True)
+def _gather_points(slots, pool_cnt, pool_pts):  # pragma: no cover - compiled
+    """The stored points of the voxels with point-list ``slots`` (-1: none), in order,
+    as float64 ``(P, 3)``, and the index into ``slots`` of each point ``(P,)``."""
+    total = 0
+    for i in range(slots.shape[0]):
+        if slots[i] >= 0:
+            total += pool_cnt[slots[i]]
+    points = np.empty((total, 3))
+    owner = np.empty(total, dtype=np.int64)
+    k = 0
+    for i in range(slots.shape[0]):
+        sl = slots[i]
+        if sl < 0:
+            continue
+        for q in range(pool_cnt[sl]):
+            points[k, 0] = pool_pts[sl, q, 0]
+            points[k, 1] = pool_pts[sl, q, 1]
+            points[k, 2] = pool_pts[sl, q, 2]
+            owner[k] = i
+            k += 1
+    return points, owner
+
+
 def _shift_axis(a: np.ndarray, axis: int, s: int, fill) -> None:
     """In place: ``a_new[i] = a_old[i + s]`` along ``axis``; uncovered entries ``fill``."""
     if s == 0:
@@ -413,6 +444,8 @@ class OccupancyGrid:
     """
 
     name = "og"
+    #: The pipeline need not compute the readings' pixel coordinates for OG.
+    needs_pixels = False
 
     def __init__(self, *, resolution: float = 0.1, size=(10.0, 10.0, 3.0),
                  z_min: float | None = None, incr1: int = 10, incr2: int = 4,
@@ -662,11 +695,8 @@ class OccupancyGrid:
                               self.split_surfaces)
         idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
         centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
-        K = self.max_points
-        cnt, pts = self._lists(self._slot.ravel()[flat])
-        mask = np.arange(K)[None, :] < cnt[:, None]
-        points = pts[mask].astype(np.float64)
-        point_voxel = np.repeat(np.arange(len(flat), dtype=np.int64), cnt)
+        points, point_voxel = _gather_points(self._slot.reshape(-1)[flat], self._pool_cnt,
+                                             self._pool_pts)
         return OccupiedVoxels(centers=centers, resolution=self.resolution, points=points,
                               point_voxel=point_voxel, origin=self._origin.copy())
 

@@ -148,6 +148,11 @@ def test_colors_and_max_range():
     assert near.colors.tolist() == [[10, 20, 30]]
     grey = frame_readings(disp, INTR, np.eye(4), left_rgb=rgb[..., 0])
     assert grey.colors.tolist() == [[10, 10, 10], [40, 40, 40]]
+    # without pixel coordinates: the same points, no pixels (also after max_range)
+    for kw in ({}, {"max_range": 10.0}):
+        a = frame_readings(disp, INTR, np.eye(4), **kw)
+        b = frame_readings(disp, INTR, np.eye(4), with_pixels=False, **kw)
+        assert b.pixels is None and np.array_equal(a.points, b.points)
 
 
 def test_flags_pass_through():

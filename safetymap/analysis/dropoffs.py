@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
 from safetygrid import DROP_OFF, INCLINED, LEVEL, POTENTIAL_DROP_OFF, UNKNOWN
-from safetymap.analysis.common import OFFSETS_8, pad
 from safetymap.analysis.frontier import lower_ground_near
 
 
@@ -75,20 +75,9 @@ def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | N
     ny, nx = base.shape
     seg = np.full(base.shape, -1, dtype=np.int64) if segment is None else np.asarray(segment)
     safe = ((base == LEVEL) | (base == INCLINED)) & np.isfinite(h)
-    drop = np.zeros(base.shape, dtype=bool)
-    near_unknown = np.zeros(base.shape, dtype=bool)
-    hp = pad(h, 1, np.nan)
-    sp = pad(seg, 1, -2)
-    bp = pad(base, 1, 255)
-    lowered = h - h_T
-    own_seg_ok = seg >= 0
-    for dy, dx in OFFSETS_8:
-        view = (slice(1 + dy, 1 + dy + ny), slice(1 + dx, 1 + dx + nx))
-        other = (sp[view] != seg) | ~own_seg_ok
-        with np.errstate(invalid="ignore"):
-            drop |= other & (hp[view] < lowered)
-        near_unknown |= bp[view] == UNKNOWN
-    drop &= safe
+    drop, near_unknown = _criterion_1(np.ascontiguousarray(base), np.ascontiguousarray(h),
+                                      np.ascontiguousarray(seg, dtype=np.int64),
+                                      np.ascontiguousarray(safe), float(h_T), UNKNOWN)
     flags = np.zeros(base.shape, dtype=np.uint8)
     flags[drop] = DROP_OFF
     if not potential:
@@ -101,3 +90,32 @@ def drop_off_flags(base: np.ndarray, height: np.ndarray, segment: np.ndarray | N
                             h_T=h_T, theta_max=theta_max)
     flags[hit] |= POTENTIAL_DROP_OFF
     return flags
+
+
+@nb.njit(cache=True, nogil=True)
+def _criterion_1(base, h, seg, safe, h_T, unknown):  # pragma: no cover - compiled
+    """Per safe cell: an 8-neighbour (inside the grid, in another segment or the cell
+    in none) lower by more than ``h_T`` (``drop``), and an UNKNOWN 8-neighbour
+    (``near_unknown``)."""
+    ny, nx = base.shape
+    drop = np.zeros((ny, nx), dtype=np.bool_)
+    near = np.zeros((ny, nx), dtype=np.bool_)
+    for y in range(ny):
+        for x in range(nx):
+            if not safe[y, x]:
+                continue
+            lowered = h[y, x] - h_T
+            s = seg[y, x]
+            for dy in range(-1, 2):
+                yy = y + dy
+                if yy < 0 or yy >= ny:
+                    continue
+                for dx in range(-1, 2):
+                    xx = x + dx
+                    if (dy == 0 and dx == 0) or xx < 0 or xx >= nx:
+                        continue
+                    if (s < 0 or seg[yy, xx] != s) and h[yy, xx] < lowered:
+                        drop[y, x] = True
+                    if base[yy, xx] == unknown:
+                        near[y, x] = True
+    return drop, near

@@ -163,21 +163,16 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     sdir = Path(sweep_dir) if sweep_dir else er.default_sweep_dir(out_dir)
-    names = list(scene_names or (er.QUICK_SCENES if quick else er.SCENES))
-    st = er.settings(quick, frames, width, height, stride)
     t0 = time.perf_counter()
-    tasks, variants = er.sweep_tasks(methods=methods, scene_names=names, seed=seed, **st)
-    records = er.existing_records(sdir, tasks)
-    reused = records is not None
-    if records is None:
-        records, variants, _ = er.run_sweep(sdir, methods=methods, scene_names=names,
-                                            seed=seed, backend=backend, workers=workers,
-                                            address=address, progress=progress, desc=NAME,
-                                            **st)
-    summary = summarise(records, variants)
-    summary.update({"experiment": NAME, "sweep_dir": str(sdir), "reused_sweep": reused,
-                    "scenes": names, "seed": seed, "quick": quick, "backend": backend,
-                    "elapsed_s": time.perf_counter() - t0, **st})
+    sw = er.reuse_or_run_sweep(sdir, quick=quick, scene_names=scene_names, frames=frames,
+                               width=width, height=height, stride=stride, seed=seed,
+                               backend=backend, workers=workers, address=address,
+                               progress=progress, desc=NAME, check_methods=methods)
+    records = sw["records"]
+    summary = summarise(records, sw["variants"])
+    summary.update({"experiment": NAME, "sweep_dir": str(sdir), "reused_sweep": sw["reused"],
+                    "scenes": sw["scenes"], "seed": seed, "quick": quick, "backend": backend,
+                    "elapsed_s": time.perf_counter() - t0, **sw["settings"]})
     copy_records(records, out_dir)
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))

@@ -534,6 +534,41 @@ def existing_records(sweep_dir: str | Path, tasks: Sequence[dict]) -> list[dict]
     return None
 
 
+def reuse_or_run_sweep(sweep_dir: Path, *, quick: bool, scene_names: Sequence[str] | None,
+                       frames: int | None, width: int | None, height: int | None,
+                       stride: int | None, seed: int, backend: str, workers: int | None,
+                       address: str | None, progress: bool, desc: str,
+                       check_methods: Sequence[str] | None = None,
+                       run_dir: Path | None = None,
+                       run_methods: Sequence[str] | None = None,
+                       decrs: Sequence[int] = DECRS) -> dict[str, Any]:
+    """The error-rate sweep a derived experiment (boundary rates, plane accuracy)
+    reads: the finished one in ``sweep_dir`` when every task of ``check_methods``
+    (default all) with these settings is there, else a new run of ``run_methods``
+    (default ``check_methods``) and ``decrs`` into ``run_dir`` (default
+    ``sweep_dir``).
+
+    Returns
+    -------
+    dict
+        ``records``, ``variants``, ``reused`` (bool), ``scenes`` (names) and
+        ``settings`` (:func:`settings`).
+    """
+    names = list(scene_names or (QUICK_SCENES if quick else SCENES))
+    st = settings(quick, frames, width, height, stride)
+    tasks, variants = sweep_tasks(methods=check_methods, scene_names=names, seed=seed, **st)
+    records = existing_records(sweep_dir, tasks)
+    reused = records is not None
+    if records is None:
+        records, variants, _ = run_sweep(
+            run_dir if run_dir is not None else sweep_dir,
+            methods=run_methods if run_methods is not None else check_methods,
+            scene_names=names, seed=seed, backend=backend, workers=workers,
+            address=address, progress=progress, decrs=decrs, desc=desc, **st)
+    return {"records": records, "variants": variants, "reused": reused, "scenes": names,
+            "settings": st}
+
+
 def default_sweep_dir(out_dir: str | Path) -> Path:
     """Where the error-rate run of a sibling experiment lives: ``<out_dir>/../error-rates``."""
     return Path(out_dir).parent / NAME

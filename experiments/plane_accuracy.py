@@ -141,22 +141,21 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     sdir = Path(sweep_dir) if sweep_dir else er.default_sweep_dir(out_dir)
-    names = list(scene_names or (er.QUICK_SCENES if quick else er.SCENES))
-    st = er.settings(quick, frames, width, height, stride)
     t0 = time.perf_counter()
-    tasks, _ = er.sweep_tasks(methods=None, scene_names=names, seed=seed, **st)
-    records = er.existing_records(sdir, tasks)
-    reused = records is not None
-    if records is None:
-        records, _, _ = er.run_sweep(out_dir, methods=[METHOD], scene_names=names, seed=seed,
-                                     backend=backend, workers=workers, address=address,
-                                     progress=progress, decrs=(-1,), desc=NAME, **st)
-    else:
+    # a finished full sweep is reused; otherwise only cs+og+pf at decr -1 runs, here
+    sw = er.reuse_or_run_sweep(sdir, quick=quick, scene_names=scene_names, frames=frames,
+                               width=width, height=height, stride=stride, seed=seed,
+                               backend=backend, workers=workers, address=address,
+                               progress=progress, desc=NAME, run_dir=out_dir,
+                               run_methods=[METHOD], decrs=(-1,))
+    records, reused = sw["records"], sw["reused"]
+    if reused:
         copy_records(records, out_dir)
     summary = summarise(records)
     summary.update({"experiment": NAME, "sweep_dir": str(sdir) if reused else str(out_dir),
-                    "reused_sweep": reused, "scenes": names, "seed": seed, "quick": quick,
-                    "backend": backend, "elapsed_s": time.perf_counter() - t0, **st})
+                    "reused_sweep": reused, "scenes": sw["scenes"], "seed": seed,
+                    "quick": quick, "backend": backend,
+                    "elapsed_s": time.perf_counter() - t0, **sw["settings"]})
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))
     plot(summary, out_dir / "plane_accuracy.png")

@@ -4,8 +4,8 @@
 §8.4 judges safety maps *open loop*: one map, a planned path, is that path safe on the
 ground truth (UF / NF / SF)? A robot in closed loop replans as it approaches a hazard
 and sees it better, so open-loop numbers should overstate the risk. Here the baseline
-:class:`sim.agents.PlanningAgent` (RRTConnect on the current perceived map, pure pursuit
-on the smoothed trajectory) drives to goals in :class:`sim.env.UrbanNavEnv` and every
+:class:`urbannav.agents.PlanningAgent` (RRTConnect on the current perceived map, pure pursuit
+on the smoothed trajectory) drives to goals in :class:`urbannav.env.UrbanNavEnv` and every
 unsafe event on the GT is counted:
 
 * perception ``gt`` (the oracle: GT within the camera's view, accumulated),
@@ -96,10 +96,10 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     """One episode of one condition on one scene (module level for process / Ray)."""
     import gymnasium
 
-    import sim
-    from sim.agents import PlanningAgent, run_episode
+    import urbannav
+    from urbannav.agents import PlanningAgent, run_episode
 
-    gymnasium.register_envs(sim)
+    gymnasium.register_envs(urbannav)
     c = task["condition"]
     kw: dict[str, Any] = {"perception": c["perception"], "terminate_on_unsafe": False,
                           "face_goal": True, "goal_distance": task["goal_distance"]}

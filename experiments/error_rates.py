@@ -144,7 +144,7 @@ def strided_frames(scene, *, frames: int, stride: int = 1, seed: int = 0,
     width, height : int, optional, pixels
         Render size.
     """
-    from sim.camera import depth_to_disparity
+    from safetygrid.camera import depth_to_disparity
     from sim.frame import Frame, add_image_noise, frame_rng, noise_settings
     from sim.render import StereoRenderer
     from sim.robot import plan_drive

@@ -73,7 +73,7 @@ def load_pair(name: str, width: int | None = None, height: int | None = None) ->
     """A stereo pair with exact disparity: ``left``, ``right`` (uint8 RGB), ``gt``
     (float32, pixels, NaN unknown), ``intr``, ``bf`` (metre-pixels), ``doffs``,
     ``camera_height`` (m), ``camera_pitch`` (rad) and the pair's ``name``."""
-    from sim.camera import Intrinsics
+    from safetygrid.camera import Intrinsics
 
     if name == "motorcycle":
         from skimage.data import stereo_motorcycle

@@ -1,13 +1,13 @@
 """Stereo geometry with its error model: disparity image -> map-frame points and
 covariances (dissertation §4.1, Eq. 4.1-4.6).
 
-The triangulation itself (Eq. 4.1) and the frame chain are defined by :mod:`sim.camera`
-(:func:`~sim.camera.image_to_camera`, :func:`~sim.camera.points_to_world`), the code
+The triangulation itself (Eq. 4.1) and the frame chain are defined by :mod:`safetygrid.camera`
+(:func:`~safetygrid.camera.image_to_camera`, :func:`~safetygrid.camera.points_to_world`), the code
 path shared with the renderer. :func:`frame_readings` runs them as one compiled (numba)
 pass over the valid pixels that repeats those two functions operation for operation
-(same constants taken from :class:`~sim.camera.Intrinsics`, same order of floating-point
-operations), so its points are bit-for-bit the ones ``sim.camera`` gives; the tests
-check that equality on random images and poses, so ``sim.camera`` stays the single
+(same constants taken from :class:`~safetygrid.camera.Intrinsics`, same order of floating-point
+operations), so its points are bit-for-bit the ones ``safetygrid.camera`` gives; the tests
+check that equality on random images and poses, so ``safetygrid.camera`` stays the single
 definition of the formula.
 
 Frames
@@ -30,9 +30,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetymap.model.base import FrameReadings
-from sim.camera import Intrinsics
 
 __all__ = ["GeometryInputError", "camera_covariances", "frame_readings", "map_covariances"]
 
@@ -126,9 +126,9 @@ def _readings_kernel(disp, bf, fx, fy, cx, cy, R, t, max_r2, img, want_colors,
     range test, Eq. 4.3/4.4 (``R``, ``t`` of ``T_world_camera``), the pixel, and when
     asked the colour and the Eq. 4.6 covariance, written straight into the outputs.
 
-    The arithmetic repeats :func:`sim.camera.image_to_camera` (``x = bf / d``,
+    The arithmetic repeats :func:`safetygrid.camera.image_to_camera` (``x = bf / d``,
     ``y = (cx - c) (x / fx)``, ``z = (cy - r) (x / fy)``) and
-    :func:`sim.camera.points_to_world` (``R p + t``, summed over ``j = 0, 1, 2`` in order)
+    :func:`safetygrid.camera.points_to_world` (``R p + t``, summed over ``j = 0, 1, 2`` in order)
     operation for operation. Returns the number of readings written.
     """
     h, w = disp.shape
@@ -191,7 +191,7 @@ def camera_covariances(r, c, d, intr: Intrinsics, sigma_r: float = 1.0,
 
     ``Sigma_cam = J Sigma J^T`` with ``Sigma = diag(sigma_r^2, sigma_c^2, sigma_d^2)``
     and ``J = d lambda / d (r, c, d)`` the Jacobian of Eq. 4.1 (as implemented by
-    :func:`sim.camera.image_to_camera`, i.e. ``x = b fx / d``,
+    :func:`safetygrid.camera.image_to_camera`, i.e. ``x = b fx / d``,
     ``y = (cx - c) b / d``, ``z = (cy - r) (fx / fy) b / d``), in closed form, one
     compiled pass over the points (numba).
 
@@ -305,8 +305,8 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     One compiled pass over the valid pixels (numba) computes Eq. 4.1, the range test,
     Eq. 4.3/4.4 and, only when asked, the colour and the Eq. 4.5/4.6 covariance, and
     writes them straight into the outputs (no intermediate per-pixel arrays). It
-    repeats :func:`sim.camera.disparity_to_camera_points` followed by
-    :func:`sim.camera.points_to_world` operation for operation (Eq. 4.1's definition,
+    repeats :func:`safetygrid.camera.disparity_to_camera_points` followed by
+    :func:`safetygrid.camera.points_to_world` operation for operation (Eq. 4.1's definition,
     the reference), with the constants of ``intr`` (``bf``, ``fx``, ``fy``, ``cx``,
     ``cy``), so the points are bit-for-bit equal to theirs; the covariances are
     bit-for-bit :func:`map_covariances` of :func:`camera_covariances` (the same per-point

@@ -75,7 +75,7 @@ class Pipeline:
         Gives the lattice (``GridSpec.from_bounds(scene.bounds, map_resolution)``) and
         the robot limits; without it the lattice is anchored at (0, 0) and the limits
         are :class:`RobotLimits` defaults.
-    intrinsics : sim.camera.Intrinsics, optional
+    intrinsics : safetygrid.camera.Intrinsics, optional
         Used when a frame carries none.
     limits : RobotLimits, optional
         Overrides the scene's.

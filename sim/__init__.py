@@ -1,19 +1,23 @@
-"""Simulation: stereo rig, MuJoCo renderer, robot drives, sequences, gymnasium env (SPEC §6).
+"""Simulation: stereo rig, MuJoCo renderer, robot drives, frame sequences (SPEC §6).
 
 Importing :mod:`sim` is cheap: the public names are loaded on first use (no MuJoCo
 import until a renderer is made).
 
 >>> from sim import StereoRenderer, Frame, drive, frames, record, load_sequence
 
-Importing :mod:`sim` also registers the Gymnasium environment ``safetymap/UrbanNav-v0``
-(:class:`sim.env.UrbanNavEnv`): ``gymnasium.make("safetymap/UrbanNav-v0", perception=...,
-scene=...)`` works after ``import sim``.
+The camera model is :mod:`safetygrid.camera` (re-exported as :mod:`sim.camera`). The
+Gymnasium environment and its agents live above this package, in :mod:`urbannav`
+(issue 16); ``import sim`` still registers ``safetymap/UrbanNav-v0`` (by name, through
+:mod:`safetygrid.envs`, without importing it), so ``gymnasium.make("safetymap/UrbanNav-v0")``
+keeps working after ``import sim``.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+
+from safetygrid.envs import register_envs
 
 # Headless rendering by default (SPEC §3); set before anything imports mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -30,8 +34,6 @@ _EXPORTS = {
     "load_sequence": "sim.sequence",
     "Sequence": "sim.sequence",
     "SequenceError": "sim.sequence",
-    "UrbanNavEnv": "sim.env",
-    "PlanningAgent": "sim.agents",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -50,13 +52,5 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_EXPORTS))
 
 
-def _register_envs() -> None:
-    """Register ``safetymap/UrbanNav-v0`` (issue 10; :mod:`sim.env` loads on ``make``)."""
-    import gymnasium
-
-    if "safetymap/UrbanNav-v0" not in gymnasium.registry:
-        gymnasium.register(id="safetymap/UrbanNav-v0", entry_point="sim.env:UrbanNavEnv",
-                           max_episode_steps=600)
-
-
-_register_envs()
+# ``safetymap/UrbanNav-v0`` (:mod:`urbannav.env`), registered by name for existing code.
+register_envs()

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from safetygrid.camera import Intrinsics, depth_to_disparity
 from safetygrid.errors import InputError
-from sim.camera import Intrinsics, depth_to_disparity
 from sim.robot import YAW_RATE_DEG, DrivePlan, plan_drive
 
 

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from safetygrid.camera import Intrinsics, mujoco_camera_rotation
 from safetygrid.errors import InputError
-from sim.camera import Intrinsics, mujoco_camera_rotation
 
 # Headless by default (SPEC §3). Only effective if mujoco has not been imported yet.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -135,7 +135,7 @@ def insert_stereo_rig(xml: str, intr: Intrinsics, *, znear: float = ZNEAR,
     Notes
     -----
     MuJoCo cameras look along their -z axis with +y up; the body's orientation is set
-    per frame from ``T_world_camera`` with :func:`sim.camera.mujoco_camera_rotation`.
+    per frame from ``T_world_camera`` with :func:`safetygrid.camera.mujoco_camera_rotation`.
     """
     try:
         root = ET.fromstring(xml)

@@ -10,7 +10,7 @@ than one frame period is not sampled). Asking for more frames than that (``frame
 keeps the robot waiting at its last waypoint: those frames are stationary.
 
 The pose of each frame is ``(x, y, z, roll, pitch, yaw)`` (metres, radians, pitch
-positive nose-up, see :mod:`sim.camera`): ``z`` is the walkable surface height under
+positive nose-up, see :mod:`safetygrid.camera`): ``z`` is the walkable surface height under
 the robot's centre (``scenes.support_height``), pitch and roll come from a plane fitted
 to the surface heights under the footprint, so the robot tilts on ramps.
 
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from safetygrid.camera import camera_pose
 from safetygrid.errors import InputError
-from sim.camera import camera_pose
 
 #: Default turning rate on the spot (degrees per second): a powered wheelchair turning
 #: in place comfortably (about 12 s for a full turn).

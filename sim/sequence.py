@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetygrid.io import atomic_write, atomic_write_json
-from sim.camera import Intrinsics
 from sim.frame import Frame, noise_settings, render_plan
 from sim.robot import YAW_RATE_DEG, plan_drive
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim import camera as cam
+from safetygrid import camera as cam
 
 INTR = cam.Intrinsics.from_fov(45.0, 640, 480, 0.09)
 

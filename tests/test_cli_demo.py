@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from safetymap.cli import main
+from safetymap_cli import main
 
 
 @pytest.mark.slow

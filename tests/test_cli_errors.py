@@ -5,7 +5,7 @@ import sys
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "safetymap.cli", *args],
+    return subprocess.run([sys.executable, "-m", "safetymap_cli", *args],
                           capture_output=True, text=True, timeout=120)
 
 

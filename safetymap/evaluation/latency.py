@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from safetygrid import InputError
-from sim.camera import disparity_to_camera_points, points_to_world
+from safetygrid.camera import disparity_to_camera_points, points_to_world
 
 
 class LatencyInputError(InputError):

@@ -46,7 +46,7 @@ def footprint_points(pose, radius: float, lattice: GridSpec) -> np.ndarray:
         Cell centres with the contact plane's height. Empty for a non-positive radius
         or a robot tipped 90 degrees or more.
     """
-    from sim.camera import pose_to_matrix
+    from safetygrid.camera import pose_to_matrix
 
     pose = np.asarray(pose, dtype=np.float64).reshape(6)
     r = float(radius)

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from safetygrid import GridSpec, InputError
+from safetygrid.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
 from safetymap.motion_dropoffs.ground_projection import ground_points
 from safetymap.motion_dropoffs.motion_grid import MotionGrid
 from safetymap.motion_dropoffs.occluding_edges import OcclusionResult, detect_occluding_edges
 from safetymap.motion_dropoffs.segments import detect_segments, filter_segments, to_gray
-from sim.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
 
 __all__ = ["FrameResult", "MotionDropoffDetector", "MotionDropoffInputError", "crossing_motion",
            "edge_ground_points", "ground_flow"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.camera import Intrinsics, image_to_camera
+from safetygrid.camera import Intrinsics, image_to_camera
 
 __all__ = ["ground_points", "virtual_disparity"]
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from safetygrid.camera import Intrinsics
 from safetymap.motion_dropoffs.ground_projection import virtual_disparity
-from sim.camera import Intrinsics
 
 __all__ = ["detect_segments", "filter_segments", "segment_frames", "to_gray"]
 

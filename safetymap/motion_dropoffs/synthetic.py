@@ -3,7 +3,7 @@ detector without a renderer: a frontal drop-off (a level surface ending at an ed
 above a lower surface) or a painted line (the same two textures on one plane).
 
 Images are rendered by ray casting every pixel onto the planes and sampling a seeded
-procedural texture (bilinear); the camera model is :mod:`sim.camera` (Eq. 4.1).
+procedural texture (bilinear); the camera model is :mod:`safetygrid.camera` (Eq. 4.1).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import cv2
 import numpy as np
 
-from sim.camera import Intrinsics, mount_matrix, pose_to_matrix
+from safetygrid.camera import Intrinsics, mount_matrix, pose_to_matrix
 
 __all__ = ["approach_sequence", "make_texture", "render_edge_scene"]
 

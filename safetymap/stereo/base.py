@@ -6,7 +6,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from sim.camera import Intrinsics
+from safetygrid.camera import Intrinsics
 
 
 @runtime_checkable
@@ -14,7 +14,7 @@ class StereoMethod(Protocol):
     """Anything that maps a rectified stereo pair to a left-image disparity image.
 
     ``__call__(left, right, intr)`` takes ``left``, ``right``: ``(H, W, 3)`` uint8 RGB
-    (or ``(H, W)`` grey) rectified images, and the rig's :class:`~sim.camera.Intrinsics`
+    (or ``(H, W)`` grey) rectified images, and the rig's :class:`~safetygrid.camera.Intrinsics`
     (for methods that use the geometry, e.g. SS's horizontal planes), and returns an
     ``(H, W)`` float32 disparity image in pixels (``d = c_L - c_R``), NaN where there is
     no reading. A plain function with that signature qualifies.

@@ -25,8 +25,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
-from sim.camera import Intrinsics
 
 __all__ = ["CorrelationStereo", "SemiGlobalStereo", "StereoInputError", "remove_outliers"]
 

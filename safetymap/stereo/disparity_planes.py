@@ -29,8 +29,8 @@ import math
 import numba
 import numpy as np
 
+from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
-from sim.camera import Intrinsics
 
 
 class PlaneFitError(InputError):

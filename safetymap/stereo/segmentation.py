@@ -28,6 +28,7 @@ import numba
 import numpy as np
 from scipy import sparse
 
+from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetymap.stereo.disparity_planes import (
     fit_segment_planes,
@@ -41,7 +42,6 @@ from safetymap.stereo.graph_cuts import (
     matching_costs,
     segment_adjacency,
 )
-from sim.camera import Intrinsics
 
 
 class SegmentationStereoError(InputError):

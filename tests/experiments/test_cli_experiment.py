@@ -1,4 +1,4 @@
-from safetymap.cli import main
+from safetymap_cli import main
 
 
 def test_unknown_experiment_lists_known(capsys):
@@ -20,7 +20,7 @@ def test_bad_param_and_workers(tmp_path, capsys):
 
 
 def test_discovery_finds_path_safety():
-    from safetymap.cli.commands.experiment import discover
+    from safetymap_cli.commands.experiment import discover
 
     mods = discover()
     assert "path-safety" in mods and callable(mods["path-safety"].run)

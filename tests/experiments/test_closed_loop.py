@@ -75,6 +75,6 @@ def test_conditions_full_cover_methods_and_decr():
 
 
 def test_discovered_by_the_cli():
-    from safetymap.cli.commands.experiment import discover
+    from safetymap_cli.commands.experiment import discover
 
     assert discover()["closed-loop"] is closed_loop

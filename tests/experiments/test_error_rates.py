@@ -63,7 +63,7 @@ def test_shared_stereo_gives_the_standalone_pipeline_counts():
     import scenes
     import sim
     from safetymap.evaluation import aggregate
-    from safetymap.evaluation.evaluate import evaluate
+    from testbed.evaluate import evaluate
 
     v = er.sweep_variants(["cs+og+pf"], decrs=(-1, -5))
     out = er.drive_variants("bio-ramp", "cs", v, frames=8, width=160, height=120, seed=0)

@@ -93,7 +93,7 @@ def test_rows_and_rates_file(tmp_path):
 
 @pytest.mark.slow
 def test_quick_run_structure(tmp_path, capsys):
-    from safetymap.cli import main
+    from safetymap_cli import main
 
     out = tmp_path / "ps"
     assert main(["experiment", "path-safety", "--quick", "--out", str(out)]) == 0

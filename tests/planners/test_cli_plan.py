@@ -3,7 +3,7 @@ import json
 import numpy as np
 
 from safetygrid import NON_GROUND
-from safetymap.cli import main
+from safetymap_cli import main
 from tests.planners.conftest import make_map
 
 

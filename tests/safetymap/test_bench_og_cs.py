@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from safetymap.benchmarks import BenchContext
+from testbed.benchmarks import BenchContext
 
 
 @pytest.mark.slow
 def test_bench_cs_and_og_report_their_keys():
-    from safetymap.benchmarks import bench_cs, bench_og
+    from testbed.benchmarks import bench_cs, bench_og
 
     ctx = BenchContext(quick=True)
     bench_cs.run(ctx)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from safetygrid import InputError
+from safetygrid.camera import Intrinsics
 from safetymap.stereo.base import StereoMethod
 from safetymap.stereo.correlation import CorrelationStereo, SemiGlobalStereo, remove_outliers
-from sim.camera import Intrinsics
 
 INTR = Intrinsics.from_fov(45.0, 160, 120, 0.09)
 

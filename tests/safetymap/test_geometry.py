@@ -10,8 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from safetygrid import InputError
-from safetymap.geometry import camera_covariances, frame_readings, map_covariances
-from sim.camera import (
+from safetygrid.camera import (
     Intrinsics,
     camera_to_image,
     disparity_to_camera_points,
@@ -21,6 +20,7 @@ from sim.camera import (
     points_to_world,
     pose_to_matrix,
 )
+from safetymap.geometry import camera_covariances, frame_readings, map_covariances
 
 INTR = Intrinsics.from_fov(45.0, 160, 120, 0.09)
 
@@ -186,9 +186,9 @@ def test_camera_covariances_rejects_invalid_disparity():
 
 
 # ---------------------------------------------------------------------------------------
-# The fused compiled pass against sim.camera, the definition of Eq. 4.1 and the frame chain.
+# The fused compiled pass against safetygrid.camera, the definition of Eq. 4.1 and the frame chain.
 def _reference_readings(disp, intr, T, max_range=None):
-    """frame_readings as the composition of sim.camera's functions (the reference)."""
+    """frame_readings as the composition of safetygrid.camera's functions (the reference)."""
     pts_cam, rows, cols = disparity_to_camera_points(disp, intr)
     if max_range is not None:
         keep = np.einsum("ij,ij->i", pts_cam, pts_cam) <= max_range * max_range
@@ -199,7 +199,7 @@ def _reference_readings(disp, intr, T, max_range=None):
 @pytest.mark.parametrize("dtype", [np.float32, np.float64, np.int16])
 def test_eq_4_1_is_bit_for_bit_sim_camera(dtype):
     # identity pose: the map-frame point *is* the camera-frame point, so the kernel's
-    # Eq. 4.1 must equal sim.camera.image_to_camera exactly, for every input dtype
+    # Eq. 4.1 must equal safetygrid.camera.image_to_camera exactly, for every input dtype
     rng = np.random.default_rng(3)
     disp = rng.uniform(-5.0, 70.0, size=(INTR.height, INTR.width)).astype(dtype)
     if np.issubdtype(dtype, np.floating):

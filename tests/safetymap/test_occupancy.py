@@ -108,8 +108,8 @@ def test_invalid_and_outside_readings_change_nothing():
 
 
 def test_invalid_disparities_through_frame_readings_change_nothing():
+    from safetygrid.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
     from safetymap.geometry import frame_readings
-    from sim.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
 
     intr = Intrinsics.from_fov(45.0, 160, 120, 0.09)
     T = pose_to_matrix((0, 0, 0, 0, 0, 0)) @ mount_matrix(1.2, np.radians(-20.0))
@@ -287,10 +287,10 @@ def test_rendered_aces_ramp_floor_ramp_wall_occupied_air_free():
     floor, the ramp surface and the ramp wall become occupied, the air above free.
     Surfaces come from the scene itself (a vertical ray cast from above), so the test
     follows the library scene's geometry."""
+    from safetygrid.camera import camera_pose, depth_to_disparity
     from safetymap.geometry import frame_readings
     from scenes import library, raycast
     from sim import StereoRenderer
-    from sim.camera import camera_pose, depth_to_disparity
 
     scene = library.load("aces-ramp")
     renderer = StereoRenderer(scene, 160, 120)

@@ -241,7 +241,7 @@ def test_bench_pipeline_reports_its_keys(monkeypatch):
     small drive so that the test stays cheap)."""
     import math
 
-    from safetymap.benchmarks import BenchContext, bench_pipeline
+    from testbed.benchmarks import BenchContext, bench_pipeline
 
     monkeypatch.setattr(bench_pipeline, "SIZE", (160, 120))
     monkeypatch.setattr(bench_pipeline, "WARM", 4)

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from safetygrid import SafetyMap
-from safetymap.cli import main
+from safetymap_cli import main
 
 
 def run(*argv):
@@ -86,7 +86,7 @@ def test_console_script_exit_code(tmp_path):
     """The installed entry point (a real subprocess) exits 2 with one line."""
     p = write(tmp_path, base(objects=[{"type": "ramp", "start": [1, 0], "length": 2,
                                        "width": 1, "rise": 0}]))
-    r = subprocess.run([sys.executable, "-m", "safetymap.cli", "scene", "validate", str(p)],
+    r = subprocess.run([sys.executable, "-m", "safetymap_cli", "scene", "validate", str(p)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert "objects[0].rise: must be > 0" in r.stderr

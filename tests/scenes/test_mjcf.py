@@ -11,9 +11,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from safetygrid.camera import Intrinsics, mount_matrix, mujoco_camera_rotation, pose_to_matrix
 from scenes import library, raycast, to_mjcf
 from scenes.mjcf import mat_to_quat
-from sim.camera import Intrinsics, mount_matrix, mujoco_camera_rotation, pose_to_matrix
 
 
 def render(scene, robot_pose, W, H, *, pitch_deg=-20.0, baseline=0.09, texture_px=None):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import sim
-from sim.agents import AgentInputError, PlanningAgent, run_episode
-from sim.env import ENV_ID, UrbanNavEnv
+from urbannav.agents import AgentInputError, PlanningAgent, run_episode
+from urbannav.env import ENV_ID, UrbanNavEnv
 
 gymnasium.register_envs(sim)
 

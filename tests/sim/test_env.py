@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import sim
 from safetygrid import DROP_OFF, INCLINED, LABEL_MASK, LEVEL, NON_GROUND, UNKNOWN, GridSpec
-from sim.env import (
+from urbannav.env import (
     DISCRETE_ACTIONS,
     ENV_ID,
     MAP_CHANNELS,
@@ -246,7 +246,7 @@ def test_noisy_flips_only_boundary_cells():
     env.reset(seed=0)
     gt = env.ground_truth
     diff = env._source != gt.labels
-    from sim.env import scene_data
+    from urbannav.env import scene_data
 
     boundary = scene_data(env.scene).boundary
     assert diff.any() and not np.any(diff & ~boundary)
@@ -364,7 +364,7 @@ def test_scene_from_file_object_and_random(tmp_path):
 
 @pytest.mark.slow
 def test_bench_env_keys():
-    from safetymap.benchmarks import BenchContext, bench_env
+    from testbed.benchmarks import BenchContext, bench_env
 
     ctx = BenchContext(quick=True)
     bench_env.run(ctx)

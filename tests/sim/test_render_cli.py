@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from safetymap.cli import main
+from safetymap_cli import main
 from sim import load_sequence
 
 
@@ -61,7 +61,7 @@ def test_unwritable_output_exits_2(tmp_path, capsys):
 @pytest.mark.slow
 def test_missing_gl_backend_exits_2_naming_mujoco_gl(tmp_path):
     env = dict(os.environ, MUJOCO_GL="osmesa")
-    p = subprocess.run([sys.executable, "-m", "safetymap.cli", "render", "latency-board",
+    p = subprocess.run([sys.executable, "-m", "safetymap_cli", "render", "latency-board",
                         "--out", str(tmp_path / "o"), "--frames", "1", "--no-progress"],
                        env=env, capture_output=True, text=True, timeout=300)
     if p.returncode == 0:

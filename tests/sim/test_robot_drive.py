@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from safetygrid.camera import pose_to_matrix
 from safetygrid.errors import InputError
-from sim.camera import pose_to_matrix
 from sim.robot import (
     PlanarTrajectory,
     RouteError,

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from warp_check import textured_grey_pair, warp_mad
 
+from safetygrid.camera import depth_to_disparity, disparity_to_camera_points, points_to_world
 from safetygrid.labels import INCLINED, LABEL_MASK, LEVEL
 from scenes import ground_truth, library, raycast, scene_from_dict, scene_to_dict, support_height
 from sim import RouteError, frames
-from sim.camera import depth_to_disparity, disparity_to_camera_points, points_to_world
 from sim.render import StereoRenderer
 from sim.robot import footprint_offsets, plan_drive
 

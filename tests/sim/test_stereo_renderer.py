@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 from warp_check import textured_grey_pair, warp_mad
 
-from safetygrid.errors import InputError
-from sim.camera import (
+from safetygrid.camera import (
     Intrinsics,
     camera_to_image,
     depth_to_disparity,
@@ -25,6 +24,7 @@ from sim.camera import (
     pose_to_matrix,
     right_camera_offset,
 )
+from safetygrid.errors import InputError
 from sim.frame import add_image_noise, frame_rng
 from sim.render import StereoRenderer, gl_error_message, insert_stereo_rig
 
@@ -250,7 +250,7 @@ def test_gl_error_message_names_mujoco_gl_and_package(backend, package):
 _GL_PROBE = f"""
 import sys
 from sim.render import GLContextError, StereoRenderer
-from sim.camera import Intrinsics
+from safetygrid.camera import Intrinsics
 try:
     StereoRenderer.from_mjcf({XML!r}, Intrinsics.from_fov(45, 32, 24, 0.09))
 except GLContextError as e:

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from testing_helpers import ScaledCS
 
-from safetymap.testing import (
+from testbed.testing import (
     DEFAULT_TOLERANCES,
     FORMAT,
     METRICS,
@@ -25,7 +25,7 @@ from safetymap.testing import (
     record_baseline,
     save_baseline,
 )
-from safetymap.testing.baseline import compare_scene, is_worse
+from testbed.testing.baseline import compare_scene, is_worse
 
 NAN = float("nan")
 
@@ -202,7 +202,7 @@ _rates = st.one_of(st.floats(0.0, 1.0), st.just(NAN))
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(metric=st.sampled_from(METRICS), b=_rates, c=_rates, tol=st.floats(0.0, 0.1))
 def test_is_worse_matches_its_definition(metric, b, c, tol):
-    from safetymap.testing.baseline import DIRECTIONS, _is_better
+    from testbed.testing.baseline import DIRECTIONS, _is_better
 
     w = is_worse(metric, b, c, tol)
     assert not (w and _is_better(metric, b, c, tol))

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from testing_helpers import moved_board
 
-from safetymap.testing.cache import (
+from scenes import library, load_scene, save_scene
+from testbed.testing.cache import (
     CacheError,
     RenderSettings,
     SequenceCache,
@@ -17,7 +18,6 @@ from safetymap.testing.cache import (
     scene_digest,
     sequence_key,
 )
-from scenes import library, load_scene, save_scene
 
 
 def test_key_depends_on_content_not_on_the_file(tmp_path):

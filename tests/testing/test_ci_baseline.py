@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from safetymap.testing import assert_no_regression, load_baseline
 from scenes import library
+from testbed.testing import assert_no_regression, load_baseline
 
 BASELINE = Path(__file__).resolve().parents[2] / "baselines" / "cs-og-pf.json"
 

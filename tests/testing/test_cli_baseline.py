@@ -7,7 +7,7 @@ import textwrap
 
 import pytest
 
-from safetymap.cli import main
+from safetymap_cli import main
 
 ARGS = ["--frames", "8", "--width", "160", "--height", "120"]
 

@@ -22,7 +22,7 @@ USER_TEST = textwrap.dedent('''
     import pytest
 
     from safetygrid.labels import LABEL_MASK, LEVEL
-    from safetymap.testing import scene_digest
+    from testbed.testing import scene_digest
 
     OUT = Path(os.environ["SM_OUT"])
 

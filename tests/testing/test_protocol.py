@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from safetymap.testing import MethodSpec, RenderSettings, evaluate_scene, load_object
-from safetymap.testing.protocol import MethodError
+from testbed.testing import MethodSpec, RenderSettings, evaluate_scene, load_object
+from testbed.testing.protocol import MethodError
 
 
 def my_stereo(left, right, intr):

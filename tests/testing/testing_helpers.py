@@ -1,4 +1,4 @@
-"""Small scenes and methods shared by the tests of ``safetymap.testing``."""
+"""Small scenes and methods shared by the tests of ``testbed.testing``."""
 
 from __future__ import annotations
 

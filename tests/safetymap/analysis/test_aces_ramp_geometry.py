@@ -16,8 +16,8 @@ from safetymap.analysis.traversability import TraversabilityAnalysis
 
 @pytest.fixture(scope="module")
 def aces_ramp():
+    from safetygrid.camera import Intrinsics, camera_pose
     from scenes import GroundTruthModel, library, raycast
-    from sim.camera import Intrinsics, camera_pose
 
     scene = library.load("aces-ramp")
     intr = Intrinsics.from_scene(scene.camera, 160, 120)

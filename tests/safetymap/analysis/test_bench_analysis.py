@@ -1,11 +1,11 @@
 """The analysis benchmark module records its keys (no timing asserted here)."""
 
-from safetymap.benchmarks import BenchContext, discover
+from testbed.benchmarks import BenchContext, discover
 
 
 def test_bench_analysis_records_times():
     assert "bench_analysis" in discover()
-    from safetymap.benchmarks import bench_analysis
+    from testbed.benchmarks import bench_analysis
 
     ctx = BenchContext(quick=True)
     bench_analysis.run(ctx)

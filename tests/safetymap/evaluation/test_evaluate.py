@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from safetymap.cli import main
+from safetymap_cli import main
 
 DOCUMENTED = ("fn_rate", "fp_rate", "fnb_rate", "fpb_rate", "dropoff_recall", "coverage",
               "frames", "method")

@@ -8,13 +8,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from safetygrid.camera import Intrinsics, camera_to_image, points_to_camera
 from safetymap.evaluation.latency import (
     Board,
     board_pixels,
     frame_latency,
     width_fraction,
 )
-from sim.camera import Intrinsics, camera_to_image, points_to_camera
 
 
 def test_frame_latency_counts_from_first_sight():

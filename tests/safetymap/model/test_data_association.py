@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from safetygrid import InputError
+from safetygrid.camera import Intrinsics, mount_matrix, pose_to_matrix
 from safetymap.geometry import frame_readings
 from safetymap.model.base import FrameReadings, Model3D
 from safetymap.model.data_association import (
@@ -18,7 +19,6 @@ from safetymap.model.data_association import (
     mahalanobis_sq,
     sym3_inverse,
 )
-from sim.camera import Intrinsics, mount_matrix, pose_to_matrix
 
 
 def _readings(points, sigma=0.01, colors=None, origin=(0.0, 0.0, 1.0), covs=None, **kw):

@@ -6,14 +6,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from safetymap.motion_dropoffs.ground_projection import ground_points, virtual_disparity
-from sim.camera import (
+from safetygrid.camera import (
     Intrinsics,
     camera_to_image,
     mount_matrix,
     points_to_camera,
     pose_to_matrix,
 )
+from safetymap.motion_dropoffs.ground_projection import ground_points, virtual_disparity
 
 INTR = Intrinsics.from_fov(45.0, 320, 240, 0.09)
 

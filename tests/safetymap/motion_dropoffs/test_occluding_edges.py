@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from safetygrid import DROP_OFF, LEVEL, NON_GROUND, GridSpec, InputError, SafetyMap
+from safetygrid.camera import pose_to_matrix
 from safetymap.motion_dropoffs import (
     MotionDropoffDetector,
     combine,
@@ -12,7 +13,6 @@ from safetymap.motion_dropoffs import (
 )
 from safetymap.motion_dropoffs.occluding_edges import histogram_mode
 from safetymap.motion_dropoffs.synthetic import approach_sequence
-from sim.camera import pose_to_matrix
 
 GRID = GridSpec.from_bounds((-2.0, -5.0, 14.0, 5.0), 0.1)
 EDGE_X = 4.0

@@ -5,9 +5,9 @@ import math
 import cv2
 import numpy as np
 
+from safetygrid.camera import Intrinsics, mount_matrix
 from safetymap.motion_dropoffs.edge_matching import edge_histograms, match_edges
 from safetymap.motion_dropoffs.segments import detect_segments, filter_segments, segment_frames
-from sim.camera import Intrinsics, mount_matrix
 
 
 def _two_tone(shift=0, H=120, W=160, seed=0, top=60, bottom=190):

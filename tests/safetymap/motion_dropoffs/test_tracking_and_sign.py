@@ -7,10 +7,10 @@ import cv2
 import numpy as np
 import pytest
 
+from safetygrid.camera import mount_matrix
 from safetymap.motion_dropoffs.occluding_edges import detect_occluding_edges, track_features
 from safetymap.motion_dropoffs.segments import detect_segments, filter_segments
 from safetymap.motion_dropoffs.synthetic import approach_sequence
-from sim.camera import mount_matrix
 
 PERIOD = 16          # pixels: the tile period of the synthetic texture
 
@@ -107,8 +107,8 @@ def test_signed_test_accepts_the_drop_off_and_rejects_its_mirror_image(dropoff_p
 
 
 def test_crossing_motion_rejects_edges_parallel_to_the_travel():
+    from safetygrid.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
     from safetymap.motion_dropoffs.detector import crossing_motion
-    from sim.camera import Intrinsics, camera_to_image, points_to_camera, pose_to_matrix
 
     intr = Intrinsics.from_fov(45.0, 320, 240, 0.09)
     Twr = pose_to_matrix(np.zeros(6))

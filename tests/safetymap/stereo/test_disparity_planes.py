@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from safetygrid.camera import Intrinsics, image_to_camera, mount_matrix
 from safetymap.stereo.disparity_planes import (
     PlaneFitError,
     cluster_planes,
@@ -17,7 +18,6 @@ from safetymap.stereo.disparity_planes import (
     plane_support,
     refine_planes,
 )
-from sim.camera import Intrinsics, image_to_camera, mount_matrix
 
 
 def _plane_image(h, w, plane):

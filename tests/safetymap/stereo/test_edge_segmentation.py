@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from safetygrid.camera import Intrinsics
 from safetymap.registry import resolve
 from safetymap.stereo.correlation import CorrelationStereo
 from safetymap.stereo.edge_segmentation import (
@@ -13,7 +14,6 @@ from safetymap.stereo.edge_segmentation import (
     segments_from_edges,
 )
 from safetymap.stereo.segmentation import SegmentationStereoError
-from sim.camera import Intrinsics
 
 
 def test_drawn_rectangle_gives_inside_and_outside():

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from safetygrid.camera import Intrinsics
 from safetymap.registry import resolve
 from safetymap.stereo.base import StereoMethod
 from safetymap.stereo.correlation import CorrelationStereo
@@ -15,7 +16,6 @@ from safetymap.stereo.segmentation import (
     mean_shift_segments,
     merge_small_segments,
 )
-from sim.camera import Intrinsics
 
 H, W = 120, 160
 

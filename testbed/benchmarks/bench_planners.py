@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from safetymap.benchmarks import BenchContext, median_time
+from testbed.benchmarks import BenchContext, median_time
 
 
 def _map_10m(ctx: BenchContext):

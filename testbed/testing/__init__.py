@@ -1,12 +1,12 @@
 """Regression testing on synthetic worlds (issue 11): cached rendered drives, the
 method protocol for outside stereo methods / 3D models, metric baselines, and the
-pytest plugin (:mod:`safetymap.testing.plugin`, loaded through the ``pytest11`` entry
+pytest plugin (:mod:`testbed.testing.plugin`, loaded through the ``pytest11`` entry
 point). See ``docs/regression-testing.md``.
 
 Importing this package is light; MuJoCo, OpenCV and the pipeline load on first use.
 """
 
-from safetymap.testing.baseline import (
+from testbed.testing.baseline import (
     DEFAULT_TOLERANCES,
     DIRECTIONS,
     FORMAT,
@@ -21,7 +21,7 @@ from safetymap.testing.baseline import (
     record_baseline,
     save_baseline,
 )
-from safetymap.testing.cache import (
+from testbed.testing.cache import (
     RenderSettings,
     SequenceCache,
     renderer_version,
@@ -29,7 +29,7 @@ from safetymap.testing.cache import (
     scene_digest,
     sequence_key,
 )
-from safetymap.testing.protocol import MethodSpec, load_object
+from testbed.testing.protocol import MethodSpec, load_object
 
 __all__ = [
     "DEFAULT_TOLERANCES", "DIRECTIONS", "FORMAT", "METRICS", "BaselineError", "CheckResult",

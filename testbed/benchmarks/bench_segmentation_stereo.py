@@ -2,7 +2,7 @@
 same frame in the same run.
 
 Input: the rendered ``aces-ramp`` frame shared with ``bench_cs``
-(:func:`safetymap.benchmarks.bench_cs.rendered_frame`, cached per run). OpenCV runs with
+(:func:`testbed.benchmarks.bench_cs.rendered_frame`, cached per run). OpenCV runs with
 one thread (``cv2.setNumThreads(1)``, restored afterwards); numba kernels are
 single-threaded; the first call (JIT load) is not timed.
 
@@ -34,10 +34,10 @@ def _interleaved(fns, repeats: int, clock=time.perf_counter) -> list[float]:
 
 
 def run(ctx) -> None:
-    from safetymap.benchmarks.bench_cs import FRAME_KEY, rendered_frame
     from safetymap.stereo.correlation import CorrelationStereo
     from safetymap.stereo.edge_segmentation import EdgeSegmentationStereo
     from safetymap.stereo.segmentation import SegmentationStereo
+    from testbed.benchmarks.bench_cs import FRAME_KEY, rendered_frame
 
     fr = ctx.cached(FRAME_KEY, rendered_frame)
     left, right, intr = fr["left"], fr["right"], fr["intr"]

@@ -1,7 +1,7 @@
 """Planning agent: the baseline policy of ``safetymap/UrbanNav-v0`` (issue 10).
 
 Plans with OMPL (RRT family, :func:`planners.plan_ompl`) or grid Dijkstra on the
-environment's *current perceived* safety map (:meth:`sim.env.UrbanNavEnv.current_map`),
+environment's *current perceived* safety map (:meth:`urbannav.env.UrbanNavEnv.current_map`),
 smooths the path into a trajectory (:func:`planners.smooth_trajectory`) and follows it
 with a pure-pursuit controller; it replans every control step or only when the path
 it follows turns unsafe on the newest map.
@@ -218,7 +218,7 @@ class PlanningAgent:
         Returns
         -------
         (2,) float32 ndarray ``(v, omega)`` (m/s, rad/s) for a continuous action space,
-        or the index of the nearest :data:`sim.env.DISCRETE_ACTIONS` entry (speeds
+        or the index of the nearest :data:`urbannav.env.DISCRETE_ACTIONS` entry (speeds
         scaled by the limits; a non-zero command never maps to "stop").
         """
         env = self._env
@@ -274,7 +274,7 @@ class PlanningAgent:
     def _command(self, v: float, w: float):
         env = self._env
         if getattr(env, "discrete_actions", False):
-            from sim.env import DISCRETE_ACTIONS
+            from urbannav.env import DISCRETE_ACTIONS
 
             table = np.asarray(DISCRETE_ACTIONS) * (env.v_max, env.omega_max)
             scale = np.array([1.0 / max(env.v_max, 1e-9), 1.0 / max(env.omega_max, 1e-9)])

@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from safetymap.benchmarks.bench_cs import CS_DISPARITY_KEY, FRAME_KEY, rendered_frame
+from testbed.benchmarks.bench_cs import CS_DISPARITY_KEY, FRAME_KEY, rendered_frame
 
 
 def _noisy_copies(readings, n: int, seed: int = 0):

@@ -63,7 +63,7 @@ def median_time(fn: Callable[[], Any], repeats: int = 5, warmup: int = 1) -> flo
 
 def discover() -> list[str]:
     """Names of the benchmark modules (``bench_*``), sorted."""
-    from safetymap import benchmarks
+    from testbed import benchmarks
 
     return sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__)
                   if m.name.startswith("bench_"))
@@ -79,6 +79,6 @@ def run_all(select: list[str] | None = None, quick: bool = False,
     from tqdm import tqdm
 
     for name in tqdm(names, desc="bench", disable=not progress):
-        module = importlib.import_module(f"safetymap.benchmarks.{name}")
+        module = importlib.import_module(f"testbed.benchmarks.{name}")
         module.run(ctx)
     return ctx

@@ -43,8 +43,8 @@ from pathlib import Path
 from typing import Any
 
 from safetygrid import InputError
-from safetymap.testing.cache import RenderSettings, SequenceCache, resolve_scene, scene_digest
-from safetymap.testing.protocol import MethodSpec
+from testbed.testing.cache import RenderSettings, SequenceCache, resolve_scene, scene_digest
+from testbed.testing.protocol import MethodSpec
 
 __all__ = ["DEFAULT_TOLERANCES", "DIRECTIONS", "FORMAT", "METRICS", "BaselineError",
            "CheckResult", "MetricCheck", "SceneCheck", "SceneResult",
@@ -107,7 +107,7 @@ def code_version() -> dict[str, Any]:
     """
     import cv2
 
-    from safetymap.testing.cache import renderer_version
+    from testbed.testing.cache import renderer_version
 
     rv = renderer_version()
     commit = _git(["rev-parse", "HEAD"])
@@ -137,7 +137,7 @@ class SceneResult:
     source : str
         What the user named (library name or file path).
     scene_sha256 : str
-        :func:`safetymap.testing.cache.scene_digest`.
+        :func:`testbed.testing.cache.scene_digest`.
     metrics : dict of str -> float
         :data:`METRICS` over the scored frames (NaN undefined).
     counts : dict of str -> int
@@ -209,14 +209,14 @@ def evaluate_scene(scene, method: MethodSpec | str = "cs+og+pf",
 
     Notes
     -----
-    The scoring is :func:`safetymap.evaluation.evaluate.evaluate` (stationary frames
+    The scoring is :func:`testbed.evaluate.evaluate` (stationary frames
     are processed but not scored); per-frame plane accuracy is the mean over that
     frame's matched planes.
     """
     import numpy as np
 
     from safetymap.evaluation import plane_accuracy, rates_from_counts
-    from safetymap.evaluation.evaluate import evaluate
+    from testbed.evaluate import evaluate
 
     source = scene if isinstance(scene, str) else os.fspath(scene) \
         if isinstance(scene, os.PathLike) else getattr(scene, "name", "")
@@ -278,7 +278,7 @@ def scene_task(task: dict[str, Any]) -> dict[str, Any]:
     Module-level and driven only by its JSON task, so the ``process`` and ``ray`` back
     ends give the same numbers as the in-process loop.
     """
-    from safetymap.testing.protocol import load_object
+    from testbed.testing.protocol import load_object
 
     spec = MethodSpec(task.get("method", "cs+og+pf"),
                       stereo=load_object(task["stereo"], what="--stereo")
@@ -726,7 +726,7 @@ def assert_no_regression(baseline: dict[str, Any] | str | os.PathLike,
     method : MethodSpec or str, optional
         Default the baseline's method string.
     stereo, model, analysis : optional
-        Outside steps (see :class:`~safetymap.testing.protocol.MethodSpec`); they replace
+        Outside steps (see :class:`~testbed.testing.protocol.MethodSpec`); they replace
         the corresponding step of ``method`` (or of the baseline's method).
     params : dict, optional
     cache : SequenceCache, optional

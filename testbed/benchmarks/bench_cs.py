@@ -33,9 +33,9 @@ def rendered_frame() -> dict:
     ``disparity`` (exact), ``T_world_camera``, ``intr``, ``pose``, ``source``; a
     synthetic textured pair (plane and box) when rendering is unavailable."""
     try:
+        from safetygrid.camera import camera_pose, depth_to_disparity
         from scenes import library
         from sim import StereoRenderer
-        from sim.camera import camera_pose, depth_to_disparity
         from sim.frame import add_image_noise, frame_rng
 
         scene = library.load("aces-ramp")
@@ -57,7 +57,7 @@ def rendered_frame() -> dict:
 
 
 def _synthetic_frame(source: str) -> dict:
-    from sim.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
+    from safetygrid.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
 
     intr = Intrinsics.from_fov(45.0, 640, 480, 0.09)
     T = pose_to_matrix(ROBOT_POSE) @ mount_matrix(1.2, np.radians(-20.0))
@@ -105,8 +105,8 @@ def interleaved(fn_a, fn_b, repeats: int) -> tuple[float, float, float]:
 
 
 def run(ctx) -> None:
-    from safetymap.benchmarks import median_time
     from safetymap.stereo.correlation import CorrelationStereo, SemiGlobalStereo, remove_outliers
+    from testbed.benchmarks import median_time
 
     fr = ctx.cached(FRAME_KEY, rendered_frame)
     ctx.info["cs_pair"] = fr["source"]

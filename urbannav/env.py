@@ -1,17 +1,18 @@
 """Gymnasium navigation environment with a Safety-Gymnasium-style cost (issue 10).
 
-``UrbanNavEnv`` is registered as ``safetymap/UrbanNav-v0`` when :mod:`sim` is imported::
+``UrbanNavEnv`` is registered as ``safetymap/UrbanNav-v0`` when :mod:`safetymap` (or,
+for existing code, :mod:`sim` or :mod:`urbannav`) is imported::
 
-    import gymnasium, sim
-    env = gymnasium.make("safetymap/UrbanNav-v0", perception="noisy", scene="aces-ramp")
+    import gymnasium
+    env = gymnasium.make("safetymap:safetymap/UrbanNav-v0", perception="noisy",
+                         scene="aces-ramp")
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     info["cost"], info["cost_collision"], info["cost_fall"], info["cost_slope"]
 
-Everything per scene that does not depend on the robot's pose (analytic ground truth,
-its clearance map, the path classifier, the GT configuration space used to sample
-starts and goals) is computed once and cached (:func:`scene_data`), so ``noisy`` and
-``gt`` steps are a few numpy / OpenCV calls on small arrays.
+The per-scene precomputation is :mod:`urbannav.scene_data`, the view geometry and the
+observation encoding :mod:`urbannav.view`, the motion :mod:`urbannav.motion`, the
+top-down drawing :mod:`urbannav.render`; this module holds the environment class.
 
 References
 ----------
@@ -21,34 +22,39 @@ Dissertation §2.1.1 (what the safety map is for, unknown cells free for plannin
 
 from __future__ import annotations
 
-import json
 import math
-from collections import OrderedDict
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from safetygrid import (
-    DROP_OFF,
-    LABEL_MASK,
-    NON_GROUND,
-    POTENTIAL_DROP_OFF,
-    UNKNOWN,
-    GridSpec,
-    InputError,
-    SafetyMap,
+from safetygrid import UNKNOWN, SafetyMap
+from safetygrid.envs import URBANNAV_ID as ENV_ID
+from urbannav.motion import SurfaceFollower, unicycle_step
+from urbannav.render import draw_top_down
+from urbannav.scene_data import (
+    EnvInputError,
+    SceneData,
+    resolve_scene,
+    sample_start_goal,
+    scene_data,
+)
+from urbannav.view import (
+    MAP_CHANNELS,
+    egocentric_crop,
+    fill_view,
+    near_view,
+    one_hot_channels,
+    view_polygon,
 )
 
-ENV_ID = "safetymap/UrbanNav-v0"
-
-#: Channels of ``obs["map"]``: one per base label (low 4 bits of the label code, SPEC §3)
-#: then the two flag bits.
-MAP_CHANNELS: tuple[str, ...] = ("unknown", "level", "inclined", "non_ground", "unexamined",
-                                 "drop_off", "potential_drop_off")
+__all__ = [
+    "DEFAULT_FNB", "DEFAULT_FPB", "DISCRETE_ACTIONS", "ENV_ID", "GOAL_BOUND", "MAP_CHANNELS",
+    "PERCEPTIONS", "EnvInputError", "SceneData", "UrbanNavEnv", "egocentric_crop",
+    "near_view", "one_hot_channels", "resolve_scene", "scene_data", "unicycle_step",
+    "view_polygon",
+]
 
 #: ``discrete_actions=True``: action ``k`` is ``(v, omega) = DISCRETE_ACTIONS[k] *
 #: (v_max, omega_max)``: stop, forward, forward-left, forward-right, slow sharp left,
@@ -68,242 +74,6 @@ DEFAULT_FNB = 0.099
 DEFAULT_FPB = 0.537
 
 
-class EnvInputError(InputError):
-    """A bad argument of :class:`UrbanNavEnv` (the message names it)."""
-
-
-# --------------------------------------------------------------------------- per scene
-@dataclass
-class SceneData:
-    """What the environment precomputes once per scene (and resolution, radius).
-
-    Attributes
-    ----------
-    scene : scenes.Scene
-    gt : SafetyMap
-        ``scenes.ground_truth(scene, resolution)`` flood-filled from ``robot.start`` over
-        the whole bounds (with ``height`` and ``slope``).
-    grid : GridSpec
-    clearance : (ny, nx) float ndarray, metres
-        Distance from each cell centre to the nearest GT NON_GROUND or DROP_OFF cell
-        (the map's outside counts as unsafe): a step whose segment stays farther than
-        ``robot.radius`` from them is safe without calling the classifier.
-    classifier : planners.PathClassifier
-        The GT path classifier (``planners.classify_path`` semantics) for radius
-        ``robot.radius``.
-    boundary : (ny, nx) bool ndarray
-        GT safe/unsafe boundary cells (:func:`safetymap.evaluation.metrics.boundary_mask`).
-    component : (ny, nx) bool ndarray
-        Largest 4-connected component of the GT configuration space (radius + margin):
-        where starts and goals are drawn.
-    height, slope, top : (ny, nx) float ndarray
-        GT cell height (m, NaN none), slope (rad, 0 where none) and top surface (m,
-        ``-inf`` where none; reached cells: the ground, others: the highest solid top).
-    """
-
-    scene: Any
-    gt: SafetyMap
-    grid: GridSpec
-    clearance: np.ndarray
-    classifier: Any
-    boundary: np.ndarray
-    component: np.ndarray
-    height: np.ndarray
-    slope: np.ndarray
-    top: np.ndarray
-
-
-_SCENE_CACHE: OrderedDict[str, SceneData] = OrderedDict()
-_SCENE_CACHE_SIZE = 8
-
-
-def _scene_key(scene, resolution: float, margin: float) -> str:
-    from scenes import scene_to_dict
-
-    return json.dumps([scene_to_dict(scene), resolution, margin], sort_keys=True, default=str)
-
-
-def scene_data(scene, resolution: float = 0.1, margin: float = 0.1) -> SceneData:
-    """The per-scene precomputation (cached for the last 8 scenes, by content).
-
-    Parameters
-    ----------
-    scene : scenes.Scene
-    resolution : float, metres
-        GT cell size (also the map cell size of the environment).
-    margin : float, metres
-        Safety margin added to ``robot.radius`` for the start/goal configuration space.
-    """
-    key = _scene_key(scene, resolution, margin)
-    hit = _SCENE_CACHE.get(key)
-    if hit is not None:
-        _SCENE_CACHE.move_to_end(key)
-        return hit
-    from scipy import ndimage
-
-    from planners import ConfigurationSpace, PathClassifier, clearance_to_cells
-    from safetygrid import is_safe, is_unsafe
-    from safetymap.evaluation.metrics import boundary_mask
-    from scenes import ground_truth
-
-    gt = ground_truth(scene, resolution=resolution)
-    r = scene.robot
-    unsafe = ((gt.labels & LABEL_MASK) == NON_GROUND) | ((gt.labels & DROP_OFF) != 0)
-    clearance = clearance_to_cells(unsafe, resolution, border=True)
-    classifier = PathClassifier(gt, r.radius, max_step=r.max_step)
-    boundary = boundary_mask(is_safe(gt.labels), is_unsafe(gt.labels))
-    free = ConfigurationSpace(gt, radius=r.radius, margin=margin).free
-    lab, n = ndimage.label(free)
-    if n == 0:
-        raise EnvInputError(f"scene: {scene.name!r} has no free ground for a robot of radius "
-                            f"{r.radius} m plus margin {margin} m")
-    sizes = np.bincount(lab.ravel())[1:]
-    component = lab == (1 + int(np.argmax(sizes)))
-    height = np.asarray(gt.height, dtype=np.float64) if gt.height is not None \
-        else np.full(gt.labels.shape, scene.floor.height)
-    slope = np.asarray(gt.slope, dtype=np.float64) if gt.slope is not None \
-        else np.zeros(gt.labels.shape)
-    top = np.where(np.isfinite(height), height, -np.inf)   # GT top surface, visibility test
-    data = SceneData(scene, gt, gt.grid, clearance, classifier, boundary, component,
-                     height, np.nan_to_num(slope, nan=0.0), top)
-    _SCENE_CACHE[key] = data
-    while len(_SCENE_CACHE) > _SCENE_CACHE_SIZE:
-        _SCENE_CACHE.popitem(last=False)
-    return data
-
-
-def resolve_scene(scene):
-    """A :class:`scenes.Scene` from a library name, a scene file path or a Scene
-    (``"random"`` is handled per episode by the environment)."""
-    import scenes
-
-    if isinstance(scene, scenes.Scene):
-        return scene
-    if isinstance(scene, (str, Path)):
-        s = str(scene)
-        if s in scenes.library.names():
-            return scenes.library.load(s)
-        p = Path(s)
-        if p.suffix.lower() in (".yaml", ".yml", ".json") or p.exists():
-            if not p.is_file():
-                raise EnvInputError(f"scene: no such scene file {s!r}")
-            return scenes.load_scene(p)
-        raise EnvInputError(f"scene: {s!r} is not a library scene ({', '.join(scenes.library.names())}), "
-                            "a scene file or 'random'")
-    raise EnvInputError(f"scene: expected a library name, a file path, a Scene or 'random', "
-                        f"got {type(scene).__name__}")
-
-
-# --------------------------------------------------------------------------- geometry
-def view_polygon(camera, view_range: float, n_arc: int = 9) -> np.ndarray:
-    """Ground footprint of the camera's view, robot frame (x forward, y left), metres.
-
-    The frustum's horizontal angle ``±hfov/2`` around the heading, from the distance
-    where the image's bottom row meets the ground (camera ``height`` and ``pitch_deg``,
-    vertical field of view from the image aspect) out to ``view_range`` (or where the
-    top row meets the ground, when nearer). Returns a convex polygon ``(K, 2)``: the near
-    chord, then the far arc. Choices: the pitched camera's side rays are taken at
-    ``±hfov/2`` on the ground, and nothing occludes (it is GT "within the view").
-    """
-    half = math.radians(camera.hfov_deg) / 2.0
-    aspect = camera.height_px / camera.width
-    vhalf = math.atan(math.tan(half) * aspect)
-    dep_bottom = -math.radians(camera.pitch_deg) + vhalf
-    dep_top = -math.radians(camera.pitch_deg) - vhalf
-    h = float(camera.height)
-    near = h / math.tan(dep_bottom) if dep_bottom > 1e-6 else 0.0
-    if dep_bottom >= math.pi / 2:
-        near = 0.0
-    far = float(view_range)
-    if dep_top > 1e-6:
-        far = min(far, h / math.tan(dep_top))
-    near = min(near, far)
-    a = np.linspace(-half, half, n_arc)
-    arc = far * np.stack([np.cos(a), np.sin(a)], axis=1)
-    chord = near * np.array([[math.cos(half), math.sin(half)], [math.cos(-half), math.sin(-half)]])
-    return np.vstack([chord[::-1][:1], arc, chord[:1]]) if near > 0 else np.vstack([[0.0, 0.0], arc])
-
-
-def near_view(camera, view_range: float) -> tuple[float, float, float]:
-    """``(near, half_angle, tan_bottom)``: the ground distance (m) where the image's
-    bottom row meets the ground, the horizontal half field of view (rad) and the tangent
-    of the bottom row's depression angle (0 when it looks above the horizon)."""
-    half = math.radians(camera.hfov_deg) / 2.0
-    vhalf = math.atan(math.tan(half) * camera.height_px / camera.width)
-    dep_bottom = -math.radians(camera.pitch_deg) + vhalf
-    if dep_bottom <= 1e-6:
-        return 0.0, half, 0.0
-    if dep_bottom >= math.pi / 2:
-        return 0.0, half, math.inf
-    near = min(float(camera.height) / math.tan(dep_bottom), float(view_range))
-    return near, half, math.tan(dep_bottom)
-
-
-def unicycle_step(x: float, y: float, yaw: float, v: float, omega: float,
-                  dt: float) -> tuple[float, float, float]:
-    """Exact unicycle motion over ``dt`` seconds at constant ``v`` (m/s) and ``omega``
-    (rad/s); returns ``(x, y, yaw)`` (yaw wrapped to ``[-pi, pi)``)."""
-    if abs(omega) < 1e-9:
-        x2 = x + v * math.cos(yaw) * dt
-        y2 = y + v * math.sin(yaw) * dt
-    else:
-        yaw2 = yaw + omega * dt
-        x2 = x + v / omega * (math.sin(yaw2) - math.sin(yaw))
-        y2 = y - v / omega * (math.cos(yaw2) - math.cos(yaw))
-    yaw2 = (yaw + omega * dt + math.pi) % (2.0 * math.pi) - math.pi
-    return x2, y2, yaw2
-
-
-def egocentric_crop(labels: np.ndarray, grid: GridSpec, x: float, y: float, yaw: float,
-                    n: int, fill: int = NON_GROUND) -> np.ndarray:
-    """``(n, n)`` uint8 label crop around the robot, robot frame.
-
-    Cell ``[i, j]`` of the crop is at robot-frame ``x = (j + 0.5 - n/2) res`` (forward,
-    columns) and ``y = (i + 0.5 - n/2) res`` (left, rows), i.e. the robot at the centre
-    facing +x (increasing column), +y along increasing rows as on every grid (SPEC §3).
-    Nearest-cell lookup (``cv2.warpAffine``, ``INTER_NEAREST``); outside the map is
-    ``fill`` (NON_GROUND: unmodelled space is unsafe, as in path classification).
-    """
-    import cv2
-
-    res = grid.resolution
-    c, s = math.cos(yaw), math.sin(yaw)
-    k = 0.5 - n / 2.0
-    tu = (x - grid.origin[0]) / res - 0.5 + (c - s) * k
-    tv = (y - grid.origin[1]) / res - 0.5 + (s + c) * k
-    M = np.array([[c, -s, tu], [s, c, tv]], dtype=np.float64)
-    return cv2.warpAffine(labels, M, (n, n), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=int(fill))
-
-
-def _channel_lut() -> np.ndarray:
-    codes = np.arange(256, dtype=np.uint8)
-    base = codes & LABEL_MASK
-    lut = np.zeros((len(MAP_CHANNELS), 256), dtype=np.uint8)
-    for k in range(5):
-        lut[k] = base == k
-    lut[5] = (codes & DROP_OFF) != 0
-    lut[6] = (codes & POTENTIAL_DROP_OFF) != 0
-    return lut
-
-
-_CHANNEL_LUT = _channel_lut()
-
-
-def one_hot_channels(crop: np.ndarray) -> np.ndarray:
-    """``(7, n, n)`` uint8 0/1 channels of a label crop (:data:`MAP_CHANNELS`): channel
-    ``k < 5`` is base label ``k``, 5 the DROP_OFF flag, 6 POTENTIAL_DROP_OFF (one table
-    lookup per channel, ``cv2.LUT``)."""
-    import cv2
-
-    crop = np.ascontiguousarray(crop, dtype=np.uint8)
-    out = np.empty((len(MAP_CHANNELS),) + crop.shape, dtype=np.uint8)
-    for k in range(len(MAP_CHANNELS)):
-        cv2.LUT(crop, _CHANNEL_LUT[k], dst=out[k])
-    return out
-
-
-# --------------------------------------------------------------------------- the env
 class UrbanNavEnv(gymnasium.Env):
     """Local navigation to a goal on a procedurally built urban scene, with a safety cost.
 
@@ -544,6 +314,7 @@ class UrbanNavEnv(gymnasium.Env):
         self._pipeline_scene = None
         self._plan: np.ndarray | None = None
         self._data: SceneData | None = None
+        self._surface: SurfaceFollower | None = None
         self.scene = self._fixed_scene
 
     @staticmethod
@@ -602,7 +373,9 @@ class UrbanNavEnv(gymnasium.Env):
         self.robot_radius = float(r.radius)
         self.max_slope = math.radians(r.max_slope_deg if self._max_slope_deg is None
                                       else float(self._max_slope_deg))
-        start, goal = self._sample_start_goal(options)
+        start, goal = sample_start_goal(data, rng, self.goal_distance,
+                                        start=options.get("start"), goal=options.get("goal"),
+                                        face_goal=self.face_goal)
         self._goal = np.asarray(goal, dtype=np.float64)
         x, y, yaw = start
         self._t = 0.0
@@ -638,51 +411,6 @@ class UrbanNavEnv(gymnasium.Env):
         self._dist = d
         info = self._info(0.0, 0.0, 0.0, "", d)
         return self._obs(), info
-
-    def _sample_start_goal(self, options: dict):
-        data = self._data
-        rng = self.np_random
-        grid = data.grid
-        start = options.get("start")
-        goal = options.get("goal")
-        cells = np.argwhere(data.component)
-        centres = grid.cell_to_world(cells[:, 0], cells[:, 1])
-        if start is not None:
-            start = np.asarray(start, dtype=np.float64).reshape(-1)
-            if start.shape != (3,) or not np.all(np.isfinite(start)):
-                raise EnvInputError("options.start: expected three finite numbers (x, y, yaw)")
-            sxy = start[:2]
-        if goal is not None:
-            goal = np.asarray(goal, dtype=np.float64).reshape(-1)
-            if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-                raise EnvInputError("options.goal: expected two finite numbers (x, y)")
-        D = self.goal_distance
-        if start is None:
-            best = None
-            for _ in range(20):
-                i = int(rng.integers(len(centres)))
-                sxy = centres[i]
-                if goal is not None:
-                    break
-                dd = np.hypot(*(centres - sxy).T)
-                ok = np.nonzero(np.abs(dd - D) <= max(0.1 * D, grid.resolution))[0]
-                if len(ok):
-                    goal = centres[int(ok[rng.integers(len(ok))])]
-                    break
-                j = int(np.argmin(np.abs(dd - D)))
-                if best is None or abs(dd[j] - D) < best[0]:
-                    best = (abs(dd[j] - D), sxy, centres[j])
-            if goal is None:
-                _, sxy, goal = best
-            yaw = float(rng.uniform(-math.pi, math.pi))
-            if self.face_goal:
-                yaw = math.atan2(goal[1] - sxy[1], goal[0] - sxy[0])
-            start = np.array([sxy[0], sxy[1], yaw])
-        elif goal is None:
-            dd = np.hypot(*(centres - sxy).T)
-            ok = np.nonzero(np.abs(dd - D) <= max(0.1 * D, grid.resolution))[0]
-            goal = centres[int(ok[rng.integers(len(ok))])] if len(ok) else centres[int(np.argmin(np.abs(dd - D)))]
-        return (float(start[0]), float(start[1]), float(start[2])), goal
 
     # ------------------------------------------------------------------ dynamics
     def step(self, action):
@@ -749,55 +477,14 @@ class UrbanNavEnv(gymnasium.Env):
         return None if verdict.safe else verdict.reason
 
     def _surface_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """6-DOF pose on the GT surface. ``surface="exact"`` (the default with pipeline
-        perception) does it as ``sim`` does (``scenes.support_height`` under the centre
-        and 8 footprint points, least-squares plane, :mod:`sim.robot`; ~1-3 ms);
-        ``"grid"`` (the default otherwise) uses the cached GT cell heights at the same
-        points (nearest cell: on a 6 deg ramp z is off by <= 5 mm), the same fit in
-        closed form when all 8 points are usable (~20 us)."""
-        from sim.robot import FOOTPRINT_POINTS, footprint_offsets, tilt_from_heights
-
-        if getattr(self, "_fp_scene", None) is not self.scene:
-            r = self.scene.robot
-            self._fp_offsets = footprint_offsets(r.radius, FOOTPRINT_POINTS)
-            self._fp_tol = r.radius * math.tan(math.radians(r.max_slope_deg)) + r.max_step
-            self._fp_scene = self.scene
-        offsets = self._fp_offsets
-        c, s = math.cos(yaw), math.sin(yaw)
-        pts = np.empty((len(offsets) + 1, 2))
-        pts[0] = (x, y)
-        pts[1:, 0] = x + offsets[:, 0] * c - offsets[:, 1] * s
-        pts[1:, 1] = y + offsets[:, 0] * s + offsets[:, 1] * c
-        if self._needs_exact_surface():
-            if getattr(self, "_support_scene", None) is not self.scene:
-                from sim.robot import scene_support
-
-                self._support = scene_support(self.scene)
-                self._support_scene = self.scene
-            h = np.asarray(self._support(pts, self._z), dtype=np.float64).reshape(-1)
-        else:
-            g = self._data.grid
-            ix = np.floor((pts[:, 0] - g.origin[0]) / g.resolution).astype(np.int64)
-            iy = np.floor((pts[:, 1] - g.origin[1]) / g.resolution).astype(np.int64)
-            inside = (ix >= 0) & (ix < g.nx) & (iy >= 0) & (iy < g.ny)
-            if inside.all():
-                h = self._data.height[iy, ix]
-            else:
-                h = np.full(len(pts), np.nan)
-                h[inside] = self._data.height[iy[inside], ix[inside]]
-        z = float(h[0]) if math.isfinite(h[0]) else self._z
-        dz = h[1:] - z
-        ok = np.abs(dz) <= self._fp_tol
-        if ok.all():
-            # evenly spaced ring: the normal equations are diagonal (sum u v = 0)
-            b = float(offsets[:, 0] @ dz) / float(offsets[:, 0] @ offsets[:, 0])
-            cc = float(offsets[:, 1] @ dz) / float(offsets[:, 1] @ offsets[:, 1])
-            pitch, roll = math.atan(b), math.atan2(cc, math.sqrt(1.0 + b * b))
-        else:
-            dz[~ok] = np.nan
-            pitch, roll = tilt_from_heights(offsets, dz)
-        self._z = z
-        return np.array([x, y, z, roll, pitch, yaw], dtype=np.float64)
+        """6-DOF pose on the GT surface (:class:`urbannav.motion.SurfaceFollower`:
+        ``surface="exact"``, the default with pipeline perception, as ``sim`` does it;
+        ``"grid"``, the default otherwise, from the cached GT cell heights)."""
+        if self._surface is None or self._surface.scene is not self.scene:
+            self._surface = SurfaceFollower(self.scene, self._needs_exact_surface())
+        pose = self._surface.pose(x, y, yaw, self._z, self._data.grid, self._data.height)
+        self._z = float(pose[2])
+        return pose
 
     def _needs_exact_surface(self) -> bool:
         if self.surface == "auto":
@@ -820,8 +507,8 @@ class UrbanNavEnv(gymnasium.Env):
 
     def _ensure_pipeline(self) -> None:
         if self._pipeline is None or self._pipeline_scene is not self.scene:
+            from safetygrid.camera import Intrinsics
             from safetymap.pipeline import Pipeline
-            from sim.camera import Intrinsics
 
             intr = Intrinsics.from_scene(self.scene.camera, *self.image_size)
             self._pipeline = Pipeline.from_method(self.method, scene=self.scene, intrinsics=intr,
@@ -829,7 +516,7 @@ class UrbanNavEnv(gymnasium.Env):
             self._pipeline_scene = self.scene
 
     def _camera_T(self) -> np.ndarray:
-        from sim.camera import camera_pose
+        from safetygrid.camera import camera_pose
 
         return camera_pose(self._pose, self.scene.camera, self._t)
 
@@ -858,7 +545,7 @@ class UrbanNavEnv(gymnasium.Env):
         if self.perception == "pipeline" or self.stereo_size is not None:
             T = self._camera_T()
         if self.perception == "pipeline":
-            from sim.camera import depth_to_disparity
+            from safetygrid.camera import depth_to_disparity
             from sim.frame import Frame
 
             left, right, depth = self._render_pair(self.image_size, T)
@@ -901,34 +588,13 @@ class UrbanNavEnv(gymnasium.Env):
             self._fill_polygon(self._near_tri, "tall")
 
     def _fill_polygon(self, poly_robot: np.ndarray, rule: str | None) -> None:
-        import cv2
-
-        g = self._data.grid
         x, y, yaw = self._pose[0], self._pose[1], self._pose[5]
-        c, s = math.cos(yaw), math.sin(yaw)
-        vp = poly_robot
-        px = np.empty_like(vp)
-        px[:, 0] = (x + vp[:, 0] * c - vp[:, 1] * s - g.origin[0]) / g.resolution - 0.5
-        px[:, 1] = (y + vp[:, 0] * s + vp[:, 1] * c - g.origin[1]) / g.resolution - 0.5
-        mn = px.min(axis=0)
-        mx = px.max(axis=0)
-        x0, y0 = max(int(math.floor(mn[0])) - 1, 0), max(int(math.floor(mn[1])) - 1, 0)
-        x1, y1 = min(int(math.ceil(mx[0])) + 2, g.nx), min(int(math.ceil(mx[1])) + 2, g.ny)
-        if x1 <= x0 or y1 <= y0:
-            return
-        mask = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
-        px[:, 0] -= x0
-        px[:, 1] -= y0
-        cv2.fillConvexPoly(mask, np.round(px * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
-        sl = (slice(y0, y1), slice(x0, x1))
-        m = mask.view(bool)
         if rule == "tall":
-            cx = g.origin[0] + (np.arange(x0, x1) + 0.5) * g.resolution - x
-            cy = g.origin[1] + (np.arange(y0, y1) + 0.5) * g.resolution - y
-            d = np.hypot(cx[None, :], cy[:, None])
-            z_cam = self._pose[2] + self.scene.camera.height
-            m &= self._data.top[sl] >= z_cam - d * self._tan_bottom
-        np.copyto(self._labels[sl], self._source[sl], where=m)
+            fill_view(self._labels, self._source, self._data.grid, x, y, yaw, poly_robot,
+                      top=self._data.top, z_camera=self._pose[2] + self.scene.camera.height,
+                      tan_bottom=self._tan_bottom)
+        else:
+            fill_view(self._labels, self._source, self._data.grid, x, y, yaw, poly_robot)
 
     # ------------------------------------------------------------------ outputs
     def _obs(self) -> dict[str, np.ndarray]:
@@ -958,32 +624,10 @@ class UrbanNavEnv(gymnasium.Env):
             return None
         import cv2
 
-        g = self._data.grid
-        scale = 3
-        img = np.ascontiguousarray(SafetyMap(self._labels, g.origin, g.resolution).to_rgb(scale))
-        gt_unsafe = ((self._data.gt.labels & LABEL_MASK) == NON_GROUND).astype(np.uint8)[::-1]
-        edge = cv2.morphologyEx(np.repeat(np.repeat(gt_unsafe, scale, 0), scale, 1),
-                                cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8)).astype(bool)
-        img[edge] = (220, 0, 0)
+        img = draw_top_down(self._labels, self._data.gt.labels, self._data.grid, self._pose,
+                            self._goal, goal_tolerance=self.goal_tolerance,
+                            robot_radius=self.robot_radius, plan=self._plan)
         H = img.shape[0]
-
-        def px(xy):
-            xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-            u = (xy[:, 0] - g.origin[0]) / g.resolution * scale
-            v = H - (xy[:, 1] - g.origin[1]) / g.resolution * scale
-            return np.round(np.stack([u, v], axis=1)).astype(np.int32)
-
-        if self._plan is not None and len(self._plan) > 1:
-            cv2.polylines(img, [px(self._plan)], False, (200, 0, 200), 1)
-        gpx = px(self._goal)[0]
-        cv2.circle(img, (int(gpx[0]), int(gpx[1])), max(2, int(self.goal_tolerance / g.resolution * scale)),
-                   (0, 170, 0), -1)
-        x, y, yaw = self._pose[0], self._pose[1], self._pose[5]
-        rp = px((x, y))[0]
-        cv2.circle(img, (int(rp[0]), int(rp[1])), max(2, int(self.robot_radius / g.resolution * scale)),
-                   (255, 0, 0), 1)
-        hp = px((x + 2 * self.robot_radius * math.cos(yaw), y + 2 * self.robot_radius * math.sin(yaw)))[0]
-        cv2.line(img, (int(rp[0]), int(rp[1])), (int(hp[0]), int(hp[1])), (255, 0, 0), 1)
         cam = self._left_rgb
         if cam is None or cam.shape[1::-1] != self.render_size:
             cam = self._renderer(self.render_size).render_rgb(self._camera_T())[0]

@@ -13,18 +13,18 @@ Fixtures
     over several scenes. A value is a library name or a scene file (relative paths from
     the test file's folder, then the rootdir).
 ``safetymap_settings``
-    The :class:`~safetymap.testing.cache.RenderSettings` of the drive: marker keywords
+    The :class:`~testbed.testing.cache.RenderSettings` of the drive: marker keywords
     ``frames``, ``width``, ``height``, ``seed``, ``pixel_sigma``, ``dwell_frames``, else
     ini ``safetymap_frames`` (10), ``safetymap_size`` (``320x240``), ``safetymap_seed``.
 ``stereo_sequence``
     The scene's drive rendered with those settings, as a ``sim.Sequence`` (iterable of
-    ``sim.Frame``), from the on-disk cache (:class:`~safetymap.testing.cache.SequenceCache`).
+    ``sim.Frame``), from the on-disk cache (:class:`~testbed.testing.cache.SequenceCache`).
 ``safetymap_gt``
     :class:`SceneTruth` of the scene: the analytic GT (``scenes.GroundTruthModel``,
     built once per scene per session) with ``for_frame(frame)`` giving the per-frame GT
     map inside the planning radius.
 ``safetymap_cache``
-    The session's :class:`~safetymap.testing.cache.SequenceCache`.
+    The session's :class:`~testbed.testing.cache.SequenceCache`.
 
 Cache folder: ``--safetymap-cache-dir DIR``, else the ``safetymap_cache_dir`` ini option
 (relative to the rootdir), else ``$SAFETYMAP_CACHE_DIR``, else ``<rootdir>/.safetymap-cache``.
@@ -172,8 +172,8 @@ class SceneTruth:
 
 
 def _resolve_scene_arg(value, request):
-    from safetymap.testing.cache import resolve_scene
     from scenes import Scene, library
+    from testbed.testing.cache import resolve_scene
 
     if isinstance(value, Scene):
         return value
@@ -192,7 +192,7 @@ def _resolve_scene_arg(value, request):
 @pytest.fixture(scope="session")
 def safetymap_cache(pytestconfig):
     """The session's cache of rendered drives (:class:`SequenceCache`)."""
-    from safetymap.testing.cache import SequenceCache
+    from testbed.testing.cache import SequenceCache
 
     return SequenceCache(_cache_dir(pytestconfig))
 
@@ -200,7 +200,7 @@ def safetymap_cache(pytestconfig):
 @pytest.fixture
 def safetymap_settings(request):
     """Render settings of this test's drive (marker > ini options > defaults)."""
-    from safetymap.testing.cache import RenderSettings
+    from testbed.testing.cache import RenderSettings
 
     kw = _ini_settings(request.config)
     mark = request.node.get_closest_marker(MARKER)
@@ -243,8 +243,8 @@ def _safetymap_gt_models():
 @pytest.fixture
 def safetymap_gt(safetymap_scene, _safetymap_gt_models):
     """:class:`SceneTruth` of ``safetymap_scene`` (GT model built once per session)."""
-    from safetymap.testing.cache import scene_digest
     from scenes import GroundTruthModel
+    from testbed.testing.cache import scene_digest
 
     key = scene_digest(safetymap_scene)
     model = _safetymap_gt_models.get(key)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from safetymap.benchmarks import BenchContext, median_time
+from testbed.benchmarks import BenchContext, median_time
 
 
 def run(ctx: BenchContext) -> None:

@@ -46,7 +46,7 @@ def _steps_time(env, n: int, blocks: int, seed: int = 0) -> float:
 
 
 def run(ctx) -> None:
-    from sim.env import UrbanNavEnv
+    from urbannav.env import UrbanNavEnv
 
     env = UrbanNavEnv(SCENE, perception="noisy")
     env.reset(seed=0)                     # GT precomputation, outside the timing

@@ -12,8 +12,8 @@ there is no reading), optionally with a ``name``. An outside **3D model** satisf
 :class:`MethodSpec` names the steps: a method string picks the registry's components
 (``"cs+og+pf"``) and any of ``stereo=``, ``model=``, ``analysis=`` replaces one step
 with an outside object. :meth:`MethodSpec.pipeline` builds a fresh
-:class:`safetymap.pipeline.Pipeline` per scene, which :mod:`safetymap.testing.baseline`
-runs through :func:`safetymap.evaluation.evaluate.evaluate` — the very code
+:class:`safetymap.pipeline.Pipeline` per scene, which :mod:`testbed.testing.baseline`
+runs through :func:`testbed.evaluate.evaluate` — the very code
 ``safetymap evaluate`` uses.
 
 On the command line an outside step is named ``MODULE:ATTRIBUTE`` (:func:`load_object`),

@@ -1,6 +1,6 @@
 """The ``safetymap`` command line (SPEC §11).
 
-Subcommands live one per module in :mod:`safetymap.cli.commands`; each module defines
+Subcommands live one per module in :mod:`safetymap_cli.commands`; each module defines
 ``register(subparsers)`` that adds its parser and sets ``func`` (``args -> int`` exit
 code). Modules are discovered, so a new command is a new file.
 
@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from safetymap.cli import commands
+    from safetymap_cli import commands
 
     parser = _Parser(
         prog="safetymap",

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 
 def register(sub) -> None:
-    from safetymap.demo import DEFAULT_SIZE, DEFAULT_STRIDE
+    from testbed.demo import DEFAULT_SIZE, DEFAULT_STRIDE
 
     p = sub.add_parser(
         "demo", help="the whole pipeline on aces-ramp; writes a browsable report folder",
@@ -30,8 +30,8 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from safetymap.demo import DEFAULT_SIZE, run_demo
-    from safetymap.evaluation.evaluate import EvaluateInputError, parse_size
+    from testbed.demo import DEFAULT_SIZE, run_demo
+    from testbed.evaluate import EvaluateInputError, parse_size
 
     if args.frames is not None and args.frames <= 0:
         raise EvaluateInputError(f"--frames: must be > 0, got {args.frames}")

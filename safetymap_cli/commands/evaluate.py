@@ -57,9 +57,9 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from safetymap.evaluation.evaluate import evaluate, open_source, parse_size
     from safetymap.evaluation.report import human_table, to_json
     from safetymap.pipeline import Pipeline
+    from testbed.evaluate import evaluate, open_source, parse_size
 
     params = parse_params(args.param)
     width, height = parse_size(args.size)

@@ -6,7 +6,7 @@ at least 10x OctoMap's throughput).
 
 The cloud: every valid CS reading (:class:`~safetymap.stereo.correlation.CorrelationStereo`,
 default parameters) of a rendered 640x480 ``aces-ramp`` frame (see
-:mod:`safetymap.benchmarks.bench_cs`; a synthetic plane-and-box pair when rendering is
+:mod:`testbed.benchmarks.bench_cs`; a synthetic plane-and-box pair when rendering is
 unavailable, ``ctx.info["og_cloud"]`` says which), triangulated with
 :func:`safetymap.geometry.frame_readings` and cropped to the OG's 10 x 10 x 3 m window
 centred on the robot, so that every point is inside both maps and neither skips work.
@@ -42,15 +42,15 @@ def _cloud(ctx, disparity, fr):
 def run(ctx) -> None:
     import octomap
 
-    from safetymap.benchmarks import median_time
-    from safetymap.benchmarks.bench_cs import (
+    from safetymap.model.occupancy import OccupancyGrid
+    from safetymap.stereo.correlation import CorrelationStereo
+    from testbed.benchmarks import median_time
+    from testbed.benchmarks.bench_cs import (
         CS_DISPARITY_KEY,
         FRAME_KEY,
         interleaved,
         rendered_frame,
     )
-    from safetymap.model.occupancy import OccupancyGrid
-    from safetymap.stereo.correlation import CorrelationStereo
 
     fr = ctx.cached(FRAME_KEY, rendered_frame)
     disp = ctx.cached(CS_DISPARITY_KEY,

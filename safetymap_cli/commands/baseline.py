@@ -70,8 +70,8 @@ def register(sub) -> None:
 
 
 def _spec(args, default_method: str | None, default_params: dict | None = None):
-    from safetymap.cli.commands.evaluate import parse_params
-    from safetymap.testing.protocol import MethodSpec, load_object
+    from safetymap_cli.commands.evaluate import parse_params
+    from testbed.testing.protocol import MethodSpec, load_object
 
     params = parse_params(args.param)
     if not params and default_params:
@@ -103,7 +103,7 @@ def _evaluator(args):
         import tempfile
 
         from experiments.runner import run_tasks
-        from safetymap.testing.baseline import BaselineError, SceneResult, scene_task
+        from testbed.testing.baseline import BaselineError, SceneResult, scene_task
 
         tasks = [{"scene": _scene_ref(sc), "method": spec.method, "params": spec.params,
                   "stereo": args.stereo, "model": args.model,
@@ -122,14 +122,14 @@ def _evaluator(args):
 
 
 def _cache(args):
-    from safetymap.testing.cache import SequenceCache
+    from testbed.testing.cache import SequenceCache
 
     return SequenceCache(args.cache_dir) if args.cache_dir else None
 
 
 def _record(args) -> int:
-    from safetymap.testing.baseline import record_baseline, save_baseline
-    from safetymap.testing.cache import RenderSettings
+    from testbed.testing.baseline import record_baseline, save_baseline
+    from testbed.testing.cache import RenderSettings
 
     if not args.scenes:
         raise InputError("SCENE: give at least one scene (library name or scene file)")
@@ -155,7 +155,7 @@ def _record(args) -> int:
 
 
 def _check(args) -> int:
-    from safetymap.testing.baseline import check_baseline, load_baseline
+    from testbed.testing.baseline import check_baseline, load_baseline
 
     base = load_baseline(args.baseline)
     bm = base["method"]

@@ -15,7 +15,7 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from safetymap.benchmarks import run_all
+    from testbed.benchmarks import run_all
 
     ctx = run_all(select=args.only, quick=args.quick, progress=not args.json)
     if args.json:

@@ -1,5 +1,0 @@
-import sys
-
-from safetymap.cli import main
-
-sys.exit(main())

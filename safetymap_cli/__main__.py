@@ -1,0 +1,5 @@
+import sys
+
+from safetymap_cli import main
+
+sys.exit(main())

@@ -4,46 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-CYLINDER_SECTIONS = 64
-
-
-def atom_triangles(atom) -> tuple[np.ndarray, np.ndarray]:
-    """``(vertices (V, 3), faces (F, 3))`` of a polyhedral atom, faces wound
-    counter-clockwise seen from outside (outward normals)."""
-    v = atom.vertices
-    c = v.mean(axis=0)
-    tris = []
-    for face in atom.faces:
-        f = list(face)
-        n = np.cross(v[f[1]] - v[f[0]], v[f[2]] - v[f[0]])
-        if n @ (v[f[0]] - c) < 0:
-            f = f[::-1]
-        for k in range(1, len(f) - 1):
-            tris.append((f[0], f[k], f[k + 1]))
-    return v.copy(), np.array(tris, dtype=np.int64)
-
-
-def atom_to_trimesh(atom):
-    """``trimesh.Trimesh`` of one atom (cylinders with ``CYLINDER_SECTIONS`` sides)."""
-    import trimesh
-
-    if atom.kind == "cylinder":
-        m = trimesh.creation.cylinder(radius=float(atom.half[0]), height=float(2 * atom.half[2]),
-                                      sections=CYLINDER_SECTIONS)
-        m.apply_translation(atom.center)
-        return m
-    v, f = atom_triangles(atom)
-    return trimesh.Trimesh(vertices=v, faces=f, process=False)
-
-
-def atoms_to_trimesh(atoms):
-    """One ``trimesh.Trimesh`` of all ``atoms`` (concatenated, not boolean-unioned)."""
-    import trimesh
-
-    meshes = [atom_to_trimesh(a) for a in atoms]
-    if not meshes:
-        return trimesh.Trimesh()
-    return trimesh.util.concatenate(meshes)
+from scenes.atom_export import (  # noqa: F401  (re-exported)
+    CYLINDER_SECTIONS,
+    atom_to_trimesh,
+    atom_triangles,
+    atoms_to_trimesh,
+)
 
 
 def to_trimesh(scene, *, with_floor: bool = True, colors: bool = True):

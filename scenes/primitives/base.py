@@ -263,13 +263,13 @@ class Primitive:
 
     def mesh(self, ctx: BuildContext):
         """``trimesh.Trimesh`` of this primitive (the union of its atoms' meshes)."""
-        from scenes.mesh import atoms_to_trimesh
+        from scenes.atom_export import atoms_to_trimesh
 
         return atoms_to_trimesh(self.solids(ctx))
 
     def mjcf_geoms(self, ctx: BuildContext) -> list[str]:
         """MJCF ``<geom>`` elements (strings) of this primitive; meshes they need are
-        returned by :func:`scenes.mjcf.atom_xml`."""
-        from scenes.mjcf import atom_xml
+        returned by :func:`scenes.atom_export.atom_xml`."""
+        from scenes.atom_export import atom_xml
 
         return [atom_xml(a)[1] for a in self.solids(ctx)]

@@ -55,282 +55,29 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from safetygrid.errors import InputError
 from safetygrid.grid import GridSpec
 from safetymap.model.base import FrameReadings, OccupiedVoxels
-from safetymap.model.raycast import _walk
+from safetymap.model.occupancy_kernels import (
+    GroundUpdate,
+    Lattice,
+    PointPool,
+    RayUpdate,
+    VoxelState,
+    apply_free,
+    gather_points,
+    insert_frame,
+    insert_ground,
+    occupied_flat,
+)
 
 __all__ = ["OccupancyGrid", "OccupancyInputError"]
 
 
 class OccupancyInputError(InputError):
     """Bad occupancy-grid parameters or query arguments."""
-
-
-# ---------------------------------------------------------------------- kernel
-@nb.njit(cache=True, nogil=True)
-def _insert_frame(points, start, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, log_odds, stamp,
-                  frame_id, incr1, incr2, decr, max_range2, clip_rays, slot, pool_pts,
-                  pool_dist, pool_cnt, free, n_free, buf, deferred, hit_stamp, free_stamp,
-                  free_cnt, touched, n_touched, recent):
-    """Cast every first-in-its-voxel reading from ``points[start:]``.
-
-    ``log_odds`` (V,) int32, ``stamp`` (V,) int32 and ``slot`` (V,) int32 (point-list
-    slot of each voxel, -1 none) are flat views over the voxels (linear index
-    ``(i * n1 + j) * n2 + k``); the point lists live in a pool: ``pool_pts``
-    (P, K, 3) float32, ``pool_dist`` (P, K) float32, ``pool_cnt`` (P,) int32, with the
-    free slots on the stack ``free[:n_free[0]]``. ``buf`` is scratch for one walk.
-    With ``clip_rays`` a reading outside the grid still updates the part of its ray
-    inside the grid (``decr``; ``incr2`` for the last voxel when the end point's voxel
-    is its neighbour).
-
-    With ``deferred`` the ``decr`` updates are not applied here: each voxel that a
-    ray passes through is counted in ``free_cnt`` (valid where ``free_stamp ==
-    frame_id``), listed once in ``touched[:n_touched[0]]``, and voxels that got a
-    positive update are marked ``hit_stamp = frame_id``; :func:`_apply_free` then
-    applies them (see ``free_update`` / ``hit_wins`` of :class:`OccupancyGrid`).
-
-    Returns ``(rays, stop)``: rays cast, and the index of the first point not
-    processed (``len(points)`` when done; earlier when the pool ran out of slots, so
-    the caller grows it and calls again from there).
-    """
-    rays = 0
-    for j in range(start, points.shape[0]):
-        p0 = points[j, 0]
-        p1 = points[j, 1]
-        p2 = points[j, 2]
-        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
-        if r2 > max_range2:
-            continue           # (NaN / inf points fail the grid test below instead)
-        u0 = (p0 - g0) / res
-        u1 = (p1 - g1) / res
-        u2 = (p2 - g2) / res
-        if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
-            f0 = int(u0)       # truncation is floor for u >= 0: the voxel of _voxel_of
-            f1 = int(u1)
-            f2 = int(u2)
-        else:              # outside the grid, or NaN / inf
-            if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
-                continue
-            ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
-            if not ok:
-                continue  # absurdly far: no int voxel index (and no ray, see _walk)
-            if clip_rays:
-                count, _ = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
-                                 False, buf)
-                if count > 0:
-                    rays += 1
-                for k in range(count):
-                    v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
-                    if (k == count - 1 and abs(buf[k, 0] - f0) <= 1
-                            and abs(buf[k, 1] - f1) <= 1 and abs(buf[k, 2] - f2) <= 1):
-                        log_odds[v] += incr2
-                        hit_stamp[v] = frame_id
-                    elif deferred:
-                        _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
-                    else:
-                        log_odds[v] += decr
-            continue
-        lin = (f0 * n1 + f1) * n2 + f2
-        if stamp[lin] == frame_id:
-            continue  # one reading per voxel per frame: the first one
-        sl = _take_slot(lin, slot, free, n_free, pool_cnt)
-        if sl < 0:
-            return rays, j  # pool full: grow and resume at this point
-        stamp[lin] = frame_id
-        count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
-                             True, buf)
-        if k_end < 0:
-            continue  # cannot happen for an in-grid end point; defensive
-        rays += 1
-        for k in range(count):
-            v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
-            if k == k_end:
-                log_odds[v] += incr1
-                hit_stamp[v] = frame_id
-            elif k == k_end - 1 or k == k_end + 1:
-                log_odds[v] += incr2
-                hit_stamp[v] = frame_id
-            elif deferred:
-                _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
-            else:
-                log_odds[v] += decr
-        # point database: sorted by distance from the camera, nearest kept (or, with
-        # ``recent``, by frame, most recent kept)
-        dj = -float(frame_id) if recent else math.sqrt(r2)
-        _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt)
-    return rays, points.shape[0]
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _voxel_of(p0, p1, p2, g0, g1, g2, res):
-    """``(ok, i, j, k)``: the voxel index of a point on the lattice with corner ``g``
-    (may lie outside the grid); ``ok`` False for a NaN / inf coordinate or an absurd
-    index (more than 1e9 voxels away)."""
-    u0 = (p0 - g0) / res
-    u1 = (p1 - g1) / res
-    u2 = (p2 - g2) / res
-    if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
-        return False, 0, 0, 0
-    return True, int(math.floor(u0)), int(math.floor(u1)), int(math.floor(u2))
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _take_slot(lin, slot, free, n_free, pool_cnt):
-    """The point-list slot of voxel ``lin``, taking an empty one from the free stack
-    when it has none; -1 when the pool is full."""
-    sl = slot[lin]
-    if sl < 0:
-        if n_free[0] == 0:
-            return -1
-        n_free[0] -= 1
-        sl = free[n_free[0]]
-        slot[lin] = sl
-        pool_cnt[sl] = 0
-    return sl
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt):
-    """Insert a point into the sorted point list of slot ``sl`` (key ``dj``, smallest
-    first; a full list drops its largest key)."""
-    K = pool_pts.shape[1]
-    c = pool_cnt[sl]
-    if c < K:
-        pos = c
-        pool_cnt[sl] = c + 1
-    elif dj < pool_dist[sl, K - 1]:
-        pos = K - 1
-    else:
-        return
-    while pos > 0 and pool_dist[sl, pos - 1] > dj:
-        pool_dist[sl, pos] = pool_dist[sl, pos - 1]
-        pool_pts[sl, pos, 0] = pool_pts[sl, pos - 1, 0]
-        pool_pts[sl, pos, 1] = pool_pts[sl, pos - 1, 1]
-        pool_pts[sl, pos, 2] = pool_pts[sl, pos - 1, 2]
-        pos -= 1
-    pool_dist[sl, pos] = dj
-    pool_pts[sl, pos, 0] = p0
-    pool_pts[sl, pos, 1] = p1
-    pool_pts[sl, pos, 2] = p2
-
-
-#: Point-list key of ground points (:meth:`OccupancyGrid.insert_ground`): after every
-#: stereo reading, so a full list drops them first.
-_GROUND_KEY = np.float32(3.0e38)
-
-
-@nb.njit(cache=True, nogil=True)
-def _insert_ground(points, start, g0, g1, g2, res, n0, n1, n2, log_odds, stamp, frame_id,
-                   incr, floor_value, high, slot, pool_pts, pool_dist, pool_cnt, free, n_free,
-                   hit_stamp):
-    """``incr`` to the voxel of each point of ``points[start:]`` not yet updated this
-    frame (no ray), at least ``floor_value`` and at most ``high``; the point joins the
-    voxel's list with the lowest priority.
-    Returns the index of the first point not processed (pool full: grow, call again)."""
-    for j in range(start, points.shape[0]):
-        p0 = points[j, 0]
-        p1 = points[j, 1]
-        p2 = points[j, 2]
-        ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)   # False for NaN / inf
-        if not ok or f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
-            continue
-        lin = (f0 * n1 + f1) * n2 + f2
-        if stamp[lin] == frame_id:
-            continue
-        sl = _take_slot(lin, slot, free, n_free, pool_cnt)
-        if sl < 0:
-            return j
-        stamp[lin] = frame_id
-        log_odds[lin] = min(max(log_odds[lin] + incr, floor_value), high)
-        hit_stamp[lin] = frame_id
-        _store_point(sl, p0, p1, p2, _GROUND_KEY, pool_pts, pool_dist, pool_cnt)
-    return points.shape[0]
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
-    """Count one ray through voxel ``v`` in this frame's free-space tally."""
-    if free_stamp[v] != frame_id:
-        free_stamp[v] = frame_id
-        free_cnt[v] = 0
-        touched[n_touched[0]] = v
-        n_touched[0] += 1
-    free_cnt[v] += 1
-
-
-@nb.njit(cache=True, nogil=True)
-def _apply_free(log_odds, hit_stamp, free_cnt, touched, n_touched, frame_id, decr,
-                per_frame, hit_wins):
-    """Apply the deferred ``decr`` updates of one frame to the voxels in
-    ``touched[:n_touched]``: ``decr`` once (``per_frame``) or once per ray through the
-    voxel, and none to a voxel that got a positive update this frame (``hit_wins``).
-    Returns the number of voxels decremented."""
-    n = 0
-    for i in range(n_touched[0]):
-        v = touched[i]
-        if hit_wins and hit_stamp[v] == frame_id:
-            continue
-        if per_frame:
-            log_odds[v] += decr
-        else:
-            log_odds[v] += decr * free_cnt[v]
-        n += 1
-    n_touched[0] = 0
-    return n
-
-
-@nb.njit(cache=True, nogil=True)
-def _occupied_flat(L, n2, threshold, split):  # pragma: no cover - compiled
-    """Linear indices (ascending) of the occupied voxels of the flat log-odds ``L``
-    (columns of ``n2`` voxels along z): ``L > threshold``, or with ``split`` the
-    boundary-surface rule of :meth:`OccupancyGrid.occupied_mask`."""
-    out = np.empty(L.shape[0], dtype=np.int64)
-    n = 0
-    half = 0.5 * threshold
-    for v in range(L.shape[0]):
-        lv = L[v]
-        if lv > threshold:
-            out[n] = v
-            n += 1
-            continue
-        if not split or not lv > half:
-            continue
-        k = v % n2
-        up = L[v + 1] if k + 1 < n2 else 0
-        down = L[v - 1] if k > 0 else 0
-        partner = max(max(up, down), 0)
-        if lv >= partner and float(lv) + float(partner) > threshold:
-            out[n] = v
-            n += 1
-    return out[:n]
-
-
-@nb.njit(cache=True, nogil=True)
-def _gather_points(slots, pool_cnt, pool_pts):  # pragma: no cover - compiled
-    """The stored points of the voxels with point-list ``slots`` (-1: none), in order,
-    as float64 ``(P, 3)``, and the index into ``slots`` of each point ``(P,)``."""
-    total = 0
-    for i in range(slots.shape[0]):
-        if slots[i] >= 0:
-            total += pool_cnt[slots[i]]
-    points = np.empty((total, 3))
-    owner = np.empty(total, dtype=np.int64)
-    k = 0
-    for i in range(slots.shape[0]):
-        sl = slots[i]
-        if sl < 0:
-            continue
-        for q in range(pool_cnt[sl]):
-            points[k, 0] = pool_pts[sl, q, 0]
-            points[k, 1] = pool_pts[sl, q, 1]
-            points[k, 2] = pool_pts[sl, q, 2]
-            owner[k] = i
-            k += 1
-    return points, owner
 
 
 def _shift_axis(a: np.ndarray, axis: int, s: int, fill) -> None:
@@ -584,6 +331,21 @@ class OccupancyGrid:
         """World centres ``(N, 3)`` (m) of voxel indices ``(N, 3)``."""
         return self._origin + (np.asarray(idx, dtype=np.float64) + 0.5) * self.resolution
 
+    def _lattice(self) -> Lattice:
+        n0, n1, n2 = self.shape
+        g = self._origin
+        return Lattice(float(g[0]), float(g[1]), float(g[2]), self.resolution, n0, n1, n2)
+
+    def _voxel_state(self) -> VoxelState:
+        V = self._log_odds.size
+        return VoxelState(self._log_odds.reshape(V), self._stamp.reshape(V),
+                          self._slot.reshape(V), self._hit_stamp, self._free_stamp,
+                          self._free_cnt, self._touched, self._n_touched)
+
+    def _point_pool(self) -> PointPool:
+        return PointPool(self._pool_pts, self._pool_dist, self._pool_cnt, self._free,
+                         self._n_free)
+
     # ------------------------------------------------------------------ Model3D
     def insert(self, readings: FrameReadings) -> None:
         """Add one frame's readings (§5.2 update). Stationary frames are skipped when
@@ -608,29 +370,23 @@ class OccupancyGrid:
             self._hit_stamp[...] = 0
             self._free_stamp[...] = 0
             self._frame_id = 1
-        n0, n1, n2 = self.shape
-        V = n0 * n1 * n2
         max_r2 = np.inf if self.max_range is None else self.max_range ** 2
-        g = self._origin
         start, rays = 0, 0
         deferred = self.free_update != "per_ray" or self.hit_wins
+        lat = self._lattice()
+        vox = self._voxel_state()
+        upd = RayUpdate(np.int32(self._frame_id), np.int32(self.incr1), np.int32(self.incr2),
+                        np.int32(self.decr), float(max_r2), self.clip_rays, deferred,
+                        self.point_order == "recent")
         while True:
-            r, start = _insert_frame(
-                pts, start, o[0], o[1], o[2], g[0], g[1], g[2], self.resolution, n0, n1, n2,
-                self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
-                np.int32(self.incr1), np.int32(self.incr2), np.int32(self.decr), max_r2,
-                self.clip_rays, self._slot.reshape(V), self._pool_pts, self._pool_dist, self._pool_cnt,
-                self._free, self._n_free, self._buf, deferred, self._hit_stamp,
-                self._free_stamp, self._free_cnt, self._touched, self._n_touched,
-                self.point_order == "recent")
+            r, start = insert_frame(pts, start, o, lat, upd, vox, self._point_pool(), self._buf)
             rays += r
             if start >= len(pts):
                 break
             self._grow_pool(max(len(self._pool_cnt), 1024))
         if deferred:
-            _apply_free(self._log_odds.reshape(V), self._hit_stamp, self._free_cnt,
-                        self._touched, self._n_touched, np.int32(self._frame_id),
-                        np.int32(self.decr), self.free_update == "per_frame", self.hit_wins)
+            apply_free(vox, np.int32(self._frame_id), np.int32(self.decr),
+                       self.free_update == "per_frame", self.hit_wins)
         lo, hi = self.log_odds_limits
         np.clip(self._log_odds, lo, hi, out=self._log_odds)
         self.frames_inserted += 1
@@ -659,19 +415,15 @@ class OccupancyGrid:
         if (self.skip_stationary and stationary) or self._frame_id == 0:
             return
         pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
-        n0, n1, n2 = self.shape
-        V = n0 * n1 * n2
-        g = self._origin
+        lat = self._lattice()
+        vox = self._voxel_state()
+        upd = GroundUpdate(np.int32(self._frame_id), np.int32(self.incr1),
+                           np.int32(min(math.floor(self.threshold) + self.incr1,
+                                        self.log_odds_limits[1])),
+                           np.int32(self.log_odds_limits[1]))
         start = 0
         while start < len(pts):
-            start = _insert_ground(
-                pts, start, g[0], g[1], g[2], self.resolution, n0, n1, n2,
-                self._log_odds.reshape(V), self._stamp.reshape(V), np.int32(self._frame_id),
-                np.int32(self.incr1), np.int32(min(math.floor(self.threshold) + self.incr1,
-                                                   self.log_odds_limits[1])),
-                np.int32(self.log_odds_limits[1]),
-                self._slot.reshape(V), self._pool_pts, self._pool_dist,
-                self._pool_cnt, self._free, self._n_free, self._hit_stamp)
+            start = insert_ground(pts, start, lat, upd, vox, self._point_pool())
             if start < len(pts):
                 self._grow_pool(max(len(self._pool_cnt), 1024))
 
@@ -680,7 +432,7 @@ class OccupancyGrid:
         also the stronger voxel of a vertically adjacent pair above ``threshold / 2``
         whose sum exceeds ``threshold``: a thin surface on a voxel boundary)."""
         mask = np.zeros(self.shape, dtype=bool)
-        mask.reshape(-1)[_occupied_flat(self._log_odds.reshape(-1), self.shape[2],
+        mask.reshape(-1)[occupied_flat(self._log_odds.reshape(-1), self.shape[2],
                                         float(self.threshold), self.split_surfaces)] = True
         return mask
 
@@ -691,11 +443,11 @@ class OccupancyGrid:
     def occupied(self) -> OccupiedVoxels:
         """Snapshot: centres of the occupied voxels (ordered by linear index
         ``[u, v, w]``) and their stored points (nearest first within each voxel)."""
-        flat = _occupied_flat(self._log_odds.reshape(-1), self.shape[2], float(self.threshold),
+        flat = occupied_flat(self._log_odds.reshape(-1), self.shape[2], float(self.threshold),
                               self.split_surfaces)
         idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
         centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
-        points, point_voxel = _gather_points(self._slot.reshape(-1)[flat], self._pool_cnt,
+        points, point_voxel = gather_points(self._slot.reshape(-1)[flat], self._pool_cnt,
                                              self._pool_pts)
         return OccupiedVoxels(centers=centers, resolution=self.resolution, points=points,
                               point_voxel=point_voxel, origin=self._origin.copy())

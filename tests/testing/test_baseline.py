@@ -202,7 +202,8 @@ _rates = st.one_of(st.floats(0.0, 1.0), st.just(NAN))
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(metric=st.sampled_from(METRICS), b=_rates, c=_rates, tol=st.floats(0.0, 0.1))
 def test_is_worse_matches_its_definition(metric, b, c, tol):
-    from testbed.testing.baseline import DIRECTIONS, _is_better
+    from testbed.testing.baseline.compare import _is_better
+    from testbed.testing.baseline.files import DIRECTIONS
 
     w = is_worse(metric, b, c, tol)
     assert not (w and _is_better(metric, b, c, tol))

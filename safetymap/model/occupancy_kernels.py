@@ -1,0 +1,379 @@
+"""Compiled kernels of the occupancy grid (:mod:`safetymap.model.occupancy`, §5.2).
+
+The kernels take a few small structs (named tuples, which numba passes by value with
+their arrays by reference) instead of dozens of positional arguments:
+
+* :class:`Lattice`: the voxel lattice (minimum corner, edge, shape);
+* :class:`VoxelState`: the flat per-voxel arrays (log-odds, stamps, point-list slots,
+  the per-frame free-space tally);
+* :class:`PointPool`: the pool of fixed-length point lists;
+* :class:`RayUpdate` / :class:`GroundUpdate`: one frame's update parameters.
+
+Voxel ``(i, j, k)`` has the linear index ``(i * n1 + j) * n2 + k``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from safetymap.model.raycast import _walk
+
+
+class Lattice(NamedTuple):
+    """The voxel lattice: voxel ``(i, j, k)`` spans ``(g0, g1, g2) + [i, i+1) * res``
+    (metres, world), ``0 <= i < n0`` (and so on)."""
+
+    g0: float
+    g1: float
+    g2: float
+    res: float
+    n0: int
+    n1: int
+    n2: int
+
+
+class VoxelState(NamedTuple):
+    """Flat ``(V,)`` views over the per-voxel arrays of :class:`OccupancyGrid`.
+
+    Attributes
+    ----------
+    log_odds : int32
+    stamp : int32
+        Frame of the voxel's last update (one reading per voxel per frame).
+    slot : int32
+        Point-list slot in the :class:`PointPool`, -1 none.
+    hit_stamp : int32
+        Frame of the voxel's last positive update.
+    free_stamp, free_cnt : int32
+        This frame's count of rays through the voxel (valid where ``free_stamp`` is the
+        frame), for the deferred ``decr`` updates.
+    touched : int64; n_touched : (1,) int64
+        The voxels counted this frame, ``touched[:n_touched[0]]``.
+    """
+
+    log_odds: np.ndarray
+    stamp: np.ndarray
+    slot: np.ndarray
+    hit_stamp: np.ndarray
+    free_stamp: np.ndarray
+    free_cnt: np.ndarray
+    touched: np.ndarray
+    n_touched: np.ndarray
+
+
+class PointPool(NamedTuple):
+    """Fixed-length point lists: ``pts`` (P, K, 3) float32 (metres, world), ``dist``
+    (P, K) float32 (sort key), ``cnt`` (P,) int32, and the free slots on the stack
+    ``free[:n_free[0]]`` ((P,) int32, (1,) int64)."""
+
+    pts: np.ndarray
+    dist: np.ndarray
+    cnt: np.ndarray
+    free: np.ndarray
+    n_free: np.ndarray
+
+
+class RayUpdate(NamedTuple):
+    """One frame's ray-casting parameters (§5.2): increments (int32), the squared
+    range limit (m^2), and the switches of :class:`OccupancyGrid` (``clip_rays``,
+    ``deferred`` free updates, ``recent``: point lists keep the most recent readings)."""
+
+    frame_id: np.int32
+    incr1: np.int32
+    incr2: np.int32
+    decr: np.int32
+    max_range2: float
+    clip_rays: bool
+    deferred: bool
+    recent: bool
+
+
+class GroundUpdate(NamedTuple):
+    """Footprint ground evidence: ``incr`` to each voxel, the result at least
+    ``floor_value`` and at most ``high`` (int32)."""
+
+    frame_id: np.int32
+    incr: np.int32
+    floor_value: np.int32
+    high: np.int32
+
+
+@nb.njit(cache=True, nogil=True)
+def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
+    """Cast every first-in-its-voxel reading from ``points[start:]``.
+
+    Parameters
+    ----------
+    points : (N, 3) float64, metres, world
+    start : int
+        First point to process.
+    origin : (3,) float64, metres, world
+        The camera centre the rays start from.
+    lat : Lattice; upd : RayUpdate; vox : VoxelState; pool : PointPool
+    buf : (L, 3) int64
+        Scratch for one walk.
+
+    Notes
+    -----
+    With ``upd.clip_rays`` a reading outside the grid still updates the part of its
+    ray inside the grid (``decr``; ``incr2`` for the last voxel when the end point's
+    voxel is its neighbour). With ``upd.deferred`` the ``decr`` updates are not applied
+    here: each voxel that a ray passes through is counted in ``vox.free_cnt``, listed
+    once in ``vox.touched``, and voxels that got a positive update are marked
+    ``hit_stamp = frame_id``; :func:`apply_free` then applies them (see
+    ``free_update`` / ``hit_wins`` of :class:`OccupancyGrid`).
+
+    Returns ``(rays, stop)``: rays cast, and the index of the first point not
+    processed (``len(points)`` when done; earlier when the pool ran out of slots, so
+    the caller grows it and calls again from there).
+    """
+    o0, o1, o2 = origin[0], origin[1], origin[2]
+    g0, g1, g2, res, n0, n1, n2 = lat
+    frame_id, incr1, incr2, decr, max_range2, clip_rays, deferred, recent = upd
+    log_odds, stamp, slot, hit_stamp = vox.log_odds, vox.stamp, vox.slot, vox.hit_stamp
+    free_stamp, free_cnt, touched, n_touched = (vox.free_stamp, vox.free_cnt, vox.touched,
+                                                vox.n_touched)
+    pool_pts, pool_dist, pool_cnt, free, n_free = pool
+    rays = 0
+    for j in range(start, points.shape[0]):
+        p0 = points[j, 0]
+        p1 = points[j, 1]
+        p2 = points[j, 2]
+        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
+        if r2 > max_range2:
+            continue           # (NaN / inf points fail the grid test below instead)
+        u0 = (p0 - g0) / res
+        u1 = (p1 - g1) / res
+        u2 = (p2 - g2) / res
+        if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
+            f0 = int(u0)       # truncation is floor for u >= 0: the voxel of _voxel_of
+            f1 = int(u1)
+            f2 = int(u2)
+        else:              # outside the grid, or NaN / inf
+            if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+                continue
+            ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
+            if not ok:
+                continue  # absurdly far: no int voxel index (and no ray, see _walk)
+            if clip_rays:
+                count, _ = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
+                                 False, buf)
+                if count > 0:
+                    rays += 1
+                for k in range(count):
+                    v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
+                    if (k == count - 1 and abs(buf[k, 0] - f0) <= 1
+                            and abs(buf[k, 1] - f1) <= 1 and abs(buf[k, 2] - f2) <= 1):
+                        log_odds[v] += incr2
+                        hit_stamp[v] = frame_id
+                    elif deferred:
+                        _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
+                    else:
+                        log_odds[v] += decr
+            continue
+        lin = (f0 * n1 + f1) * n2 + f2
+        if stamp[lin] == frame_id:
+            continue  # one reading per voxel per frame: the first one
+        sl = _take_slot(lin, slot, free, n_free, pool_cnt)
+        if sl < 0:
+            return rays, j  # pool full: grow and resume at this point
+        stamp[lin] = frame_id
+        count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
+                             True, buf)
+        if k_end < 0:
+            continue  # cannot happen for an in-grid end point; defensive
+        rays += 1
+        for k in range(count):
+            v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
+            if k == k_end:
+                log_odds[v] += incr1
+                hit_stamp[v] = frame_id
+            elif k == k_end - 1 or k == k_end + 1:
+                log_odds[v] += incr2
+                hit_stamp[v] = frame_id
+            elif deferred:
+                _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
+            else:
+                log_odds[v] += decr
+        # point database: sorted by distance from the camera, nearest kept (or, with
+        # ``recent``, by frame, most recent kept)
+        dj = -float(frame_id) if recent else math.sqrt(r2)
+        _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt)
+    return rays, points.shape[0]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _voxel_of(p0, p1, p2, g0, g1, g2, res):
+    """``(ok, i, j, k)``: the voxel index of a point on the lattice with corner ``g``
+    (may lie outside the grid); ``ok`` False for a NaN / inf coordinate or an absurd
+    index (more than 1e9 voxels away)."""
+    u0 = (p0 - g0) / res
+    u1 = (p1 - g1) / res
+    u2 = (p2 - g2) / res
+    if not (abs(u0) < 1e9 and abs(u1) < 1e9 and abs(u2) < 1e9):
+        return False, 0, 0, 0
+    return True, int(math.floor(u0)), int(math.floor(u1)), int(math.floor(u2))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _take_slot(lin, slot, free, n_free, pool_cnt):
+    """The point-list slot of voxel ``lin``, taking an empty one from the free stack
+    when it has none; -1 when the pool is full."""
+    sl = slot[lin]
+    if sl < 0:
+        if n_free[0] == 0:
+            return -1
+        n_free[0] -= 1
+        sl = free[n_free[0]]
+        slot[lin] = sl
+        pool_cnt[sl] = 0
+    return sl
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt):
+    """Insert a point into the sorted point list of slot ``sl`` (key ``dj``, smallest
+    first; a full list drops its largest key)."""
+    K = pool_pts.shape[1]
+    c = pool_cnt[sl]
+    if c < K:
+        pos = c
+        pool_cnt[sl] = c + 1
+    elif dj < pool_dist[sl, K - 1]:
+        pos = K - 1
+    else:
+        return
+    while pos > 0 and pool_dist[sl, pos - 1] > dj:
+        pool_dist[sl, pos] = pool_dist[sl, pos - 1]
+        pool_pts[sl, pos, 0] = pool_pts[sl, pos - 1, 0]
+        pool_pts[sl, pos, 1] = pool_pts[sl, pos - 1, 1]
+        pool_pts[sl, pos, 2] = pool_pts[sl, pos - 1, 2]
+        pos -= 1
+    pool_dist[sl, pos] = dj
+    pool_pts[sl, pos, 0] = p0
+    pool_pts[sl, pos, 1] = p1
+    pool_pts[sl, pos, 2] = p2
+
+
+#: Point-list key of ground points (:meth:`OccupancyGrid.insert_ground`): after every
+#: stereo reading, so a full list drops them first.
+GROUND_KEY = np.float32(3.0e38)
+
+
+@nb.njit(cache=True, nogil=True)
+def insert_ground(points, start, lat, upd, vox, pool):
+    """``upd.incr`` to the voxel of each point of ``points[start:]`` (float64 (N, 3),
+    metres, world) not yet updated this frame (no ray), at least ``upd.floor_value``
+    and at most ``upd.high``; the point joins the voxel's list with the lowest
+    priority (:class:`Lattice`, :class:`GroundUpdate`, :class:`VoxelState`,
+    :class:`PointPool`).
+    Returns the index of the first point not processed (pool full: grow, call again)."""
+    g0, g1, g2, res, n0, n1, n2 = lat
+    frame_id, incr, floor_value, high = upd
+    log_odds, stamp, slot, hit_stamp = vox.log_odds, vox.stamp, vox.slot, vox.hit_stamp
+    pool_pts, pool_dist, pool_cnt, free, n_free = pool
+    for j in range(start, points.shape[0]):
+        p0 = points[j, 0]
+        p1 = points[j, 1]
+        p2 = points[j, 2]
+        ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)   # False for NaN / inf
+        if not ok or f0 < 0 or f0 >= n0 or f1 < 0 or f1 >= n1 or f2 < 0 or f2 >= n2:
+            continue
+        lin = (f0 * n1 + f1) * n2 + f2
+        if stamp[lin] == frame_id:
+            continue
+        sl = _take_slot(lin, slot, free, n_free, pool_cnt)
+        if sl < 0:
+            return j
+        stamp[lin] = frame_id
+        log_odds[lin] = min(max(log_odds[lin] + incr, floor_value), high)
+        hit_stamp[lin] = frame_id
+        _store_point(sl, p0, p1, p2, GROUND_KEY, pool_pts, pool_dist, pool_cnt)
+    return points.shape[0]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
+    """Count one ray through voxel ``v`` in this frame's free-space tally."""
+    if free_stamp[v] != frame_id:
+        free_stamp[v] = frame_id
+        free_cnt[v] = 0
+        touched[n_touched[0]] = v
+        n_touched[0] += 1
+    free_cnt[v] += 1
+
+
+@nb.njit(cache=True, nogil=True)
+def apply_free(vox, frame_id, decr, per_frame, hit_wins):
+    """Apply the deferred ``decr`` updates of one frame to the voxels in
+    ``vox.touched[:n_touched]`` (:class:`VoxelState`): ``decr`` once (``per_frame``) or
+    once per ray through the voxel, and none to a voxel that got a positive update this
+    frame (``hit_wins``). Returns the number of voxels decremented."""
+    log_odds, hit_stamp, free_cnt = vox.log_odds, vox.hit_stamp, vox.free_cnt
+    touched, n_touched = vox.touched, vox.n_touched
+    n = 0
+    for i in range(n_touched[0]):
+        v = touched[i]
+        if hit_wins and hit_stamp[v] == frame_id:
+            continue
+        if per_frame:
+            log_odds[v] += decr
+        else:
+            log_odds[v] += decr * free_cnt[v]
+        n += 1
+    n_touched[0] = 0
+    return n
+
+
+@nb.njit(cache=True, nogil=True)
+def occupied_flat(L, n2, threshold, split):  # pragma: no cover - compiled
+    """Linear indices (ascending) of the occupied voxels of the flat log-odds ``L``
+    (columns of ``n2`` voxels along z): ``L > threshold``, or with ``split`` the
+    boundary-surface rule of :meth:`OccupancyGrid.occupied_mask`."""
+    out = np.empty(L.shape[0], dtype=np.int64)
+    n = 0
+    half = 0.5 * threshold
+    for v in range(L.shape[0]):
+        lv = L[v]
+        if lv > threshold:
+            out[n] = v
+            n += 1
+            continue
+        if not split or not lv > half:
+            continue
+        k = v % n2
+        up = L[v + 1] if k + 1 < n2 else 0
+        down = L[v - 1] if k > 0 else 0
+        partner = max(max(up, down), 0)
+        if lv >= partner and float(lv) + float(partner) > threshold:
+            out[n] = v
+            n += 1
+    return out[:n]
+
+
+@nb.njit(cache=True, nogil=True)
+def gather_points(slots, pool_cnt, pool_pts):  # pragma: no cover - compiled
+    """The stored points of the voxels with point-list ``slots`` (-1: none), in order,
+    as float64 ``(P, 3)``, and the index into ``slots`` of each point ``(P,)``."""
+    total = 0
+    for i in range(slots.shape[0]):
+        if slots[i] >= 0:
+            total += pool_cnt[slots[i]]
+    points = np.empty((total, 3))
+    owner = np.empty(total, dtype=np.int64)
+    k = 0
+    for i in range(slots.shape[0]):
+        sl = slots[i]
+        if sl < 0:
+            continue
+        for q in range(pool_cnt[sl]):
+            points[k, 0] = pool_pts[sl, q, 0]
+            points[k, 1] = pool_pts[sl, q, 1]
+            points[k, 2] = pool_pts[sl, q, 2]
+            owner[k] = i
+            k += 1
+    return points, owner

@@ -23,7 +23,6 @@ Dissertation §2.1.1 (what the safety map is for, unknown cells free for plannin
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import gymnasium
 import numpy as np
@@ -31,6 +30,7 @@ from gymnasium import spaces
 
 from safetygrid import UNKNOWN, SafetyMap
 from safetygrid.envs import URBANNAV_ID as ENV_ID
+from urbannav.cameras import StereoCameras
 from urbannav.motion import SurfaceFollower, unicycle_step
 from urbannav.render import draw_top_down
 from urbannav.scene_data import (
@@ -39,6 +39,7 @@ from urbannav.scene_data import (
     resolve_scene,
     sample_start_goal,
     scene_data,
+    size_param,
 )
 from urbannav.view import (
     MAP_CHANNELS,
@@ -267,9 +268,9 @@ class UrbanNavEnv(gymnasium.Env):
         self.perception = perception
         self.method = method
         self.method_params = dict(method_params or {})
-        self.image_size = self._size("image_size", image_size)
-        self.stereo_size = None if stereo_size is None else self._size("stereo_size", stereo_size)
-        self.render_size = self._size("render_size", render_size)
+        self.image_size = size_param("image_size", image_size)
+        self.stereo_size = None if stereo_size is None else size_param("stereo_size", stereo_size)
+        self.render_size = size_param("render_size", render_size)
         self.pixel_sigma = pixel_sigma
         self.fnb, self.fpb = float(fnb), float(fpb)
         self.goal_distance, self.goal_tolerance = float(goal_distance), float(goal_tolerance)
@@ -308,24 +309,13 @@ class UrbanNavEnv(gymnasium.Env):
             w, h = self.stereo_size
             obs["stereo"] = spaces.Box(0, 255, (2, h, w), dtype=np.uint8)
         self.observation_space = spaces.Dict(obs)
-        self._renderers: dict[tuple[int, int], Any] = {}
-        self._renderer_scene = None
+        self._cameras = StereoCameras()
         self._pipeline = None
         self._pipeline_scene = None
         self._plan: np.ndarray | None = None
         self._data: SceneData | None = None
         self._surface: SurfaceFollower | None = None
         self.scene = self._fixed_scene
-
-    @staticmethod
-    def _size(name: str, size) -> tuple[int, int]:
-        try:
-            w, h = (int(v) for v in size)
-        except (TypeError, ValueError):
-            raise EnvInputError(f"{name}: expected (width, height), got {size!r}") from None
-        if w < 1 or h < 1:
-            raise EnvInputError(f"{name}: width and height must be >= 1, got {size!r}")
-        return w, h
 
     # ------------------------------------------------------------------ public helpers
     @property
@@ -462,19 +452,7 @@ class UrbanNavEnv(gymnasium.Env):
 
     def _check_segment(self, x0: float, y0: float, x1: float, y1: float) -> str | None:
         """``classify_path`` reason for the step's segment (None = safe)."""
-        data = self._data
-        g = data.grid
-        res = g.resolution
-        ix = math.floor((x0 - g.origin[0]) / res)
-        iy = math.floor((y0 - g.origin[1]) / res)
-        if 0 <= iy < g.ny and 0 <= ix < g.nx:
-            cx = g.origin[0] + (ix + 0.5) * res
-            cy = g.origin[1] + (iy + 0.5) * res
-            off = math.hypot(x0 - cx, y0 - cy) + math.hypot(x1 - x0, y1 - y0)
-            if data.clearance[iy, ix] - off > self.robot_radius + 1e-9:
-                return None    # every point of the segment is clear: safe, no classifier
-        verdict = data.classifier(np.array([[x0, y0], [x1, y1]]))
-        return None if verdict.safe else verdict.reason
+        return self._data.segment_reason(x0, y0, x1, y1, self.robot_radius)
 
     def _surface_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
         """6-DOF pose on the GT surface (:class:`urbannav.motion.SurfaceFollower`:
@@ -493,17 +471,7 @@ class UrbanNavEnv(gymnasium.Env):
 
     # ------------------------------------------------------------------ perception
     def _renderer(self, size: tuple[int, int]):
-        if self._renderer_scene is not self.scene:
-            for rnd in self._renderers.values():
-                rnd.close()
-            self._renderers = {}
-            self._renderer_scene = self.scene
-        rnd = self._renderers.get(size)
-        if rnd is None:
-            from sim.render import StereoRenderer
-
-            rnd = self._renderers[size] = StereoRenderer(self.scene, size[0], size[1])
-        return rnd
+        return self._cameras.renderer(self.scene, size)
 
     def _ensure_pipeline(self) -> None:
         if self._pipeline is None or self._pipeline_scene is not self.scene:
@@ -524,20 +492,9 @@ class UrbanNavEnv(gymnasium.Env):
         return float(self.scene.camera.noise.pixel_sigma if self.pixel_sigma is None else self.pixel_sigma)
 
     def _render_pair(self, size: tuple[int, int], T: np.ndarray, need_depth: bool = True):
-        from sim.frame import add_image_noise, frame_rng
-
-        rnd = self._renderer(size)
-        if need_depth:
-            left, right, depth = rnd.render(T)
-        else:
-            left, right = rnd.render_rgb(T)
-            depth = None
-        sigma = self._sigma()
-        if sigma > 0:
-            rng = frame_rng(self._noise_seed, self._frame_index)
-            left = add_image_noise(left, sigma, rng)
-            right = add_image_noise(right, sigma, rng)
-        return left, right, depth
+        return self._cameras.render_pair(self.scene, size, T, sigma=self._sigma(),
+                                         noise_seed=self._noise_seed,
+                                         frame_index=self._frame_index, need_depth=need_depth)
 
     def _perceive(self) -> None:
         """Update the perceived map (and the stereo observation) for the current pose."""
@@ -636,8 +593,5 @@ class UrbanNavEnv(gymnasium.Env):
         return np.ascontiguousarray(np.concatenate([img, cam], axis=1))
 
     def close(self) -> None:
-        for rnd in self._renderers.values():
-            rnd.close()
-        self._renderers = {}
-        self._renderer_scene = None
+        self._cameras.close()
         super().close()

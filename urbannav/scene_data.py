@@ -26,6 +26,17 @@ class EnvInputError(InputError):
 
 
 # --------------------------------------------------------------------------- per scene
+def size_param(name: str, size) -> tuple[int, int]:
+    """An image size argument ``(width, height)`` (pixels, each >= 1)."""
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise EnvInputError(f"{name}: expected (width, height), got {size!r}") from None
+    if w < 1 or h < 1:
+        raise EnvInputError(f"{name}: width and height must be >= 1, got {size!r}")
+    return w, h
+
+
 @dataclass
 class SceneData:
     """What the environment precomputes once per scene (and resolution, radius).
@@ -64,6 +75,25 @@ class SceneData:
     height: np.ndarray
     slope: np.ndarray
     top: np.ndarray
+
+    def segment_reason(self, x0: float, y0: float, x1: float, y1: float,
+                       radius: float) -> str | None:
+        """``classify_path`` reason (``"collision"``, ``"drop_off"``, ...) of the straight
+        move ``(x0, y0) -> (x1, y1)`` (world metres) of a disc of ``radius`` (m), None
+        when safe. A segment farther than ``radius`` from every unsafe cell (the
+        clearance map, from the start cell's centre) is safe without the classifier."""
+        g = self.grid
+        res = g.resolution
+        ix = math.floor((x0 - g.origin[0]) / res)
+        iy = math.floor((y0 - g.origin[1]) / res)
+        if 0 <= iy < g.ny and 0 <= ix < g.nx:
+            cx = g.origin[0] + (ix + 0.5) * res
+            cy = g.origin[1] + (iy + 0.5) * res
+            off = math.hypot(x0 - cx, y0 - cy) + math.hypot(x1 - x0, y1 - y0)
+            if self.clearance[iy, ix] - off > radius + 1e-9:
+                return None    # every point of the segment is clear: safe, no classifier
+        verdict = self.classifier(np.array([[x0, y0], [x1, y1]]))
+        return None if verdict.safe else verdict.reason
 
 
 _SCENE_CACHE: OrderedDict[str, SceneData] = OrderedDict()

@@ -1,0 +1,55 @@
+"""The stereo cameras of :class:`urbannav.env.UrbanNavEnv`: one MuJoCo renderer per
+image size (:class:`sim.StereoRenderer`), rebuilt when the scene changes, and the
+per-frame image noise of :mod:`sim.frame` (seeded by episode and frame index)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+class StereoCameras:
+    """Renderers of one environment, keyed by ``(W, H)``."""
+
+    def __init__(self) -> None:
+        self._renderers: dict[tuple[int, int], Any] = {}
+        self._scene = None
+
+    def renderer(self, scene, size: tuple[int, int]):
+        """The :class:`sim.StereoRenderer` of ``scene`` at ``size = (W, H)`` pixels."""
+        if self._scene is not scene:
+            self.close()
+            self._scene = scene
+        rnd = self._renderers.get(size)
+        if rnd is None:
+            from sim.render import StereoRenderer
+
+            rnd = self._renderers[size] = StereoRenderer(scene, size[0], size[1])
+        return rnd
+
+    def render_pair(self, scene, size: tuple[int, int], T: np.ndarray, *, sigma: float,
+                    noise_seed: int, frame_index: int, need_depth: bool = True):
+        """``(left, right, depth)`` at left-camera pose ``T`` (4, 4, world): RGB uint8
+        images with Gaussian noise of ``sigma`` grey levels (none when 0) drawn from
+        ``sim.frame.frame_rng(noise_seed, frame_index)``; ``depth`` (metres) or None."""
+        from sim.frame import add_image_noise, frame_rng
+
+        rnd = self.renderer(scene, size)
+        if need_depth:
+            left, right, depth = rnd.render(T)
+        else:
+            left, right = rnd.render_rgb(T)
+            depth = None
+        if sigma > 0:
+            rng = frame_rng(noise_seed, frame_index)
+            left = add_image_noise(left, sigma, rng)
+            right = add_image_noise(right, sigma, rng)
+        return left, right, depth
+
+    def close(self) -> None:
+        """Free every renderer's GL context."""
+        for rnd in self._renderers.values():
+            rnd.close()
+        self._renderers = {}
+        self._scene = None

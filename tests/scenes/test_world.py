@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scene_helpers import scene
 
 from scenes import raycast, support_height
 from scenes.world import floor_tiles
+from tests.scenes.scene_helpers import scene
 
 rect = st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.1, 4), st.floats(0.1, 4)).map(
     lambda r: (r[0], r[1], r[0] + r[2], r[1] + r[3]))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import sim
+import safetymap
 from safetygrid import DROP_OFF, INCLINED, LABEL_MASK, LEVEL, NON_GROUND, UNKNOWN, GridSpec
 from urbannav.env import (
     DISCRETE_ACTIONS,
@@ -23,7 +23,7 @@ from urbannav.env import (
     view_polygon,
 )
 
-gymnasium.register_envs(sim)
+gymnasium.register_envs(safetymap)
 
 # aces-ramp (scenes/library/aces-ramp.yaml): open drop-off edge at x = 6 for -2.5 < y < -0.75
 # down to the lower level (reachable over the ramp, so its cells are walkable GT);

@@ -8,9 +8,9 @@ import json
 import textwrap
 
 import pytest
-from testing_helpers import moved_board
 
 from scenes import save_scene
+from tests.testbed.testing.testing_helpers import moved_board
 
 pytest_plugins = ["pytester"]
 

@@ -17,7 +17,7 @@ import pytest
 from scenes import library
 from testbed.testing import assert_no_regression, load_baseline
 
-BASELINE = Path(__file__).resolve().parents[2] / "baselines" / "cs-og-pf.json"
+BASELINE = Path(__file__).resolve().parents[3] / "baselines" / "cs-og-pf.json"
 
 
 def test_baseline_covers_the_library():

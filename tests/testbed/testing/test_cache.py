@@ -7,7 +7,6 @@ import os
 
 import numpy as np
 import pytest
-from testing_helpers import moved_board
 
 from scenes import library, load_scene, save_scene
 from testbed.testing.cache import (
@@ -18,6 +17,7 @@ from testbed.testing.cache import (
     scene_digest,
     sequence_key,
 )
+from tests.testbed.testing.testing_helpers import moved_board
 
 
 def test_key_depends_on_content_not_on_the_file(tmp_path):

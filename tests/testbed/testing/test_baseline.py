@@ -9,7 +9,6 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from testing_helpers import ScaledCS
 
 from testbed.testing import (
     DEFAULT_TOLERANCES,
@@ -26,6 +25,7 @@ from testbed.testing import (
     save_baseline,
 )
 from testbed.testing.baseline import compare_scene, is_worse
+from tests.testbed.testing.testing_helpers import ScaledCS
 
 NAN = float("nan")
 

@@ -12,7 +12,6 @@ import sys
 import cv2
 import numpy as np
 import pytest
-from warp_check import textured_grey_pair, warp_mad
 
 from safetygrid.camera import (
     Intrinsics,
@@ -27,6 +26,7 @@ from safetygrid.camera import (
 from safetygrid.errors import InputError
 from sim.frame import add_image_noise, frame_rng
 from sim.render import StereoRenderer, gl_error_message, insert_stereo_rig
+from tests.sim.warp_check import textured_grey_pair, warp_mad
 
 BOX_LO = np.array([2.5, -0.5, 0.0])
 BOX_HI = np.array([3.5, 0.5, 1.0])

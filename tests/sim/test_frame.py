@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from warp_check import textured_grey_pair, warp_mad
 
 from safetygrid.camera import depth_to_disparity, disparity_to_camera_points, points_to_world
 from safetygrid.labels import INCLINED, LABEL_MASK, LEVEL
@@ -16,6 +15,7 @@ from scenes import ground_truth, library, raycast, scene_from_dict, scene_to_dic
 from sim import RouteError, frames
 from sim.render import StereoRenderer
 from sim.robot import footprint_offsets, plan_drive
+from tests.sim.warp_check import textured_grey_pair, warp_mad
 
 W, H = 160, 120
 NAMES = library.names()

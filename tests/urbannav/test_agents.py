@@ -8,11 +8,11 @@ import gymnasium
 import numpy as np
 import pytest
 
-import sim
+import safetymap
 from urbannav.agents import AgentInputError, PlanningAgent, run_episode
 from urbannav.env import ENV_ID, UrbanNavEnv
 
-gymnasium.register_envs(sim)
+gymnasium.register_envs(safetymap)
 
 
 @pytest.mark.parametrize("replan", ["every_step", "when_unsafe"])

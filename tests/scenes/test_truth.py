@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from scene_helpers import cell_of, scene
 
 from safetygrid import DROP_OFF, INCLINED, LEVEL, NON_GROUND, UNEXAMINED
 from scenes import GroundTruthModel, ground_truth, library
+from tests.scenes.scene_helpers import cell_of, scene
 
 BASE = 0x0F
 

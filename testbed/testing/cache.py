@@ -126,11 +126,13 @@ def scene_digest(scene) -> str:
 
 @lru_cache(maxsize=1)
 def _source_digest() -> str:
+    import safetygrid
     import scenes
     import sim
 
     h = hashlib.sha256()
-    for pkg in (sim, scenes):
+    # the camera model the renderer uses lives in safetygrid (safetygrid.camera)
+    for pkg in (sim, scenes, safetygrid):
         root = Path(pkg.__file__).parent
         for p in sorted(root.rglob("*.py")):
             if "__pycache__" in p.parts:

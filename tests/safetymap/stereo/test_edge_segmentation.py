@@ -65,7 +65,7 @@ def _low_contrast_pair(seed, amp=8):
     """Two fronto-parallel planes (disparity 10 left, 20 right) in strongly different
     colours with a faint random texture (``amp`` grey levels), as ES is meant for:
     few strong edges, little texture."""
-    from test_segmentation import H, W
+    from tests.safetymap.stereo.test_segmentation import H, W
 
     rng = np.random.default_rng(seed)
     tex = rng.integers(0, amp, (H, W + 20))
@@ -80,7 +80,7 @@ def _low_contrast_pair(seed, amp=8):
 
 
 def test_es_on_two_planes_and_registry():
-    from test_segmentation import INTR
+    from tests.safetymap.stereo.test_segmentation import INTR
 
     left, right, truth = _low_contrast_pair(3)
     es = resolve("stereo", "es")(base_stereo=CorrelationStereo(num_disparities=32,

@@ -7,6 +7,7 @@ file and an interrupted experiment resumes from what is on disk.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import tempfile
@@ -15,11 +16,32 @@ from pathlib import Path
 from typing import IO, Any
 
 
+def make_folder(folder: str | os.PathLike) -> Path:
+    """Create ``folder`` and its parents when missing.
+
+    Raises
+    ------
+    NotADirectoryError
+        A file stands where the folder or one of its parents should be; the error names
+        that file (``exc.filename``), so the CLI reports ``PATH: reason`` in one line.
+    OSError
+        Any other reason the folder cannot be made (permissions, a full disk).
+    """
+    folder = Path(folder)
+    for p in (folder, *folder.parents):
+        if p.exists() or p.is_symlink():
+            if not p.is_dir():
+                raise NotADirectoryError(errno.ENOTDIR, "is a file, not a folder", str(p))
+            break
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> Path:
     """Call ``write(f)`` on a temporary binary file beside ``path``, then rename it to
-    ``path``. The folder is created when missing."""
+    ``path``. The folder is created when missing (:func:`make_folder`)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(path.parent)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:

@@ -6,7 +6,13 @@ code). Modules are discovered, so a new command is a new file.
 
 Bad input raises :class:`safetygrid.InputError` (or any subclass); it is printed as one
 line ``safetymap: error: ...`` on stderr and the exit code is 2, with no traceback.
-Argument errors from argparse are reported the same way.
+Argument errors from argparse are reported the same way, and so is an ``OSError`` on a
+file or folder (an output path inside a file, a read-only folder, a full disk):
+``safetymap: error: PATH: reason``.
+
+The command line is the top layer of the project (``pyproject.toml``'s import-linter
+contracts): it may import every package; ``python -m safetymap`` reaches it through
+the entry shim ``safetymap/__main__.py``.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="safetymap",
         description="Safety maps from stereo vision on simulated urban scenes.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
@@ -39,6 +46,29 @@ def build_parser() -> argparse.ArgumentParser:
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
         module.register(sub)
     return parser
+
+
+def version() -> str:
+    """The installed distribution's version (``pyproject.toml``), else the package's."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("safetymap")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        import safetymap
+
+        return safetymap.__version__
+
+
+def os_error_line(exc: OSError) -> str:
+    """``PATH: reason`` of an ``OSError`` (both paths of a rename / link)."""
+    reason = exc.strerror or str(exc)
+    if exc.filename is None:
+        return reason
+    path = str(exc.filename)
+    if getattr(exc, "filename2", None) is not None:
+        path = f"{path} -> {exc.filename2}"
+    return f"{path}: {reason}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         msg = " ".join(str(exc).split("\n"))
         print(f"safetymap: error: {msg}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"safetymap: error: {os_error_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("safetymap: interrupted", file=sys.stderr)

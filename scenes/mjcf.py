@@ -16,10 +16,12 @@ Clipping: ``<statistic extent="1">`` makes ``<map znear/zfar>`` absolute: znear
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from safetygrid.io import make_folder
 from scenes.atom_export import (  # noqa: F401  (re-exported)
     _f,
     _material_name,
@@ -57,14 +59,38 @@ class MjcfModel:
         return mujoco.MjModel.from_xml_string(self.xml, self.assets)
 
     def save(self, folder: str | os.PathLike, name: str = "scene.xml") -> Path:
-        """Write ``name`` and every asset into ``folder``; returns the XML path."""
+        """Write ``name`` and its assets into ``folder``; returns the XML path
+        (:meth:`save_files` lists every file written)."""
+        return self.save_files(folder, name)[0]
+
+    def save_files(self, folder: str | os.PathLike, name: str = "scene.xml") -> list[Path]:
+        """Write the XML as ``folder/name`` and its assets into ``folder/<stem>_assets/``
+        (``<compiler texturedir>`` points there), so that several scenes exported into
+        one folder keep their own textures.
+
+        Returns
+        -------
+        list of Path
+            The XML first, then every asset file, in name order.
+        """
         from safetygrid.io import atomic_write, atomic_write_text
 
-        folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
-        for fname, data in self.assets.items():
-            atomic_write(folder / fname, lambda f, d=data: f.write(d))
-        return atomic_write_text(folder / name, self.xml)
+        folder = make_folder(Path(folder))
+        xml_path = folder / name
+        files = [xml_path]
+        xml = self.xml
+        if self.assets:
+            sub = f"{Path(name).stem}_assets"
+            adir = make_folder(folder / sub)
+            for fname in sorted(self.assets):
+                data = self.assets[fname]
+                files.append(atomic_write(adir / fname, lambda f, d=data: f.write(d)))
+            xml, n = re.subn(r"<compiler\b", f"<compiler texturedir={quoteattr(sub + '/')}",
+                             xml, count=1)
+            if n == 0:
+                xml = xml.replace(">", f">\n  <compiler texturedir={quoteattr(sub + '/')}/>", 1)
+        atomic_write_text(xml_path, xml)
+        return files
 
 
 def to_mjcf(scene, *, offwidth: int | None = None, offheight: int | None = None,

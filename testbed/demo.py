@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from safetygrid import SafetyMap
-from safetygrid.io import atomic_write, atomic_write_text
+from safetygrid.io import atomic_write, atomic_write_text, make_folder
 
 #: Demo defaults, chosen so that the whole demo stays under 3 minutes on 2 shared cores:
 #: the scene's own camera (``DEFAULT_SIZE = None``: 640 x 480 for aces-ramp; about 70 s
@@ -272,7 +272,7 @@ def run_demo(out_dir: str | Path = "demo-out", *, frames: int | None = None,
 
     t_start = time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     stride = max(1, int(stride))
     scene = library.load(scene_name)
     width, height = size if size is not None else (None, None)

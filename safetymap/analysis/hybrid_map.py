@@ -137,7 +137,10 @@ def hybrid_mesh(safety_map: SafetyMap, voxels: OccupiedVoxels, *,
 def export_glb(safety_map: SafetyMap, voxels: OccupiedVoxels, path: str | os.PathLike, *,
                include_unexamined: bool = False) -> Path:
     """Write :func:`hybrid_mesh` of ``safety_map`` and ``voxels`` as a binary glTF
-    (``.glb``) file at ``path`` (atomically; folders created). Returns the path."""
+    (``.glb``) file at ``path`` (atomically; folders created), +Y up as glTF requires
+    (:mod:`safetygrid.gltf`). Returns the path."""
+    from safetygrid.gltf import glb_bytes
+
     scene = hybrid_mesh(safety_map, voxels, include_unexamined=include_unexamined)
-    data = scene.export(file_type="glb")
+    data = glb_bytes(scene)
     return atomic_write(path, lambda f: f.write(data))

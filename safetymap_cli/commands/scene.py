@@ -33,7 +33,9 @@ def register(sub) -> None:
     g.add_argument("--out", required=True, metavar="F", help="output stem (F.npz, F.png)")
     g.set_defaults(func=_gt)
 
-    e = ss.add_parser("export", help="MJCF (.xml, textures beside it) or mesh (.glb, .obj)")
+    e = ss.add_parser("export", help="MJCF (.xml, textures in <stem>_assets/) or mesh "
+                                     "(.glb +Y up as glTF requires, .obj world z up); "
+                                     "prints every file written")
     e.add_argument("file", metavar="FILE", help="scene file or library name")
     e.add_argument("--out", required=True, metavar="F", help="F.xml, F.glb or F.obj")
     e.set_defaults(func=_export)
@@ -104,14 +106,21 @@ def _export(args: argparse.Namespace) -> int:
     if suffix == ".xml":
         from scenes import to_mjcf
 
-        path = to_mjcf(s).save(out.parent if str(out.parent) else ".", out.name)
+        # the XML, and its textures in <stem>_assets/ beside it (<compiler texturedir>)
+        written = to_mjcf(s).save_files(out.parent if str(out.parent) else ".", out.name)
     else:
+        from safetygrid.gltf import glb_bytes
         from safetygrid.io import atomic_write
         from scenes import to_trimesh
 
-        data = to_trimesh(s).export(file_type=suffix[1:])
-        if isinstance(data, str):
-            data = data.encode("utf-8")
-        path = atomic_write(out, lambda f: f.write(data))
-    print(path)
+        mesh = to_trimesh(s)
+        if suffix == ".glb":
+            data = glb_bytes(mesh)          # glTF is +Y up; the world is z up
+        else:
+            data = mesh.export(file_type="obj")
+            if isinstance(data, str):
+                data = data.encode("utf-8")
+        written = [atomic_write(out, lambda f: f.write(data))]
+    for path in written:
+        print(path)
     return 0

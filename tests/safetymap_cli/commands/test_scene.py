@@ -91,3 +91,38 @@ def test_console_script_exit_code(tmp_path):
     assert r.returncode == 2
     assert "objects[0].rise: must be > 0" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_export_glb_is_y_up(tmp_path):
+    """glTF 2.0 is +Y up: world up (z) is glTF +Y, world +y is glTF -Z."""
+    import trimesh
+
+    from scenes import library, to_trimesh
+
+    assert run("scene", "export", "bio-ramp", "--out", str(tmp_path / "m.glb")) == 0
+    back = trimesh.load(tmp_path / "m.glb", force="scene")
+    world = to_trimesh(library.load("bio-ramp")).bounds      # z up, as built
+    lo, hi = back.bounds                                     # node transforms applied
+    np.testing.assert_allclose([lo[0], hi[0]], world[:, 0], atol=1e-6)
+    np.testing.assert_allclose([lo[1], hi[1]], world[:, 2], atol=1e-6)
+    np.testing.assert_allclose([lo[2], hi[2]], -world[::-1, 1], atol=1e-6)
+
+
+def test_export_mjcf_of_two_scenes_into_one_folder(tmp_path, capsys):
+    """Each XML keeps its own textures (``<stem>_assets/``, ``texturedir``), and the
+    command lists every file it wrote."""
+    import mujoco
+
+    from scenes import library, to_mjcf
+
+    for name in ("aces-ramp", "nano-ramp"):       # both textured 'brick', other seeds
+        assert run("scene", "export", name, "--out", str(tmp_path / f"{name}.xml")) == 0
+    listed = capsys.readouterr().out.split()
+    on_disk = sorted(str(p) for p in tmp_path.rglob("*") if p.is_file())
+    assert sorted(listed) == on_disk
+    assert str(tmp_path / "aces-ramp_assets" / "tex_brick.png") in listed
+    for name in ("aces-ramp", "nano-ramp"):
+        loaded = mujoco.MjModel.from_xml_path(str(tmp_path / f"{name}.xml"))
+        fresh = to_mjcf(library.load(name)).compile()
+        assert loaded.ntex == fresh.ntex
+        np.testing.assert_array_equal(loaded.tex_data, fresh.tex_data)

@@ -227,6 +227,7 @@ class UrbanNavEnv(gymnasium.Env):
     * v0: initial version.
     """
 
+    #: ``render_fps`` is ``1 / dt`` per instance (10 for the default ``dt`` of 0.1 s).
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, scene="aces-ramp", perception: str = "noisy", *,
@@ -287,6 +288,8 @@ class UrbanNavEnv(gymnasium.Env):
         self.face_goal = bool(face_goal)
         self.random_scene_kwargs = dict(random_scene_kwargs or {})
         self.render_mode = render_mode
+        # one control step of dt seconds per rendered frame: video tools read this
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
         self._random = isinstance(scene, str) and scene == "random"
         self._fixed_scene = None if self._random else resolve_scene(scene)
         if method and perception == "pipeline":

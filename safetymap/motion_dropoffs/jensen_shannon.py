@@ -64,16 +64,24 @@ def js_divergence(p, q, axis: int = -1) -> np.ndarray:
     References
     ----------
     Murarka (2009), Algorithm 4, Eq. 7.1.
+
+    Notes
+    -----
+    Computed by :func:`scipy.spatial.distance.jensenshannon` (natural logarithm), which
+    returns the Jensen-Shannon *distance*, the square root of this divergence.
     """
+    from scipy.spatial.distance import jensenshannon
+
     P = _as_distribution(p, axis)
     Q = _as_distribution(q, axis)
-    M = 0.5 * (P + Q)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tp = np.where(P > 0, P * np.log(P / M), 0.0)
-        tq = np.where(Q > 0, Q * np.log(Q / M), 0.0)
-    out = 0.5 * (tp.sum(axis=axis) + tq.sum(axis=axis))
     empty = np.isnan(P).any(axis=axis) | np.isnan(Q).any(axis=axis)
-    out = np.where(empty, np.nan, np.clip(out, 0.0, np.log(2.0)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.asarray(jensenshannon(np.where(np.isnan(P), 1.0, P),
+                                     np.where(np.isnan(Q), 1.0, Q), axis=axis))
+    # NaN only from the square root of a rounding residue just below 0 (histograms
+    # equal to the last bit): the divergence is 0 there
+    div = np.where(np.isnan(d), 0.0, d) ** 2
+    out = np.where(empty, np.nan, np.clip(div, 0.0, np.log(2.0)))
     return out[()] if np.ndim(out) == 0 else out
 
 

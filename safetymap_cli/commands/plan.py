@@ -9,7 +9,9 @@ def register(sub) -> None:
     p = sub.add_parser(
         "plan", help="plan a path on a saved safety map (Dijkstra or an OMPL planner)",
         description="Plan on a saved safety map; writes path.json (found, path, length, "
-                    "planner) and path.png (map, inflated obstacles, path) into --out.")
+                    "planner) and path.png (map, inflated obstacles, path) into --out. "
+                    "Exit status 0 when a path was found, 1 when none was (the files "
+                    "are written either way), 2 on bad input.")
     p.add_argument("map", metavar="MAP.npz", help="safety map written by SafetyMap.save_npz")
     p.add_argument("--start", nargs=2, type=float, required=True, metavar=("X", "Y"),
                    help="start, world metres")
@@ -58,4 +60,4 @@ def _run(args) -> int:
     plot_plan(smap, cspace, result, out / "path.png", start=args.start, goal=args.goal)
     state = f"found, length {result.length:.2f} m" if result.found else "no path found"
     print(f"{result.planner}: {state}; wrote {out / 'path.json'} and {out / 'path.png'}")
-    return 0
+    return 0 if result.found else 1

@@ -8,7 +8,8 @@ and records results with :meth:`BenchContext.time` (seconds per call) and
 ratio, lower is better). Modules are discovered, so a benchmark is a new file.
 
 Shared inputs (a rendered frame of a library scene, its disparity) are built once per
-run through :meth:`BenchContext.cached`.
+run through :meth:`BenchContext.cached`; when one cannot be made the run fails with
+:class:`BenchInputError` (``safetymap bench`` exits 2 naming the input and the cause).
 """
 
 from __future__ import annotations
@@ -20,6 +21,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
+
+from safetygrid import InputError
+
+
+class BenchInputError(InputError):
+    """A benchmark's input cannot be made (a scene cannot be rendered, ...). The run
+    stops: a figure measured on a stand-in input under the same key would mislead."""
 
 
 @dataclass

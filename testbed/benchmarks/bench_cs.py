@@ -4,8 +4,9 @@ StereoBM with the same parameters on the same 640x480 pair (SPEC §12, issue 4: 
 10 %).
 
 The pair is a rendered ``aces-ramp`` frame (robot at (3.5, 0) facing the ramp, the
-scene's image noise); when ``sim``/``scenes`` cannot render, a synthetic textured pair
-of the same size (``ctx.info["cs_pair"]`` says which).
+scene's image noise). When it cannot be rendered the benchmark fails
+(:class:`~testbed.benchmarks.BenchInputError` naming the input and the cause): figures
+measured on another input under the same key names would not be comparable.
 
 Keys: ratio ``cs_vs_stereobm`` (CS time / bare StereoBM time, median of 60 back-to-back
 pairs, lower is better; the bare call gets the grey images ready-made, CS gets RGB and
@@ -30,60 +31,37 @@ ROBOT_POSE = (3.5, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 def rendered_frame() -> dict:
     """A 640x480 aces-ramp stereo frame: ``left``, ``right`` (with the scene's noise),
-    ``disparity`` (exact), ``T_world_camera``, ``intr``, ``pose``, ``source``; a
-    synthetic textured pair (plane and box) when rendering is unavailable."""
-    try:
-        from safetygrid.camera import camera_pose, depth_to_disparity
-        from scenes import library
-        from sim import StereoRenderer
-        from sim.frame import add_image_noise, frame_rng
+    ``disparity`` (exact), ``T_world_camera``, ``intr``, ``pose``, ``source``.
 
-        scene = library.load("aces-ramp")
+    Raises
+    ------
+    BenchInputError
+        The frame cannot be rendered (no GL context, ...); the message names the input
+        and the cause.
+    """
+    from safetygrid.camera import camera_pose, depth_to_disparity
+    from scenes import library
+    from sim import StereoRenderer
+    from sim.frame import add_image_noise, frame_rng
+    from testbed.benchmarks import BenchInputError
+
+    scene = library.load("aces-ramp")
+    try:
         with StereoRenderer(scene, 640, 480) as r:
             T = camera_pose(ROBOT_POSE, scene.camera)
             left, right, depth = r.render(T)
             intr = r.intrinsics
-        rng = frame_rng(scene.seed, 0)
-        sigma = scene.camera.noise.pixel_sigma
-        left = add_image_noise(left, sigma, rng)
-        right = add_image_noise(right, sigma, rng)
-        return dict(left=left, right=right, disparity=depth_to_disparity(depth, intr),
-                    T_world_camera=T, intr=intr, pose=np.array(ROBOT_POSE),
-                    source="rendered aces-ramp 640x480, robot (3.5, 0), noise "
-                           f"{sigma} grey levels")
-    except Exception as exc:  # noqa: BLE001 - fall back to a synthetic input, say so
-        return _synthetic_frame(f"synthetic plane+box pair (rendering failed: "
-                                f"{type(exc).__name__}: {exc})"[:200])
-
-
-def _synthetic_frame(source: str) -> dict:
-    from safetygrid.camera import Intrinsics, camera_to_image, mount_matrix, pose_to_matrix
-
-    intr = Intrinsics.from_fov(45.0, 640, 480, 0.09)
-    T = pose_to_matrix(ROBOT_POSE) @ mount_matrix(1.2, np.radians(-20.0))
-    rng = np.random.default_rng(0)
-    h, w = 480, 640
-    # floor z=0 seen from 1.2 m: disparity per row, a box face at 3 m in the middle
-    disp = np.zeros((h, w), np.float32)
-    for r in range(h):
-        ray = np.array([1.0, 0.0, (intr.cy - r) / intr.fy])
-        dw = T[:3, :3] @ ray
-        if dw[2] < -1e-6:
-            t = -T[2, 3] / dw[2]
-            disp[r] = intr.bf / t
-    _, _, d_box = camera_to_image(np.array([[3.0, 0.0, 0.0]]), intr)
-    disp[:, 280:360] = np.maximum(disp[:, 280:360], d_box[0])
-    tex = cv2.GaussianBlur(rng.integers(0, 256, (h, w + 128)).astype(np.float32), (0, 0), 1.0)
-    tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
-    left = tex[:, 64:64 + w]
-    # right[r, c] sees what left shows at column c + d (disparity taken at c: an
-    # approximation that is exact on the floor rows and inside the box)
-    cols = np.arange(w)[None, :] + 64 + np.rint(disp).astype(int)
-    right_src = np.clip(cols, 0, tex.shape[1] - 1)
-    right = np.take_along_axis(tex, right_src, axis=1)
-    rgb = lambda g: np.repeat(g[..., None], 3, axis=2)  # noqa: E731
-    return dict(left=rgb(left), right=rgb(right), disparity=disp, T_world_camera=T,
-                intr=intr, pose=np.array(ROBOT_POSE), source=source)
+    except Exception as exc:  # noqa: BLE001 - reported with its cause, not replaced
+        raise BenchInputError(f"bench input {FRAME_KEY}: cannot render aces-ramp at 640x480 "
+                              f"({type(exc).__name__}: {' '.join(str(exc).split())})") from exc
+    rng = frame_rng(scene.seed, 0)
+    sigma = scene.camera.noise.pixel_sigma
+    left = add_image_noise(left, sigma, rng)
+    right = add_image_noise(right, sigma, rng)
+    return dict(left=left, right=right, disparity=depth_to_disparity(depth, intr),
+                T_world_camera=T, intr=intr, pose=np.array(ROBOT_POSE),
+                source="rendered aces-ramp 640x480, robot (3.5, 0), noise "
+                       f"{sigma} grey levels")
 
 
 def interleaved(fn_a, fn_b, repeats: int) -> tuple[float, float, float]:

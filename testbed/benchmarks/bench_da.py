@@ -1,7 +1,7 @@
 """DA speed (SPEC §12, issue 9): ``da_frame`` and ``da_vs_og``.
 
 Input: the rendered 640x480 ``aces-ramp`` frame of :mod:`bench_cs` (robot at (3.5, 0)
-facing the ramp; a synthetic pair when rendering is unavailable, see
+facing the ramp (the benchmark fails when it cannot be rendered), see
 ``ctx.info["cs_pair"]``), its CS disparity, and the readings
 ``frame_readings(..., left_rgb, with_covariances=True)`` (Eq. 4.6 covariances, RGB).
 
@@ -90,10 +90,8 @@ def run(ctx) -> None:
     ctx.info["da_input"] = {"readings": int(len(readings.points)),
                             "landmarks_after_warmup": int(len(da)),
                             "permanent_after_warmup": int(da.n_permanent)}
-    try:
-        from safetymap.model.occupancy import OccupancyGrid
-    except ImportError:          # OG not available: only da_frame
-        return
+    from safetymap.model.occupancy import OccupancyGrid
+
     og = OccupancyGrid()
     og.recenter(fr["pose"][:2])
     t_og, c_og = _time_insert(og, warm, frame, reps)

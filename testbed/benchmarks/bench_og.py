@@ -6,7 +6,7 @@ at least 10x OctoMap's throughput).
 
 The cloud: every valid CS reading (:class:`~safetymap.stereo.correlation.CorrelationStereo`,
 default parameters) of a rendered 640x480 ``aces-ramp`` frame (see
-:mod:`testbed.benchmarks.bench_cs`; a synthetic plane-and-box pair when rendering is
+:mod:`testbed.benchmarks.bench_cs`; the benchmark fails when rendering is
 unavailable, ``ctx.info["og_cloud"]`` says which), triangulated with
 :func:`safetymap.geometry.frame_readings` and cropped to the OG's 10 x 10 x 3 m window
 centred on the robot, so that every point is inside both maps and neither skips work.

@@ -25,32 +25,24 @@ import time
 
 import numpy as np
 
-from testbed.benchmarks import BenchContext, median_time
+from testbed.benchmarks import BenchContext, BenchInputError, median_time
 
 
 def _map_10m(ctx: BenchContext):
-    """GT of ``aces-ramp`` cropped to 10 m x 10 m round its start when the scenes package
-    can make it; otherwise a hand-built 10 m x 10 m map with walls and boxes."""
-    from safetygrid import LEVEL, NON_GROUND, SafetyMap
+    """GT of ``aces-ramp`` cropped to 10 m x 10 m round its start (fails with
+    :class:`~testbed.benchmarks.BenchInputError` when it cannot be made)."""
+    import scenes
 
     try:
-        import scenes
-
         scene = scenes.library.load("aces-ramp")
         gt = scenes.ground_truth(scene, resolution=0.1)
-        x, y = scene.robot.start[0], scene.robot.start[1]
-        win = gt.grid.window((x + 4.0, y), 5.0)
-        smap = gt.crop_to(win)
-        ctx.info["planners_map"] = "aces-ramp GT cropped to 10 m x 10 m"
-        return smap
-    except (ImportError, AttributeError, ModuleNotFoundError) as exc:
-        ctx.info["planners_map"] = f"hand-built 10 m x 10 m map (scenes GT unavailable: {exc})"
-    labels = np.full((100, 100), LEVEL, dtype=np.uint8)
-    labels[0:70, 30:32] = NON_GROUND
-    labels[30:100, 65:67] = NON_GROUND
-    for cx, cy in [(15, 80), (50, 20), (50, 60), (85, 15), (85, 70)]:
-        labels[cy - 4:cy + 4, cx - 4:cx + 4] = NON_GROUND
-    return SafetyMap(labels, (0.0, 0.0), 0.1)
+    except Exception as exc:  # noqa: BLE001 - reported with its cause, not replaced
+        raise BenchInputError(f"bench input planners_map_10m: cannot build the aces-ramp "
+                              f"ground truth ({type(exc).__name__}: {exc})") from exc
+    x, y = scene.robot.start[0], scene.robot.start[1]
+    win = gt.grid.window((x + 4.0, y), 5.0)
+    ctx.info["planners_map"] = "aces-ramp GT cropped to 10 m x 10 m"
+    return gt.crop_to(win)
 
 
 def run(ctx: BenchContext) -> None:

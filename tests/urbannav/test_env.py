@@ -373,3 +373,15 @@ def test_bench_env_keys():
         key = "env_steps_per_s_" + k.removeprefix("env_step_")
         assert ctx.ratios[key] == pytest.approx(1.0 / ctx.times_s[k])
     assert ctx.ratios["env_stereo64_vs_render"] > 0
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.05, 0.25])
+def test_render_fps_follows_dt(dt):
+    """One rendered frame per control step: ``render_fps = 1 / dt``, through the
+    registered wrappers too; the class default stays 10."""
+    env = gymnasium.make(ENV_ID, scene="aces-ramp", perception="gt", dt=dt,
+                         render_mode="rgb_array")
+    assert env.metadata["render_fps"] == pytest.approx(1.0 / dt)
+    assert env.unwrapped.metadata["render_fps"] == pytest.approx(1.0 / dt)
+    assert UrbanNavEnv.metadata["render_fps"] == 10
+    env.close()

@@ -55,3 +55,24 @@ def test_normalized_histogram():
     h = normalized_histogram([0, 10, 255, 255], bins=4)
     np.testing.assert_allclose(h, [0.5, 0, 0, 0.5])
     assert normalized_histogram([], bins=3).tolist() == [0, 0, 0]
+
+
+def test_is_scipys_jensen_shannon_squared(monkeypatch):
+    """The divergence is scipy's (``jensenshannon`` gives the distance, its square
+    root), not a hand-written copy: the call goes through scipy and agrees with it."""
+    import scipy.spatial.distance as ssd
+
+    real = ssd.jensenshannon
+    calls = []
+
+    def spy(*args, **kwargs):
+        calls.append(kwargs.get("axis"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ssd, "jensenshannon", spy)
+    rng = np.random.default_rng(3)
+    p = rng.random((40, 16)) * (rng.random((40, 16)) > 0.3)
+    q = rng.random((40, 16))
+    got = js_divergence(p, q, axis=1)
+    assert calls == [1]
+    np.testing.assert_allclose(got, real(p, q, axis=1) ** 2, rtol=0, atol=1e-15)

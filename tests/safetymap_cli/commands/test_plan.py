@@ -46,12 +46,16 @@ def test_plan_bad_inputs_exit_2(tmp_path, capsys):
     assert main(["plan", str(bad), "--start", "1", "1", "--goal", "7", "1"]) == 2
 
 
-def test_plan_no_path_found(tmp_path):
+def test_plan_no_path_found_exits_1(tmp_path, capsys):
+    """A wall across the map: exit status 1 and "no path found", the files still written."""
     smap = make_map((40, 60))
     smap.labels[:, 30] = NON_GROUND
     f = smap.save_npz(tmp_path / "w.npz")
-    out = tmp_path / "o"
-    assert main(["plan", str(f), "--start", "1", "2", "--goal", "5", "2", "--planner", "dijkstra",
-                 "--out", str(out)]) == 0
-    rec = json.loads((out / "path.json").read_text())
-    assert rec["found"] is False and rec["path"] == [] and rec["length"] is None
+    for planner in ("dijkstra", "RRTConnect"):
+        out = tmp_path / planner
+        assert main(["plan", str(f), "--start", "1", "2", "--goal", "5", "2", "--planner",
+                     planner, "--time-limit", "0.2", "--out", str(out)]) == 1
+        assert "no path found" in capsys.readouterr().out
+        rec = json.loads((out / "path.json").read_text())
+        assert rec["found"] is False and rec["path"] == [] and rec["length"] is None
+        assert (out / "path.png").exists()

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,7 @@ from safetygrid.labels import (
     is_safe,
     labels_to_rgb,
 )
+from safetygrid.ros_map import load_ros_map  # noqa: F401  (moved there; re-exported)
 
 
 @dataclass
@@ -316,8 +316,8 @@ class SafetyMap:
         yaml_text = (
             f"image: {pgm_path.name}\n"
             f"mode: trinary\n"
-            f"resolution: {self.resolution!r}\n"
-            f"origin: [{self.origin[0]!r}, {self.origin[1]!r}, 0.0]\n"
+            f"resolution: {_yaml_float(self.resolution)}\n"
+            f"origin: [{_yaml_float(self.origin[0])}, {_yaml_float(self.origin[1])}, 0.0]\n"
             f"negate: 0\n"
             f"occupied_thresh: 0.65\n"
             f"free_thresh: 0.196\n"
@@ -340,29 +340,11 @@ class SafetyMap:
         return np.ascontiguousarray(img[::-1])
 
 
-def load_ros_map(yaml_path: str | os.PathLike) -> tuple[np.ndarray, dict[str, Any]]:
-    """Read a ``map_server`` pair back: ``(occupancy, info)`` where occupancy is
-    ``(ny, nx)`` int8 in array order (row 0 = lowest y): 100 occupied, 0 free, -1 unknown."""
-    import yaml
-
-    yaml_path = Path(yaml_path)
-    try:
-        info = yaml.safe_load(yaml_path.read_text())
-        raw = (yaml_path.parent / info["image"]).read_bytes()
-        # header "P5 <w> <h> <maxval>" then exactly one whitespace byte, then the pixels
-        # (a plain split would also strip leading pixels whose value is a whitespace byte)
-        head = re.match(rb"P5\s+(\d+)\s+(\d+)\s+(\d+)\s", raw)
-        if head is None:
-            raise InputError(f"{yaml_path}: image is not a binary PGM")
-        w, h = int(head.group(1)), int(head.group(2))
-        pix = np.frombuffer(raw[head.end():head.end() + w * h],
-                            dtype=np.uint8).reshape(h, w)[::-1]
-        occ = np.full(pix.shape, -1, dtype=np.int8)
-        p = (255 - pix.astype(np.float64)) / 255.0
-        occ[p > float(info["occupied_thresh"])] = 100
-        occ[p < float(info["free_thresh"])] = 0
-    except InputError:
-        raise
-    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
-        raise InputError(f"{yaml_path}: cannot read ROS map ({exc})") from None
-    return occ, info
+def _yaml_float(v: float) -> str:
+    """``repr`` of a float that YAML 1.1 readers (PyYAML) also read as a float: the
+    mantissa keeps a decimal point (``1e-09`` would read as a string)."""
+    s = repr(float(v))
+    if "e" in s and "." not in s.split("e")[0]:
+        mantissa, exp = s.split("e")
+        s = f"{mantissa}.0e{exp}"
+    return s

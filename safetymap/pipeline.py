@@ -29,20 +29,28 @@ import numpy as np
 
 from safetygrid import GridSpec, InputError, SafetyMap
 from safetymap.analysis.base import RobotLimits
-from safetymap.registry import accepted_params, parse_method, resolve, split_params
+from safetymap.registry import (
+    Step,
+    accepted_params,
+    parse_method,
+    resolve,
+    route_params,
+    step_needs,
+)
 
 #: The method strings of §8.1.2 plus the two other analyses of §6 on CS+OG.
 METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
                             "cs+og+th", "cs+og+tr")
 
-#: Parameters the pipeline itself takes (they are not routed to the steps).
+#: Parameters the pipeline itself accepts (routed like any step's, as step "pipeline").
 PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
                                     "map_resolution", "footprint")
 
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "total")
 
-#: Stereo-constructor parameters that :meth:`Pipeline.from_method` fills from the
-#: scene's camera mount when the user did not set them (SS/ES horizontal planes, §4.3.1).
+#: The constructor parameters a step that declares ``needs = {"camera_mount"}`` gets
+#: from the scene's camera mount when the user did not set them (SS/ES horizontal
+#: planes, §4.3.1).
 MOUNT_PARAMS: tuple[str, ...] = ("camera_height", "camera_pitch")
 
 __all__ = ["METHODS", "MOUNT_PARAMS", "PIPELINE_PARAMS", "Pipeline", "PipelineInputError", "parse_method"]
@@ -53,6 +61,7 @@ class PipelineInputError(InputError):
 
 
 def _name_of(step: Any, default: str) -> str:
+    """The step's ``name`` (for the method label), else its ``__name__``."""
     name = getattr(step, "name", None)
     if isinstance(name, str) and name:
         return name
@@ -163,10 +172,10 @@ class Pipeline:
         self.params = dict(params or {})
         if disparity_source != "stereo":
             self.params.setdefault("disparity_source", disparity_source)
-        self.needs_covariances = bool(getattr(model, "needs_covariances",
-                                              _name_of(model, "") == "da"))
-        self.needs_colors = bool(getattr(model, "needs_colors", self.needs_covariances))
-        self.needs_pixels = bool(getattr(model, "needs_pixels", True))
+        needs = step_needs(model)          # declared by the model (registry.NEEDS)
+        self.needs_covariances = "covariances" in needs
+        self.needs_colors = "colors" in needs
+        self.needs_pixels = "pixels" in needs
         self.stage_times: dict[str, list[float]] = {k: [] for k in STAGES}
         self.last_disparity: np.ndarray | None = None
         self.last_voxels = None
@@ -184,44 +193,47 @@ class Pipeline:
         scene, intrinsics
             As for :class:`Pipeline`.
         params : dict, optional
-            Parameters by name (``{"decr": -1}``); each goes to every step whose
-            constructor accepts it (:func:`safetymap.registry.split_params`); the
-            pipeline's own (:data:`PIPELINE_PARAMS`) are taken out first. A name no
-            step accepts is an :class:`InputError`.
+            Parameters by name (``{"decr": -1}``), each routed to the one step that
+            accepts it: a stereo, model or analysis constructor, or the pipeline itself
+            (:data:`PIPELINE_PARAMS`) (:func:`safetymap.registry.route_params`). A name
+            no step accepts, or several do (``max_range``: the pipeline's and OG's),
+            is an :class:`InputError` naming them; ``"og.max_range"`` /
+            ``"pipeline.max_range"`` (a step's role or name, a dot, the parameter)
+            picks one.
         **kwargs
             Further :class:`Pipeline` keywords (``disparity_source``, ``limits``, ...).
 
         Notes
         -----
-        When ``scene`` is given and the stereo class accepts ``camera_height`` (metres,
-        above the robot's ground contact) or ``camera_pitch`` (radians, negative looks
-        down) — SS and ES, whose horizontal disparity planes of §4.3.1(iv) depend on
-        the mount — and ``params`` does not set them, they are taken from
-        ``scene.camera`` (``height``, ``radians(pitch_deg)``). Values in ``params``
-        win. The filled values are not added to the maps' ``params`` (they follow from
+        When ``scene`` is given and the stereo class declares ``needs =
+        {"camera_mount"}`` (SS and ES, whose horizontal disparity planes of §4.3.1(iv)
+        depend on the mount), its ``camera_height`` (metres, above the robot's ground
+        contact) and ``camera_pitch`` (radians, negative looks down) are taken from
+        ``scene.camera`` (``height``, ``radians(pitch_deg)``) unless ``params`` sets
+        them. The filled values are not added to the maps' ``params`` (they follow from
         the scene, which the maps' users have).
         """
         s, m, a = parse_method(method)
         params = dict(params or {})
-        own = {k: params.pop(k) for k in PIPELINE_PARAMS if k in params}
-        own.update(kwargs)
         classes = {"stereo": resolve("stereo", s), "model": resolve("model", m),
                    "analysis": resolve("analysis", a)}
-        routed = split_params(classes, params)
+        steps = [Step("pipeline", "pipeline", frozenset(PIPELINE_PARAMS))]
+        steps += [Step(role, name, frozenset(accepted_params(classes[role])))
+                  for role, name in (("stereo", s), ("model", m), ("analysis", a))]
+        routed = route_params(steps, params)
+        own = {**routed["pipeline"], **kwargs}       # keywords win, as before
         stereo = None
         if own.get("disparity_source", "stereo") == "stereo":
             stereo_params = dict(routed["stereo"])
-            if scene is not None:
-                accepted = accepted_params(classes["stereo"])
+            if scene is not None and "camera_mount" in step_needs(classes["stereo"]):
                 mount = {"camera_height": float(scene.camera.height),
                          "camera_pitch": math.radians(float(scene.camera.pitch_deg))}
                 for key in MOUNT_PARAMS:
-                    if key in accepted and key not in stereo_params:
-                        stereo_params[key] = mount[key]
+                    stereo_params.setdefault(key, mount[key])
             stereo = classes["stereo"](**stereo_params)
         model = classes["model"](**routed["model"])
         analysis = classes["analysis"](**routed["analysis"])
-        stored = {**params, **{k: v for k, v in own.items() if k in PIPELINE_PARAMS}}
+        stored = {**params, **{k: v for k, v in kwargs.items() if k in PIPELINE_PARAMS}}
         return cls(stereo, model, analysis, scene=scene, intrinsics=intrinsics,
                    method=f"{s}+{m}+{a}", params=stored, **own)
 

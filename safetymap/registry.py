@@ -4,12 +4,22 @@ A method string ``"cs+og+pf"`` names one stereo method, one 3D model and one ana
 Each name maps to ``"module:Class"``; the class is imported only when used, so the
 registry itself is cheap to import. Constructors take keyword parameters only (the
 dissertation's parameter names where it has them, e.g. ``decr``, ``cmin``).
+
+Parameters are routed by declaration (issue 16): a step *accepts* the keyword
+parameters of its constructor (:func:`accepted_params`), and *needs* what its class
+attribute ``needs`` lists (:data:`NEEDS`: inputs the pipeline computes or fills in
+for it, e.g. reading covariances for DA, the camera mount for SS / ES). A parameter
+goes to the one step that accepts it (:func:`route_params`); one that no step accepts,
+or that several accept, is an :class:`InputError` naming the steps; ``step.name`` (a
+step's role or component name, ``og.max_range``, ``pipeline.max_range``) picks one.
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from safetygrid.errors import InputError
@@ -62,16 +72,118 @@ def accepted_params(cls: type) -> set[str]:
 
 
 def split_params(classes: dict[str, type], params: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """Route ``params`` to the components whose constructors accept them.
+    """Route ``params`` to the components whose constructors accept them
+    (:func:`route_params` with each key of ``classes`` as the step's name and role)."""
+    steps = [Step(role=k, name=k, accepts=frozenset(accepted_params(c)))
+             for k, c in classes.items()]
+    return route_params(steps, params)
 
-    A parameter accepted by several components goes to each; one accepted by none is
-    an :class:`InputError` naming it.
+
+#: What a step can declare in its ``needs`` class attribute.
+NEEDS: dict[str, str] = {
+    "covariances": "Eq. 4.6 covariances of every reading (FrameReadings.covariances)",
+    "colors": "the left image's colour at every reading (FrameReadings.colors)",
+    "pixels": "the pixel (r, c) of every reading (FrameReadings.pixels)",
+    "camera_mount": "the constructor parameters camera_height (m) and camera_pitch "
+                    "(rad), filled in from the scene's camera mount unless given",
+}
+
+
+def step_needs(step: Any) -> frozenset[str]:
+    """What a step (class or instance) needs from the pipeline (:data:`NEEDS`).
+
+    Its ``needs`` attribute when it has one; otherwise, for 3D models written against
+    the older protocol, the booleans ``needs_covariances`` (default False),
+    ``needs_colors`` (default: as covariances) and ``needs_pixels`` (default True).
     """
-    out: dict[str, dict[str, Any]] = {k: {} for k in classes}
+    declared = getattr(step, "needs", None)
+    if declared is not None:
+        needs = frozenset(declared)
+        unknown = needs - set(NEEDS)
+        if unknown:
+            raise InputError(f"{getattr(step, 'name', step)!s}: needs {sorted(unknown)} "
+                             f"(known: {', '.join(sorted(NEEDS))})")
+        return needs
+    cov = bool(getattr(step, "needs_covariances", False))
+    out = set()
+    if cov:
+        out.add("covariances")
+    if bool(getattr(step, "needs_colors", cov)):
+        out.add("colors")
+    if bool(getattr(step, "needs_pixels", True)):
+        out.add("pixels")
+    return frozenset(out)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a method, for parameter routing.
+
+    Attributes
+    ----------
+    role : str
+        ``"pipeline"``, ``"stereo"``, ``"model"`` or ``"analysis"``.
+    name : str
+        The component's name (``"cs"``, ``"og"``, ``"pf"``; ``"pipeline"``).
+    accepts : frozenset of str
+        The parameters it accepts.
+    """
+
+    role: str
+    name: str
+    accepts: frozenset[str]
+
+    @property
+    def label(self) -> str:
+        return self.name if self.name == self.role else f"{self.name} ({self.role})"
+
+
+def _labels(steps: Iterable[Step]) -> str:
+    return ", ".join(s.label for s in steps)
+
+
+def route_params(steps: list[Step], params: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Route each parameter to the one step that accepts it.
+
+    Parameters
+    ----------
+    steps : list of Step
+    params : mapping
+        ``name -> value``; a name ``"step.param"`` (``step`` a role or a component
+        name) goes to that step only.
+
+    Returns
+    -------
+    dict
+        ``role -> {param: value}`` for every step (empty dicts included).
+
+    Raises
+    ------
+    InputError
+        A parameter that no step accepts, or that several accept (the message names the
+        steps and how to pick one), or a ``step.param`` whose step is not in the method
+        or does not accept ``param``.
+    """
+    out: dict[str, dict[str, Any]] = {s.role: {} for s in steps}
     for key, value in params.items():
-        takers = [k for k, cls in classes.items() if key in accepted_params(cls)]
+        target, dot, pname = key.partition(".")
+        if dot:
+            chosen = [s for s in steps if target in (s.role, s.name)]
+            if not chosen:
+                raise InputError(f"parameter {key!r}: no step {target!r} in this method "
+                                 f"(steps: {_labels(steps)})")
+            step = chosen[0]
+            if pname not in step.accepts:
+                raise InputError(f"parameter {key!r}: {step.label} does not accept {pname!r}")
+            out[step.role][pname] = value
+            continue
+        takers = [s for s in steps if key in s.accepts]
         if not takers:
-            raise InputError(f"parameter {key!r} is not accepted by any step of the method")
-        for k in takers:
-            out[k][key] = value
+            raise InputError(f"parameter {key!r} is not accepted by any step of the method "
+                             f"({_labels(steps)})")
+        if len(takers) > 1:
+            hint = " or ".join(f"{s.name}.{key}" for s in takers)
+            raise InputError(f"parameter {key!r} is ambiguous: accepted by "
+                             f"{_labels(takers)}; write {hint}")
+        out[takers[0].role][key] = value
     return out

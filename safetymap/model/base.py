@@ -92,9 +92,11 @@ class Model3D(Protocol):
     Optional: ``insert_ground(points, stationary=False)`` adds the ground under the
     robot's footprint after a frame's readings (world-frame points, metres; see
     :mod:`safetymap.model.footprint`); the pipeline calls it when the model has it.
-    Attributes ``needs_covariances``, ``needs_colors`` and ``needs_pixels`` say which
-    optional reading fields the pipeline must compute (default: no covariances or
-    colours, pixels yes).
+    The attribute ``needs`` (a set of :data:`safetymap.registry.NEEDS` names:
+    ``"covariances"``, ``"colors"``, ``"pixels"``) declares which optional reading
+    fields the pipeline must compute. Models without it may still use the older
+    booleans ``needs_covariances``, ``needs_colors``, ``needs_pixels`` (default: no
+    covariances or colours, pixels yes; :func:`safetymap.registry.step_needs`).
     """
 
     name: str

@@ -333,8 +333,9 @@ class DataAssociation:
     """
 
     name = "da"
-    #: DA consumes Eq. 4.6 covariances: build readings with ``with_covariances=True``.
-    needs_covariances = True
+    #: What the pipeline computes for DA (:data:`safetymap.registry.NEEDS`): the Eq. 4.6
+    #: covariances of every reading, its colour and its pixel.
+    needs = frozenset({"covariances", "colors", "pixels"})
 
     def __init__(self, *, m_max: float = 3.66, cmin: int = 5, fmax: int | None = None,
                  gate: str = "mahalanobis", euclidean_max: float = 0.05,

@@ -191,8 +191,9 @@ class OccupancyGrid:
     """
 
     name = "og"
-    #: The pipeline need not compute the readings' pixel coordinates for OG.
-    needs_pixels = False
+    #: Nothing beyond the readings' points (:data:`safetymap.registry.NEEDS`): the
+    #: pipeline computes no covariances, colours or pixel coordinates for OG.
+    needs = frozenset()
 
     def __init__(self, *, resolution: float = 0.1, size=(10.0, 10.0, 3.0),
                  z_min: float | None = None, incr1: int = 10, incr2: int = 4,

@@ -202,6 +202,7 @@ class CorrelationStereo:
     """
 
     name = "cs"
+    needs = frozenset()
 
     def __init__(self, *, num_disparities: int = 64, block_size: int = 11,
                  min_disparity: int = 0, texture_threshold: int = 10,
@@ -310,6 +311,7 @@ class SemiGlobalStereo:
     """
 
     name = "sgbm"
+    needs = frozenset()
 
     def __init__(self, *, num_disparities: int = 64, block_size: int = 5,
                  min_disparity: int = 0, p1: int | None = None, p2: int | None = None,

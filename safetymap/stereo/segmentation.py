@@ -605,6 +605,9 @@ class SegmentationStereo:
     """
 
     name = "ss"
+    #: ``camera_height`` / ``camera_pitch`` come from the scene's camera mount unless
+    #: given (:data:`safetymap.registry.NEEDS`; the horizontal planes of §4.3.1(iv)).
+    needs = frozenset({"camera_mount"})
 
     def __init__(self, *, base_stereo=None, segmentation: str = "felzenszwalb",
                  sigma: float = 0.5, k: float = 20.0, segment_min_size: int = 100,

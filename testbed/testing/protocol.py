@@ -161,7 +161,7 @@ class MethodSpec:
         if self.analysis is not None:
             analysis = self.analysis() if isinstance(self.analysis, type) else self.analysis
         own = {k: getattr(base, k) for k in ("disparity_source", "map_half_size",
-                                             "map_resolution", "max_range")}
+                                             "map_resolution", "max_range", "footprint")}
         return Pipeline(stereo, model, analysis, scene=scene, limits=base.limits,
                         method=self.name, params=dict(base.params), **own)
 

@@ -52,6 +52,42 @@ def test_bad_method_and_parameters_are_input_errors(scene):
         Pipeline(None, object(), object())
 
 
+def test_max_range_is_ambiguous_until_a_step_is_named(scene):
+    """``max_range`` is both the pipeline's (readings dropped before any model) and
+    OG's; it used to go to the pipeline only, silently (issue 16)."""
+    with pytest.raises(InputError, match=r"'max_range' is ambiguous: accepted by pipeline, "
+                                         r"og \(model\); write pipeline\.max_range or "
+                                         r"og\.max_range"):
+        Pipeline.from_method("cs+og+pf", scene=scene, params={"max_range": 6.0})
+    og = Pipeline.from_method("cs+og+pf", scene=scene, params={"og.max_range": 6.0})
+    assert og.model.max_range == 6.0 and og.max_range is None
+    assert og.params == {"og.max_range": 6.0}
+    pl = Pipeline.from_method("cs+og+pf", scene=scene, params={"pipeline.max_range": 6.0})
+    assert pl.max_range == 6.0 and pl.model.max_range is None
+    # DA does not take it: unambiguous
+    da = Pipeline.from_method("cs+da+pf", scene=scene, params={"max_range": 6.0})
+    assert da.max_range == 6.0
+
+
+def test_readings_follow_the_models_declared_needs(scene):
+    """What the pipeline computes for a model comes from its ``needs``, not its name."""
+    from safetymap.model.occupancy import OccupancyGrid
+
+    class Named(OccupancyGrid):
+        name = "da"                        # DA's name, OG's needs
+
+    class Wants(OccupancyGrid):
+        name = "mine"
+        needs = frozenset({"covariances", "colors"})
+
+    for model, cov, col, pix in ((Named(), False, False, False), (Wants(), True, True, False)):
+        base = Pipeline.from_method("cs+og+pf", scene=scene)
+        pipe = Pipeline(base.stereo, model, base.analysis, scene=scene)
+        assert (pipe.needs_covariances, pipe.needs_colors, pipe.needs_pixels) == (cov, col, pix)
+    da = Pipeline.from_method("cs+da+pf", scene=scene)
+    assert (da.needs_covariances, da.needs_colors, da.needs_pixels) == (True, True, True)
+
+
 def test_process_gives_a_map_on_the_scene_lattice(scene, frames):
     pipe = Pipeline.from_method("cs+og+pf", scene=scene)
     maps = [m for _, m in pipe.run(frames, progress=False)]

@@ -11,9 +11,10 @@ def register(sub) -> None:
     p = sub.add_parser(
         "demo", help="the whole pipeline on aces-ramp; writes a browsable report folder",
         description="Render a drive through aces-ramp, build safety maps with cs+og+pf, score "
-                    "them against the analytic ground truth, plan with RRT on the final map "
-                    "and write a report (index.html, PNG maps beside GT, metrics table, "
-                    "hybrid 3D map). Prints the report folder.")
+                    "them against the analytic ground truth, plan a path round a hazard with "
+                    "RRT and write a report (index.html, a WebM video of the drive, maps "
+                    "beside GT in metres, the path, metrics table, hybrid 3D map). Prints "
+                    "the report folder.")
     p.add_argument("--out", default="demo-out", help="report folder (default ./demo-out)")
     p.add_argument("--frames", type=int, default=None,
                    help="render at most N frames of the drive (default: all of it)")

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
 from types import SimpleNamespace
+
+import numpy as np
 
 from safetygrid import LEVEL, NON_GROUND, SafetyMap
 from testbed.demo.planning import demo_cspace, goal_score, pick_goal, plan_on_map, plan_text

@@ -82,7 +82,33 @@ class Camera:
     pan: Pan | None = field(default=None, metadata=dict(kind="dc:Pan", nullable=True))
 
 
-_NESTED = {"Noise": Noise, "Pan": Pan, "Floor": Floor, "Robot": Robot, "Camera": Camera}
+@dataclass(kw_only=True)
+class Laser:
+    """Planar laser range-finder (issue 21, §8.5's baseline): mounted ``height`` m above
+    the robot's ground contact and ``forward`` m ahead of its centre, its scan plane
+    tilted by ``pitch_deg`` (negative looks down; 0 = the robot's x-y plane); beams
+    every ``resolution_deg`` over ``fov_deg`` centred on the robot's heading; returns
+    between ``min_range`` and ``max_range`` (m) with Gaussian range noise
+    ``range_sigma`` (m). Optional: a scene without ``laser`` uses these defaults."""
+
+    height: float = spec_field(0.3, gt=0.0)
+    forward: float = spec_field(0.0)
+    pitch_deg: float = spec_field(0.0, ge=-90.0, le=90.0)
+    fov_deg: float = spec_field(180.0, gt=0.0, le=360.0)
+    resolution_deg: float = spec_field(0.5, gt=0.0, le=90.0)
+    max_range: float = spec_field(20.0, gt=0.0)
+    min_range: float = spec_field(0.05, ge=0.0)
+    range_sigma: float = spec_field(0.01, ge=0.0)
+
+    def check(self, path: str) -> None:
+        if not self.min_range < self.max_range:
+            raise SceneError(f"{path}.min_range: must be < max_range")
+        if self.fov_deg / self.resolution_deg > 100_000:
+            raise SceneError(f"{path}.resolution_deg: more than 100000 beams")
+
+
+_NESTED = {"Noise": Noise, "Pan": Pan, "Floor": Floor, "Robot": Robot, "Camera": Camera,
+           "Laser": Laser}
 
 
 @dataclass(kw_only=True)
@@ -98,6 +124,7 @@ class Scene:
     floor: Floor = field(default_factory=Floor, metadata=dict(kind="dc:Floor"))
     robot: Robot = field(default_factory=Robot, metadata=dict(kind="dc:Robot"))
     camera: Camera = field(default_factory=Camera, metadata=dict(kind="dc:Camera"))
+    laser: Laser | None = field(default=None, metadata=dict(kind="dc:Laser", nullable=True))
     objects: list = field(default_factory=list, metadata=dict(kind="objects"))
 
     def object_name(self, i: int) -> str:
@@ -198,6 +225,8 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     """Plain mapping of ``scene`` (lists, floats, strings); ``scene_from_dict`` of it
     gives an equal scene."""
     out = dataclass_to_dict(scene)
+    if out.get("laser") is None:   # optional section: absent means the defaults
+        out.pop("laser", None)
     objs = []
     for o in scene.objects:
         d = {"type": o.TYPE}

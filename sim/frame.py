@@ -9,6 +9,7 @@ import numpy as np
 
 from safetygrid.camera import Intrinsics, depth_to_disparity
 from safetygrid.errors import InputError
+from safetygrid.laser_scan import LaserScan
 from sim.robot import YAW_RATE_DEG, DrivePlan, plan_drive
 
 
@@ -35,6 +36,9 @@ class Frame:
     t : float, seconds
     index : int
         Frame number in the drive, from 0.
+    scan : LaserScan or None
+        The planar laser's scan at this pose (:mod:`sim.laser`), or None when the frame
+        was made without one (a sequence recorded before the laser existed).
     """
 
     left: np.ndarray
@@ -47,6 +51,7 @@ class Frame:
     stationary: bool
     t: float
     index: int
+    scan: LaserScan | None = None
 
 
 def frame_rng(seed: int, index: int) -> np.random.Generator:
@@ -101,7 +106,7 @@ def frames(scene, frames: int | None = None, seed: int | None = None,
            width: int | None = None, height: int | None = None, *,
            renderer=None, pixel_sigma: float | None = None,
            yaw_rate_deg: float = YAW_RATE_DEG, dwell_frames: int = 0,
-           check_ground: bool = True) -> Iterator[Frame]:
+           check_ground: bool = True, laser: bool = True) -> Iterator[Frame]:
     """Render the drive through ``scene`` frame by frame.
 
     Parameters
@@ -121,6 +126,9 @@ def frames(scene, frames: int | None = None, seed: int | None = None,
         Image noise in grey levels (default ``scene.camera.noise.pixel_sigma``).
     yaw_rate_deg, dwell_frames, check_ground
         Passed to the drive (:func:`sim.robot.drive`).
+    laser : bool
+        Also scan with the scene's planar laser (:class:`sim.laser.PlanarLaser`, its
+        noise seeded by :func:`sim.laser.scan_rng` ``(seed, k)``) into ``Frame.scan``.
 
     Yields
     ------
@@ -143,12 +151,22 @@ def frames(scene, frames: int | None = None, seed: int | None = None,
     intr = renderer.intrinsics
     if (width is not None and width != intr.width) or (height is not None and height != intr.height):
         raise InputError(f"renderer: renders {intr.width}x{intr.height}, asked for {width}x{height}")
-    yield from render_plan(plan, renderer, seed=seed, pixel_sigma=sigma)
+    scanner = None
+    if laser:
+        from sim.laser import PlanarLaser
+
+        scanner = PlanarLaser(scene)
+    yield from render_plan(plan, renderer, seed=seed, pixel_sigma=sigma, laser=scanner)
 
 
-def render_plan(plan: DrivePlan, renderer, *, seed: int, pixel_sigma: float) -> Iterator[Frame]:
+def render_plan(plan: DrivePlan, renderer, *, seed: int, pixel_sigma: float,
+                laser=None) -> Iterator[Frame]:
     """Render a precomputed drive (:func:`sim.robot.plan_drive`) with ``renderer``,
-    adding image noise of ``pixel_sigma`` grey levels seeded by ``(seed, index)``."""
+    adding image noise of ``pixel_sigma`` grey levels seeded by ``(seed, index)``;
+    with a ``laser`` (:class:`sim.laser.PlanarLaser`) each frame also gets its scan
+    (range noise seeded by :func:`sim.laser.scan_rng` ``(seed, index)``)."""
+    if laser is not None:
+        from sim.laser import scan_rng
     intr = renderer.intrinsics
     for k in range(len(plan)):
         T = plan.T_world_camera[k]
@@ -156,7 +174,9 @@ def render_plan(plan: DrivePlan, renderer, *, seed: int, pixel_sigma: float) -> 
         rng = frame_rng(seed, k)
         left = add_image_noise(left, pixel_sigma, rng)
         right = add_image_noise(right, pixel_sigma, rng)
+        scan = None if laser is None else laser.scan(plan.poses[k], rng=scan_rng(seed, k))
         yield Frame(left=left, right=right, depth=depth,
                     disparity=depth_to_disparity(depth, intr),
                     pose=plan.poses[k].copy(), T_world_camera=T.copy(), intrinsics=intr,
-                    stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k)
+                    stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k,
+                    scan=scan)

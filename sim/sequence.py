@@ -6,7 +6,10 @@ Layout of a sequence folder::
     frame_000000.npz       one per frame: left, right (uint8 H×W×3), depth (float32
     frame_000001.npz       H×W, metres along the optical axis, inf = no hit), disparity
     ...                    (float32, pixels, 0 = no hit), pose (6,), T_world_camera
-                           (4×4), stationary (bool), t (s), index (int)
+                           (4×4), stationary (bool), t (s), index (int), and
+                           when the laser scanned (default) scan_ranges (float32 N,
+                           m, inf = no return, NaN = invalid), scan_angles (N, rad),
+                           T_world_laser (4×4), scan_limits ([min, max] range, m)
 
 Every file is written atomically (:mod:`safetygrid.io`); ``meta.json`` is written last,
 so a folder with a ``meta.json`` is complete. :func:`load_sequence` gives the frames
@@ -28,6 +31,7 @@ import numpy as np
 from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetygrid.io import atomic_write, atomic_write_json
+from safetygrid.laser_scan import LaserScan
 from sim.frame import Frame, noise_settings, render_plan
 from sim.robot import YAW_RATE_DEG, plan_drive
 
@@ -37,6 +41,9 @@ FRAME_PATTERN = "frame_{:06d}.npz"
 _FRAME_RE = re.compile(r"^frame_(\d{6,})\.npz$")
 FRAME_KEYS = ("left", "right", "depth", "disparity", "pose", "T_world_camera",
               "stationary", "t", "index")
+#: Optional keys of a frame with a laser scan (:class:`safetygrid.laser_scan.LaserScan`);
+#: sequences recorded without them load with ``Frame.scan = None``.
+SCAN_KEYS = ("scan_ranges", "scan_angles", "T_world_laser", "scan_limits")
 
 
 class SequenceError(InputError):
@@ -76,6 +83,12 @@ def _save_frame(path: Path, frame: Frame, compress: bool) -> None:
         "t": np.float64(frame.t),
         "index": np.int64(frame.index),
     }
+    scan = getattr(frame, "scan", None)
+    if scan is not None:
+        arrays.update({"scan_ranges": np.asarray(scan.ranges, dtype=np.float32),
+                       "scan_angles": np.asarray(scan.angles, dtype=np.float64),
+                       "T_world_laser": np.asarray(scan.T_world_laser, dtype=np.float64),
+                       "scan_limits": np.array([scan.min_range, scan.max_range], np.float64)})
     atomic_write(path, lambda f: write_npz(f, arrays, compress=compress))
 
 
@@ -91,9 +104,14 @@ def write_npz(f, arrays: dict[str, np.ndarray], *, compress: bool = True) -> Non
 
 
 def sequence_meta(scene, intr: Intrinsics, *, seed: int, pixel_sigma: float, n_frames: int,
-                  yaw_rate_deg: float, dwell_frames: int, stationary: list[int]) -> dict:
-    """The ``meta.json`` object of a sequence."""
+                  yaw_rate_deg: float, dwell_frames: int, stationary: list[int],
+                  laser: bool = False) -> dict:
+    """The ``meta.json`` object of a sequence (``laser``: the frames hold scans; the
+    mount and beam settings used are stored under ``"laser"``, else it is null)."""
+    from dataclasses import asdict
+
     from scenes import scene_to_dict
+    from sim.laser import laser_config
 
     cam = scene.camera
     pan = None if cam.pan is None else {"amplitude_deg": float(cam.pan.amplitude_deg),
@@ -112,6 +130,7 @@ def sequence_meta(scene, intr: Intrinsics, *, seed: int, pixel_sigma: float, n_f
         "frame_pattern": FRAME_PATTERN,
         "drive": {"yaw_rate_deg": float(yaw_rate_deg), "dwell_frames": int(dwell_frames)},
         "stationary_frames": stationary,
+        "laser": asdict(laser_config(scene)) if laser else None,
     }
 
 
@@ -119,7 +138,8 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
            seed: int | None = None, width: int | None = None, height: int | None = None, *,
            pixel_sigma: float | None = None, yaw_rate_deg: float = YAW_RATE_DEG,
            dwell_frames: int = 0, check_ground: bool = True, compress: bool = True,
-           progress: bool | Callable[[int, int], Any] = False, renderer=None) -> Path:
+           progress: bool | Callable[[int, int], Any] = False, renderer=None,
+           laser: bool = True) -> Path:
     """Render the drive through ``scene`` and write it as a sequence folder.
 
     Parameters
@@ -136,6 +156,8 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
         ``True`` shows a tqdm bar; a callable is called as ``progress(done, total)``.
     renderer : StereoRenderer, optional
         Reuse a renderer of this scene and size.
+    laser : bool
+        Record the planar laser's scan with every frame (:mod:`sim.laser`).
 
     Returns
     -------
@@ -161,6 +183,11 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
         from sim.render import StereoRenderer
 
         renderer = StereoRenderer(scene, width, height)
+    scanner = None
+    if laser:
+        from sim.laser import PlanarLaser
+
+        scanner = PlanarLaser(scene)
     total = len(plan)
     bar = None
     if progress is True:
@@ -168,7 +195,7 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
 
         bar = tqdm(total=total, desc=f"render {scene.name}", unit="frame")
     try:
-        for frame in render_plan(plan, renderer, seed=seed, pixel_sigma=sigma):
+        for frame in render_plan(plan, renderer, seed=seed, pixel_sigma=sigma, laser=scanner):
             _save_frame(out / FRAME_PATTERN.format(frame.index), frame, compress)
             if bar is not None:
                 bar.update(1)
@@ -183,7 +210,8 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
             p.unlink()
     meta = sequence_meta(scene, renderer.intrinsics, seed=seed, pixel_sigma=sigma,
                          n_frames=total, yaw_rate_deg=yaw_rate_deg, dwell_frames=dwell_frames,
-                         stationary=[int(i) for i in np.flatnonzero(plan.stationary)])
+                         stationary=[int(i) for i in np.flatnonzero(plan.stationary)],
+                         laser=scanner is not None)
     atomic_write_json(out / META, meta)
     return out
 
@@ -252,6 +280,11 @@ class Sequence:
                 if missing:
                     raise SequenceError(f"{path}: missing key '{missing[0]}'")
                 d = {k: z[k] for k in FRAME_KEYS}
+                scan = None
+                if all(k in z.files for k in SCAN_KEYS):
+                    lo, hi = (float(v) for v in z["scan_limits"])
+                    scan = LaserScan(ranges=z["scan_ranges"], angles=z["scan_angles"],
+                                     T_world_laser=z["T_world_laser"], max_range=hi, min_range=lo)
         except SequenceError:
             raise
         except FileNotFoundError:
@@ -261,7 +294,8 @@ class Sequence:
         return Frame(left=d["left"], right=d["right"], depth=d["depth"],
                      disparity=d["disparity"], pose=d["pose"],
                      T_world_camera=d["T_world_camera"], intrinsics=self.intrinsics,
-                     stationary=bool(d["stationary"]), t=float(d["t"]), index=int(d["index"]))
+                     stationary=bool(d["stationary"]), t=float(d["t"]), index=int(d["index"]),
+                     scan=scan)
 
     def __iter__(self) -> Iterator[Frame]:
         for i in range(self._n):

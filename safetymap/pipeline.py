@@ -35,6 +35,7 @@ from safetymap.registry import (
     parse_method,
     resolve,
     route_params,
+    sensor_method,
     step_needs,
 )
 
@@ -212,7 +213,16 @@ class Pipeline:
         ``scene.camera`` (``height``, ``radians(pitch_deg)``) unless ``params`` sets
         them. The filled values are not added to the maps' ``params`` (they follow from
         the scene, which the maps' users have).
+
+        A whole method of :data:`safetymap.registry.SENSOR_METHODS` (``"laser+lpm"``)
+        is built by its own class's ``from_method`` and returned instead: an object
+        with this class's per-frame interface (``process``, ``run``, ``reset``,
+        ``method``, ``params``, ``map_resolution``, ``mean_stage_times``).
         """
+        other = sensor_method(method)
+        if other is not None:
+            return other.from_method(method, scene=scene, intrinsics=intrinsics,
+                                     params=params, **kwargs)
         s, m, a = parse_method(method)
         params = dict(params or {})
         classes = {"stereo": resolve("stereo", s), "model": resolve("model", m),

@@ -42,6 +42,31 @@ ANALYSES: dict[str, str] = {
 
 _KINDS = {"stereo": STEREO_METHODS, "model": MODELS, "analysis": ANALYSES}
 
+#: Whole methods that are not STEREO+MODEL+ANALYSIS (other sensors): name ->
+#: ``"module:Class"``; the class has a ``from_method(method, *, scene, intrinsics,
+#: params, **kwargs)`` constructor and :class:`~safetymap.pipeline.Pipeline`'s
+#: per-frame interface (``process(frame) -> SafetyMap``).
+SENSOR_METHODS: dict[str, str] = {
+    "laser+lpm": "safetymap.lpm.laser:LaserLPM",                 # §8.5, planar laser LPM
+}
+
+
+def sensor_method(method: str) -> type | None:
+    """The class of a whole-method name of :data:`SENSOR_METHODS`, or None when
+    ``method`` is not one."""
+    spec = SENSOR_METHODS.get(method.strip().lower())
+    if spec is None:
+        return None
+    module, cls = spec.split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def check_method(method: str) -> None:
+    """Raise :class:`InputError` unless ``method`` is a sensor method or a valid
+    ``STEREO+MODEL+ANALYSIS`` string."""
+    if method.strip().lower() not in SENSOR_METHODS:
+        parse_method(method)
+
 
 def resolve(kind: str, name: str) -> type:
     """The class registered as ``name`` for ``kind`` (``stereo``, ``model``, ``analysis``)."""

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from safetygrid import LEVEL, NON_GROUND, UNEXAMINED, UNKNOWN, GridSpec, InputError, SafetyMap
-from safetymap.lpm.log_odds import FREE, OBSTACLE, LogOddsGrid
+from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE
+from safetymap.lpm.log_odds import LogOddsGrid
 
 __all__ = ["LASER_METHOD", "LaserLPM", "LaserLPMInputError"]
 
@@ -196,8 +197,8 @@ class LaserLPM:
         t1 = time.perf_counter()
         cls = self.grid.classes()
         labels = np.full(cls.shape, UNKNOWN, dtype=np.uint8)
-        labels[cls == FREE] = LEVEL
-        labels[cls == OBSTACLE] = NON_GROUND
+        labels[cls == LPM_FREE] = LEVEL
+        labels[cls == LPM_OBSTACLE] = NON_GROUND
         grid = self.grid.grid
         if self.planning_radius is not None:
             labels[grid.distance_from(pose[:2]) > self.planning_radius] = UNEXAMINED

@@ -34,14 +34,12 @@ import numba as nb
 import numpy as np
 
 from safetygrid import GridSpec
+from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE, LPM_UNKNOWN
 
-__all__ = ["FREE", "OBSTACLE", "UNKNOWN_LPM", "LogOddsGrid", "trace_scan"]
+__all__ = ["LogOddsGrid", "trace_scan"]
 
 #: Per-scan observation codes written by :func:`trace_scan`.
 _NONE, _FREE_OBS, _HIT_OBS = 0, 1, 2
-#: LPM classes returned by :meth:`LogOddsGrid.classes` (same codes as
-#: :mod:`planners.topology.lpm`).
-UNKNOWN_LPM, FREE, OBSTACLE = 0, 1, 2
 
 
 @nb.njit(cache=True, nogil=True)
@@ -200,8 +198,8 @@ class LogOddsGrid:
         return obs
 
     def classes(self) -> np.ndarray:
-        """LPM classes of the window: ``(ny, nx)`` uint8, 0 Unknown, 1 Free, 2 Obstacle."""
-        out = np.full(self.log_odds.shape, UNKNOWN_LPM, dtype=np.uint8)
-        out[self.log_odds < self.free_threshold] = FREE
-        out[self.log_odds > self.occ_threshold] = OBSTACLE
+        """LPM classes of the window (:mod:`safetygrid.lpm` codes), ``(ny, nx)`` uint8."""
+        out = np.full(self.log_odds.shape, LPM_UNKNOWN, dtype=np.uint8)
+        out[self.log_odds < self.free_threshold] = LPM_FREE
+        out[self.log_odds > self.occ_threshold] = LPM_OBSTACLE
         return out

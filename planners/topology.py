@@ -8,10 +8,12 @@ leave the place) and the path fragments that pass through or end in it. From an 
 computes, for a place centred on the robot:
 
 1. **Free space with islands removed.** Connected (8-) regions of non-free cells
-   (Obstacle or Unknown) that do not touch the map's border and whose bounding box is
-   at most ``island_size`` on its longer side are re-labelled free: the gateway
-   algorithm "removes 'island' obstacles (in this case the railing poles)" (Fig.
-   8.12(b)); this also removes isolated unknown cells in the middle of free space.
+   (Obstacle or Unknown) that do not touch the border of the square around the place
+   disc are re-labelled free when their bounding box is at most ``island_size`` on
+   its longer side (the gateway algorithm "removes 'island' obstacles (in this case
+   the railing poles)", Fig. 8.12(b)), or when they hold no Obstacle cell at all (a
+   hole in what was observed, enclosed by free space, is not a boundary of it: the
+   unknown patches a stereo map keeps inside its free space).
 2. **The place region.** Free cells with at least ``robot_radius`` clearance from every
    non-free cell (the robot's configuration space, SPEC §9 without margin) inside the
    place disc of radius ``radius``, connected to the robot's cell.
@@ -56,7 +58,7 @@ from scipy import ndimage
 
 from safetygrid import GridSpec
 from safetygrid.errors import InputError
-from safetygrid.lpm import LPM_FREE, LocalPerceptualMap, lpm_from_safety_map
+from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE, LPM_UNKNOWN, LocalPerceptualMap, lpm_from_safety_map
 
 __all__ = ["PLACE_TYPES", "Gateway", "LocalTopology", "TopologyInputError", "local_topology",
            "match_gateways", "place_type", "remove_island_obstacles", "topology_of_map"]
@@ -111,6 +113,8 @@ class LocalTopology:
     center : (2,) float ndarray, metres
     radius : float, metres
     grid : GridSpec
+        The square window around the place disc (on the LPM's lattice) that the
+        arrays below cover.
     free : (ny, nx) bool ndarray
         Free space after island removal.
     place : (ny, nx) bool ndarray
@@ -142,9 +146,10 @@ class LocalTopology:
 
 
 # ---------------------------------------------------------------------- pieces
-def remove_island_obstacles(free: np.ndarray, resolution: float, island_size: float
-                            ) -> tuple[np.ndarray, int]:
-    """Re-label small enclosed non-free regions as free.
+def remove_island_obstacles(free: np.ndarray, resolution: float, island_size: float,
+                            obstacle: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """Re-label enclosed non-free regions as free: small ones, and (given ``obstacle``)
+    those holding no Obstacle cell (holes in the observation, not in the free space).
 
     Parameters
     ----------
@@ -152,7 +157,11 @@ def remove_island_obstacles(free: np.ndarray, resolution: float, island_size: fl
         True where the LPM is Free.
     resolution : float, metres
     island_size : float, metres
-        Largest bounding-box side of a removed region (0 removes nothing).
+        Largest bounding-box side of a removed region that holds Obstacle cells
+        (0: none of those is removed).
+    obstacle : (ny, nx) bool ndarray, optional
+        True where the LPM is Obstacle. Without it every non-free cell counts as one
+        (only the size rule applies).
 
     Returns
     -------
@@ -160,21 +169,29 @@ def remove_island_obstacles(free: np.ndarray, resolution: float, island_size: fl
         With the islands added.
     n : int
         Regions removed.
+
+    Notes
+    -----
+    A region is enclosed when it does not touch the array's border. 8-connected
+    regions of Obstacle and Unknown cells together: a small obstacle next to a large
+    unknown area is part of that area's region.
     """
     free = np.asarray(free, dtype=bool)
     comp, n = ndimage.label(~free, structure=_EIGHT)
-    if n == 0 or island_size <= 0:
+    if n == 0:
         return free.copy(), 0
     border = np.zeros(n + 1, dtype=bool)
     for edge in (comp[0, :], comp[-1, :], comp[:, 0], comp[:, -1]):
         border[edge] = True
+    blocked = ~free if obstacle is None else (np.asarray(obstacle, dtype=bool) & ~free)
+    has_obstacle = np.bincount(comp[blocked].ravel(), minlength=n + 1) > 0
     out = free.copy()
     removed = 0
     for k, sl in enumerate(ndimage.find_objects(comp), start=1):
         if sl is None or border[k]:
             continue
         extent = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * resolution
-        if extent <= island_size + 1e-9:
+        if not has_obstacle[k] or (island_size > 0 and extent <= island_size + 1e-9):
             out[sl][comp[sl] == k] = True
             removed += 1
     return out, removed
@@ -270,7 +287,9 @@ def local_topology(lpm: LocalPerceptualMap, *, center=None, radius: float = 3.0,
     center : (2,) array_like, metres, optional
         Place centre (default the LPM's robot position, else the map's centre).
     radius : float, metres
-        Place radius: gateways lie on this circle (3 m; must fit inside the map).
+        Place radius: gateways lie on this circle (3 m). The work is done on the
+        square window of the LPM's lattice around the disc; cells outside the LPM
+        are Unknown.
     robot_radius : float, metres
         Clearance the robot needs (its footprint radius, 0.3 m).
     island_size : float, metres
@@ -297,12 +316,13 @@ def local_topology(lpm: LocalPerceptualMap, *, center=None, radius: float = 3.0,
             b = grid.bounds
             center = ((b[0] + b[2]) / 2, (b[1] + b[3]) / 2)
     center = np.asarray(center, dtype=np.float64).reshape(2)
-    b = grid.bounds
-    if (center[0] - radius < b[0] - 1e-9 or center[0] + radius > b[2] + 1e-9
-            or center[1] - radius < b[1] - 1e-9 or center[1] + radius > b[3] + 1e-9):
-        raise TopologyInputError(f"radius: the place disc ({radius} m around {center.tolist()}) "
-                                 "does not fit inside the map")
-    free, n_islands = remove_island_obstacles(lpm.classes == LPM_FREE, res, island_size)
+    # work on the square around the disc (same lattice; outside the LPM is Unknown)
+    grid = lpm.grid.window(center, radius + 2 * res)
+    classes = np.full(grid.shape, LPM_UNKNOWN, dtype=np.uint8)
+    mine, theirs = lpm.grid.overlap(grid)
+    classes[theirs] = lpm.classes[mine]
+    free, n_islands = remove_island_obstacles(classes == LPM_FREE, res, island_size,
+                                               obstacle=classes == LPM_OBSTACLE)
     clearance = ndimage.distance_transform_edt(free) * res - res / 2.0
     d = grid.distance_from(center)
     cspace = free & (clearance >= robot_radius - 1e-9) & (d < radius)

@@ -293,9 +293,9 @@ class UrbanNavEnv(gymnasium.Env):
         self._random = isinstance(scene, str) and scene == "random"
         self._fixed_scene = None if self._random else resolve_scene(scene)
         if method and perception == "pipeline":
-            from safetymap.pipeline import parse_method
+            from safetymap.registry import check_method
 
-            parse_method(method)   # raises on a bad method name, before any episode
+            check_method(method)   # raises on a bad method name, before any episode
         if self.discrete_actions:
             self.action_space = spaces.Discrete(len(DISCRETE_ACTIONS))
         else:
@@ -486,6 +486,15 @@ class UrbanNavEnv(gymnasium.Env):
                                                   params=dict(self.method_params))
             self._pipeline_scene = self.scene
 
+    def _scan(self):
+        """The planar laser's scan at the current pose (:mod:`sim.laser`), for methods
+        that read one (``laser+lpm``); noise seeded like the images'."""
+        from sim.laser import PlanarLaser, scan_rng
+
+        if getattr(self, "_laser_scene", None) is not self.scene:
+            self._laser, self._laser_scene = PlanarLaser(self.scene), self.scene
+        return self._laser.scan(self._pose, rng=scan_rng(self._noise_seed, self._frame_index))
+
     def _camera_T(self) -> np.ndarray:
         from safetygrid.camera import camera_pose
 
@@ -512,7 +521,8 @@ class UrbanNavEnv(gymnasium.Env):
             rnd = self._renderer(self.image_size)
             stationary = self._last_T is not None and bool(np.all(np.abs(T - self._last_T) <= 1e-12))
             frame = Frame(left, right, depth, depth_to_disparity(depth, rnd.intrinsics).astype(np.float32),
-                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index)
+                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index,
+                          scan=self._scan() if getattr(self._pipeline, "needs_scan", False) else None)
             smap = self._pipeline.process(frame)
             self._labels.fill(UNKNOWN)
             mine, theirs = smap.grid.overlap(self._data.grid)

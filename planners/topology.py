@@ -58,7 +58,13 @@ from scipy import ndimage
 
 from safetygrid import GridSpec
 from safetygrid.errors import InputError
-from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE, LPM_UNKNOWN, LocalPerceptualMap, lpm_from_safety_map
+from safetygrid.lpm import (
+    LPM_FREE,
+    LPM_OBSTACLE,
+    LPM_UNKNOWN,
+    LocalPerceptualMap,
+    lpm_from_safety_map,
+)
 
 __all__ = ["PLACE_TYPES", "Gateway", "LocalTopology", "TopologyInputError", "local_topology",
            "match_gateways", "place_type", "remove_island_obstacles", "topology_of_map"]

@@ -6,8 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from safetygrid import (DROP_OFF, INCLINED, LEVEL, NON_GROUND, POTENTIAL_DROP_OFF, UNEXAMINED,
-                        UNKNOWN, SafetyMap)
+from safetygrid import (
+    DROP_OFF,
+    INCLINED,
+    LEVEL,
+    NON_GROUND,
+    POTENTIAL_DROP_OFF,
+    UNEXAMINED,
+    UNKNOWN,
+    SafetyMap,
+)
 from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE, LPM_UNKNOWN, lpm_from_safety_map
 
 P, D = POTENTIAL_DROP_OFF, DROP_OFF

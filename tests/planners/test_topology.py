@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE, LPM_UNKNOWN, LocalPerceptualMap
 from planners.topology import (
     Gateway,
     local_topology,
@@ -19,6 +18,7 @@ from planners.topology import (
     place_type,
     remove_island_obstacles,
 )
+from safetygrid.lpm import LPM_FREE, LPM_OBSTACLE, LPM_UNKNOWN, LocalPerceptualMap
 
 RES = 0.1
 N = 100          # 10 m x 10 m, centre (0, 0) at the corner of cells [50, 50]

@@ -16,8 +16,8 @@ BASE = 0x0F
 
 
 def test_names():
-    assert library.names() == ["aces-2302", "aces-ramp", "bio-ramp", "latency-board",
-                               "nano-ramp", "os-cafe"]
+    assert library.names() == ["aces-2302", "aces-ramp", "bio-ramp", "intersection-stairs",
+                               "latency-board", "nano-ramp", "os-cafe", "sidewalk-cars"]
     with pytest.raises(SceneError, match="no such library scene"):
         library.load("moon-base")
 

@@ -24,7 +24,7 @@ wire ``"realtime": (REALTIME_METHOD, REALTIME_PARAMS)`` into it.)
 Timing (§8.5): "a minimum cycle rate of 4 Hz (with bursts of up to 9 Hz) when building
 local safety maps of size 10m x 10m on a 1.83 GHz dual-core laptop"; stereo ran on a
 separate computer. ``safetymap bench --only realtime`` measures this version here
-(:mod:`safetymap.benchmarks.bench_realtime`).
+(:mod:`testbed.benchmarks.bench_realtime`).
 """
 
 from __future__ import annotations

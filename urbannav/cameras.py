@@ -15,6 +15,7 @@ class StereoCameras:
     def __init__(self) -> None:
         self._renderers: dict[tuple[int, int], Any] = {}
         self._scene = None
+        self._laser = None
 
     def renderer(self, scene, size: tuple[int, int]):
         """The :class:`sim.StereoRenderer` of ``scene`` at ``size = (W, H)`` pixels."""
@@ -46,6 +47,16 @@ class StereoCameras:
             left = add_image_noise(left, sigma, rng)
             right = add_image_noise(right, sigma, rng)
         return left, right, depth
+
+    def scan(self, scene, pose, *, noise_seed: int, frame_index: int):
+        """The planar laser's scan (:class:`sim.laser.PlanarLaser`) of ``scene`` at robot
+        ``pose`` (6,), range noise from ``sim.laser.scan_rng(noise_seed, frame_index)``;
+        for methods that read scans (``laser+lpm``)."""
+        from sim.laser import PlanarLaser, scan_rng
+
+        if self._laser is None or self._laser.scene is not scene:
+            self._laser = PlanarLaser(scene)
+        return self._laser.scan(pose, rng=scan_rng(noise_seed, frame_index))
 
     def close(self) -> None:
         """Free every renderer's GL context."""

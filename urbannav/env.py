@@ -486,15 +486,6 @@ class UrbanNavEnv(gymnasium.Env):
                                                   params=dict(self.method_params))
             self._pipeline_scene = self.scene
 
-    def _scan(self):
-        """The planar laser's scan at the current pose (:mod:`sim.laser`), for methods
-        that read one (``laser+lpm``); noise seeded like the images'."""
-        from sim.laser import PlanarLaser, scan_rng
-
-        if getattr(self, "_laser_scene", None) is not self.scene:
-            self._laser, self._laser_scene = PlanarLaser(self.scene), self.scene
-        return self._laser.scan(self._pose, rng=scan_rng(self._noise_seed, self._frame_index))
-
     def _camera_T(self) -> np.ndarray:
         from safetygrid.camera import camera_pose
 
@@ -520,9 +511,10 @@ class UrbanNavEnv(gymnasium.Env):
             left, right, depth = self._render_pair(self.image_size, T)
             rnd = self._renderer(self.image_size)
             stationary = self._last_T is not None and bool(np.all(np.abs(T - self._last_T) <= 1e-12))
+            scan = (self._cameras.scan(self.scene, self._pose, noise_seed=self._noise_seed, frame_index=self._frame_index)
+                    if getattr(self._pipeline, "needs_scan", False) else None)   # laser+lpm
             frame = Frame(left, right, depth, depth_to_disparity(depth, rnd.intrinsics).astype(np.float32),
-                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index,
-                          scan=self._scan() if getattr(self._pipeline, "needs_scan", False) else None)
+                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index, scan)
             smap = self._pipeline.process(frame)
             self._labels.fill(UNKNOWN)
             mine, theirs = smap.grid.overlap(self._data.grid)

@@ -1,11 +1,6 @@
-"""The §8.5 real-time CS+OG+PF parameter set reaches the steps it names, and its bench
-reports a frame rate (no timing asserted)."""
+"""The §8.5 real-time CS+OG+PF parameter set reaches the steps it names."""
 
 from __future__ import annotations
-
-import math
-
-import pytest
 
 from safetymap.realtime import REALTIME_METHOD, REALTIME_PARAMS, realtime_pipeline
 
@@ -22,16 +17,3 @@ def test_realtime_parameters_reach_their_steps():
     assert p.map_half_size == 5.0                     # the 10 m x 10 m local map
     q = realtime_pipeline(None, params={"decr": -5})
     assert q.model.decr == -5 and q.analysis.num_T == 1
-
-
-@pytest.mark.slow
-def test_bench_realtime_reports_its_keys():
-    from safetymap.benchmarks import BenchContext, bench_realtime
-
-    ctx = BenchContext(quick=True)
-    bench_realtime.run(ctx)
-    for key in ("realtime_frame", "realtime_frame_max", "cs_og_pf_frame"):
-        assert math.isfinite(ctx.times_s[key]) and ctx.times_s[key] > 0
-    assert ctx.ratios["realtime_vs_cs_og_pf"] > 0
-    assert ctx.info["realtime_hz"] == pytest.approx(1.0 / ctx.times_s["realtime_frame"], rel=0.01)
-    assert "10 m x 10 m" in ctx.info["realtime_input"]

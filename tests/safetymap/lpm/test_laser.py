@@ -89,7 +89,7 @@ def test_reset_forgets_the_map():
 
 @pytest.mark.slow
 def test_evaluate_cli_scores_laser_lpm_and_it_misses_the_staircase():
-    out = subprocess.run([sys.executable, "-m", "safetymap.cli", "evaluate", "aces-2302",
+    out = subprocess.run([sys.executable, "-m", "safetymap", "evaluate", "aces-2302",
                           "--method", "laser+lpm", "--size", "32x24", "--json"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from safetygrid.laser_scan import LaserScan
 from safetygrid.camera import mount_matrix, pose_to_matrix
+from safetygrid.laser_scan import LaserScan
 
 __all__ = ["LASER_STREAM", "PlanarLaser", "laser_config", "laser_pose", "scan_rng"]
 

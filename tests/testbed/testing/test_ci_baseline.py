@@ -3,9 +3,12 @@
 
 A deliberate change of the pipeline's behaviour re-records the baseline::
 
-    safetymap baseline record aces-2302 aces-ramp bio-ramp latency-board nano-ramp \\
-        os-cafe --method cs+og+pf --frames 12 --width 320 --height 240 \\
-        --out baselines/cs-og-pf.json
+    safetymap baseline record aces-2302 aces-ramp bio-ramp intersection-stairs \\
+        latency-board nano-ramp os-cafe sidewalk-cars --method cs+og+pf --frames 12 \\
+        --width 320 --height 240 --out baselines/cs-og-pf.json
+
+(``intersection-stairs`` and ``sidewalk-cars`` were added later, recorded alone with
+the same settings and merged in, the other entries unchanged.)
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planners import ConfigurationSpace, PlannerInputError, clearance_to_cells, unsafe_mask
@@ -97,6 +97,7 @@ def test_segments_free_vectorised():
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(0.0, 3.0, allow_nan=False), min_size=4, max_size=4))
+@example([0.0, 1.0, 1.0, 0.0])   # along a cell diagonal, through lattice corners
 def test_segment_cells_exact_traversal(c):
     from planners.cspace import segment_cells
     from safetygrid import GridSpec
@@ -109,7 +110,12 @@ def test_segment_cells_exact_traversal(c):
     got = set(zip(iy.tolist(), ix.tolist(), strict=True))
     t = np.linspace(0, 1, 20001)[:, None]
     dense = a + t * (b - a)
-    dy, dx = grid.world_to_cell(dense)
+    # a sample exactly on a lattice corner names a cell the segment may only touch at that
+    # point (measure zero, not counted by segment_cells: e.g. a segment along a cell
+    # diagonal, c = [0, 1, 1, 0]); such samples do not say which cell the segment enters
+    on_line = np.abs(dense / 0.1 - np.round(dense / 0.1)) < 1e-9
+    inner = dense[~(on_line[:, 0] & on_line[:, 1])]
+    dy, dx = grid.world_to_cell(inner)
     want = set(zip(dy.tolist(), dx.tolist(), strict=True))
     assert want <= got                      # every cell dense sampling sees
     # and nothing more than cells the segment really passes near (grazing within 1e-3 m)

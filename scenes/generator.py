@@ -32,7 +32,9 @@ import numpy as np
 from scenes.primitives.base import MATERIALS, SceneError
 
 HAZARDS = ("ramp", "curb", "stairs", "overhang", "obstacle")
-TEXTURED = tuple(m for m in MATERIALS if m != "plain")
+#: The textured materials this generator draws from, fixed so that adding materials to
+#: the format (``dark``, ``glass``) leaves every ``random_scene`` unchanged.
+TEXTURED = ("concrete", "asphalt", "wood", "brick", "tile", "grass")
 
 
 def _r(rng, lo, hi) -> float:

@@ -8,7 +8,10 @@ with ``texuniform``), i.e. about 2 mm per texel. The pattern is band-limited pin
 grout, wood grain), mapped around a bright mean grey level (about 120-170) with a
 standard deviation of about 26-32 grey levels (``contrast`` scales it), as NOTES.md "Stereo on rendered
 images" asks. ``plain`` has no texture: a uniform colour, the hard case for stereo
-(§4.4, §8.3.2).
+(§4.4, §8.3.2). ``dark`` is textured like the others but dim and of low contrast (mean
+grey about 45, std about 9): dark asphalt or rubber matting, a hard case for block
+matching under image noise. ``glass`` is transparent: it has no texture and is not
+rendered at all (see :mod:`scenes.mjcf`); the ground truth treats it as solid.
 """
 
 from __future__ import annotations
@@ -29,8 +32,11 @@ PALETTE: dict[str, tuple[tuple[float, float, float], float]] = {
     "brick": ((170.0, 90.0, 70.0), 34.0),
     "tile": ((175.0, 172.0, 165.0), 34.0),
     "grass": ((95.0, 150.0, 70.0), 40.0),
+    "dark": ((46.0, 45.0, 44.0), 12.0),
 }
 PLAIN_RGB = (0.72, 0.72, 0.70)
+#: Colour of glass in mesh exports (RGBA 0..1); MuJoCo never draws it.
+GLASS_RGBA = (0.75, 0.88, 0.95, 0.3)
 
 TEXTURED = tuple(PALETTE)
 

@@ -58,7 +58,7 @@ def to_trimesh(scene, *, with_floor: bool = True, colors: bool = True):
     """
     import trimesh
 
-    from scenes.materials import PALETTE, PLAIN_RGB
+    from scenes.materials import GLASS_RGBA, PALETTE, PLAIN_RGB
     from scenes.world import build_world
 
     w = build_world(scene)
@@ -68,7 +68,12 @@ def to_trimesh(scene, *, with_floor: bool = True, colors: bool = True):
             continue
         m = atom_to_trimesh(a)
         if colors:
-            rgb = PALETTE[a.material][0] if a.material in PALETTE else tuple(255 * c for c in PLAIN_RGB)
-            m.visual.face_colors = np.array([*rgb, 255], dtype=np.uint8)
+            if a.material == "glass":
+                rgba = [int(round(255 * c)) for c in GLASS_RGBA]
+            else:
+                rgb = PALETTE[a.material][0] if a.material in PALETTE else \
+                    tuple(255 * c for c in PLAIN_RGB)
+                rgba = [*rgb, 255]
+            m.visual.face_colors = np.array(rgba, dtype=np.uint8)
         out.add_geometry(m, geom_name=a.name, node_name=a.name)
     return out

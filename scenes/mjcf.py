@@ -11,6 +11,12 @@ added (``sim`` adds its rig).
 
 Clipping: ``<statistic extent="1">`` makes ``<map znear/zfar>`` absolute: znear
 ``0.01`` m, zfar ``ZFAR`` m.
+
+Transparent materials (``glass``, :data:`scenes.primitives.base.TRANSPARENT`): their
+geoms are in geom group ``GLASS_GROUP`` (3), which MuJoCo's renderer does not draw by
+default, with a fully transparent colour: no camera sees them, in RGB or in depth (a
+panel that stereo, and any depth sensor built on images, cannot see). They stay in the
+model (named as usual), so a viewer can show them by enabling group 3.
 """
 
 from __future__ import annotations
@@ -23,11 +29,14 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from scenes.materials import PLAIN_RGB, TEXTURED, texture_png
+from scenes.materials import GLASS_RGBA, PLAIN_RGB, TEXTURED, texture_png
+from scenes.primitives.base import TRANSPARENT
 from scenes.world import build_world
 
 ZNEAR = 0.01
 ZFAR = 150.0
+#: Geom group of transparent materials (not drawn by default).
+GLASS_GROUP = 3
 
 
 def _f(v) -> str:
@@ -88,15 +97,16 @@ def atom_xml(atom) -> tuple[str | None, str]:
     """``(mesh asset xml or None, geom xml)`` of one atom."""
     name = quoteattr(atom.name)
     mat = _material_name(atom.material)
+    group = f' group="{GLASS_GROUP}"' if atom.material in TRANSPARENT else ""
     if atom.kind == "cylinder":
         geom = (f'<geom name={name} type="cylinder" pos="{_f(atom.center)}" '
-                f'size="{_f([atom.half[0], atom.half[2]])}" material="{mat}"/>')
+                f'size="{_f([atom.half[0], atom.half[2]])}" material="{mat}"{group}/>')
         return None, geom
     v, t, f = _mesh_arrays(atom)
     mesh_name = quoteattr("mesh:" + atom.name)
     mesh = (f'<mesh name={mesh_name} vertex="{_f(v)}" texcoord="{_f(t)}" '
             f'face="{" ".join(str(int(i)) for i in f.ravel())}"/>')
-    geom = f'<geom name={name} type="mesh" mesh={mesh_name} material="{mat}"/>'
+    geom = f'<geom name={name} type="mesh" mesh={mesh_name} material="{mat}"{group}/>'
     return mesh, geom
 
 
@@ -170,6 +180,9 @@ def to_mjcf(scene, *, offwidth: int | None = None, offheight: int | None = None,
             asset_xml.append(f'<material name="{_material_name(m)}" texture="tex_{m}" '
                              f'texrepeat="1 1" texuniform="false" specular="0.05" '
                              f'shininess="0.1" reflectance="0"/>')
+        elif m in TRANSPARENT:
+            asset_xml.append(f'<material name="{_material_name(m)}" '
+                             f'rgba="{_f(GLASS_RGBA[:3])} 0" specular="0" shininess="0"/>')
         else:
             asset_xml.append(f'<material name="{_material_name(m)}" '
                              f'rgba="{_f(PLAIN_RGB)} 1" specular="0.05" shininess="0.1"/>')

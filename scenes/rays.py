@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from scenes.primitives.base import TRANSPARENT
 from scenes.solids import ray_distance
 from scenes.world import build_world
 
@@ -21,8 +22,9 @@ def _aabb_hit(bb: np.ndarray, o: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (tmax >= np.maximum(tmin, 0.0) - 1e-9)
 
 
-def raycast(scene, origins, directions, *, world=None, return_atom: bool = False):
-    """Distance along each ray to the first surface of the scene.
+def raycast(scene, origins, directions, *, world=None, return_atom: bool = False,
+            include_transparent: bool = False):
+    """Distance along each ray to the first surface of the scene a camera sees.
 
     Parameters
     ----------
@@ -33,6 +35,9 @@ def raycast(scene, origins, directions, *, world=None, return_atom: bool = False
         Pre-built atoms (:func:`scenes.world.build_world`) to skip rebuilding.
     return_atom : bool
         Also return the index of the atom hit (-1 = miss) in ``world.atoms``.
+    include_transparent : bool
+        Also hit atoms of transparent materials (``glass``); by default rays pass
+        through them, as in the rendered depth (cameras do not see glass).
 
     Returns
     -------
@@ -50,6 +55,8 @@ def raycast(scene, origins, directions, *, world=None, return_atom: bool = False
     gi = np.nonzero(good)[0]
     og, vg = o[gi], v[gi]
     for ai, a in enumerate(w.atoms):
+        if a.material in TRANSPARENT and not include_transparent:
+            continue
         sel = np.nonzero(_aabb_hit(a.aabb, og, vg))[0]
         if sel.size == 0:
             continue

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from scenes.hazards import Hazard
 from scenes.primitives import TYPES, Primitive
 from scenes.primitives.base import (
     MATERIALS,
@@ -38,8 +39,11 @@ class Floor:
 @dataclass(kw_only=True)
 class Robot:
     """The robot: start pose ``(x, y, yaw_deg)``, route waypoints, speed (m/s),
-    footprint ``radius`` (m), clearance ``height`` (m), ``max_step`` (h_T of §6.4, m)
-    and ``max_slope_deg`` (theta_max of §6.4)."""
+    footprint ``radius`` (m), clearance ``height`` (m), ``max_step`` (h_T of §6.4, m),
+    ``max_slope_deg`` (theta_max of §6.4), braking ``deceleration`` (m/s^2) and
+    ``latency`` (s from an image to acting on its map; None = one frame period,
+    ``1 / camera.fps``). The last two give the stopping distance
+    (:func:`scenes.hazards.stopping_distance`)."""
 
     start: tuple = spec_field((0.0, 0.0, 0.0), kind="vec", n=3)
     route: list = spec_field([], kind="route")
@@ -48,6 +52,8 @@ class Robot:
     height: float = spec_field(1.4, gt=0.0)
     max_step: float = spec_field(0.05, ge=0.0)
     max_slope_deg: float = spec_field(10.0, gt=0.0, lt=90.0)
+    deceleration: float = spec_field(0.5, gt=0.0, le=20.0)
+    latency: float | None = spec_field(None, ge=0.0, le=10.0, nullable=True, omit_none=True)
 
 
 @dataclass(kw_only=True)
@@ -82,7 +88,8 @@ class Camera:
     pan: Pan | None = field(default=None, metadata=dict(kind="dc:Pan", nullable=True))
 
 
-_NESTED = {"Noise": Noise, "Pan": Pan, "Floor": Floor, "Robot": Robot, "Camera": Camera}
+_NESTED = {"Noise": Noise, "Pan": Pan, "Floor": Floor, "Robot": Robot, "Camera": Camera,
+           "Hazard": Hazard}
 
 
 @dataclass(kw_only=True)

@@ -5,8 +5,11 @@ this one list.
 The floor is a slab from ``floor_bottom`` up to ``floor.height``, extending
 ``FLOOR_MARGIN`` metres beyond ``bounds`` on every side (so the camera sees floor up to
 the horizon, as far as the renderer's far plane). Pits and descending stairs cut
-rectangular holes in it; the floor is then tiled by axis-aligned boxes around the
-holes (a rectilinear decomposition), which is exact in MuJoCo too.
+rectangular holes in it. When every hole is axis-aligned the floor is tiled by
+axis-aligned boxes around the holes (a rectilinear decomposition, :func:`floor_tiles`);
+when some hole is yawed, by convex prisms (:func:`floor_pieces`: a vertical-slab
+trapezoid decomposition of the extent minus the union of the holes). Both are exact
+in MuJoCo, the ray caster and the ground truth alike.
 """
 
 from __future__ import annotations
@@ -16,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scenes.primitives.base import BuildContext, SceneError
-from scenes.solids import Atom, zbox_atom
+from scenes.primitives.base import BuildContext
+from scenes.solids import Atom, poly_atom, zbox_atom
 
 FLOOR_MARGIN = 30.0  # metres of floor beyond bounds on each side
 FLOOR_THICKNESS = 1.0  # metres of slab below the lowest surface
@@ -43,10 +46,11 @@ def _axis_aligned(yaw: float) -> bool:
 def build_world(scene) -> World:
     """Atoms of every object plus the floor tiles of ``scene``.
 
-    Raises
-    ------
-    SceneError
-        When a hole (pit, descending stairs) is not axis-aligned.
+    Notes
+    -----
+    Floor atoms are named ``floor/tile_<k>`` (boxes, all holes axis-aligned) or
+    ``floor/piece_<k>`` (convex prisms, some hole yawed); either way the floor keeps
+    one material and one ground-truth plane (``floor``).
     """
     fh = scene.floor.height
     lowest = fh
@@ -62,23 +66,30 @@ def build_world(scene) -> World:
     atoms: list[Atom] = []
     owner: list[int] = []
     holes = []
+    aligned = True
     for i, o in enumerate(scene.objects):
         ctx = BuildContext(fh, bottom, scene.object_name(i))
         for h in o.holes(ctx):
-            if not _axis_aligned(h.yaw):
-                raise SceneError(f"objects[{i}].yaw_deg: holes in the floor (pits, descending "
-                                 "stairs) must be axis-aligned (a multiple of 90)")
-            sx, sy = (h.sx, h.sy) if abs(round(h.yaw / (math.pi / 2))) % 2 == 0 else (h.sy, h.sx)
-            holes.append((h.cx - sx / 2, h.cy - sy / 2, h.cx + sx / 2, h.cy + sy / 2))
+            holes.append(h)
+            aligned &= _axis_aligned(h.yaw)
         for a in o.solids(ctx):
             atoms.append(a)
             owner.append(i)
     xmin, ymin, xmax, ymax = scene.bounds
     ext = (xmin - FLOOR_MARGIN, ymin - FLOOR_MARGIN, xmax + FLOOR_MARGIN, ymax + FLOOR_MARGIN)
-    tiles = floor_tiles(ext, holes)
-    floor_atoms = [zbox_atom(f"floor/tile_{k}", scene.floor.material, (x0 + x1) / 2,
-                             (y0 + y1) / 2, x1 - x0, y1 - y0, bottom, fh)
-                   for k, (x0, y0, x1, y1) in enumerate(tiles)]
+    if aligned:
+        rects = []
+        for h in holes:
+            sx, sy = (h.sx, h.sy) if abs(round(h.yaw / (math.pi / 2))) % 2 == 0 else (h.sy, h.sx)
+            rects.append((h.cx - sx / 2, h.cy - sy / 2, h.cx + sx / 2, h.cy + sy / 2))
+        tiles = floor_tiles(ext, rects)
+        floor_atoms = [zbox_atom(f"floor/tile_{k}", scene.floor.material, (x0 + x1) / 2,
+                                 (y0 + y1) / 2, x1 - x0, y1 - y0, bottom, fh)
+                       for k, (x0, y0, x1, y1) in enumerate(tiles)]
+    else:
+        floor_atoms = [prism_atom(f"floor/piece_{k}", scene.floor.material, poly, bottom, fh)
+                       for k, poly in enumerate(floor_pieces(ext, [hole_polygon(h)
+                                                                   for h in holes]))]
     return World(floor_atoms + atoms, np.array([-1] * len(floor_atoms) + owner, dtype=np.int64),
                  fh, bottom, ext)
 
@@ -133,6 +144,161 @@ def floor_tiles(extent, holes) -> list[tuple[float, float, float, float]]:
             if r not in open_runs:
                 open_runs[r] = y
     return out
+
+
+def hole_polygon(h) -> np.ndarray:
+    """Corners ``(4, 2)`` (metres, counter-clockwise) of a :class:`Hole`."""
+    c, s = math.cos(h.yaw), math.sin(h.yaw)
+    u = np.array([c, s]) * (h.sx / 2)
+    v = np.array([-s, c]) * (h.sy / 2)
+    ctr = np.array([h.cx, h.cy])
+    return np.array([ctr - u - v, ctr + u - v, ctr + u + v, ctr - u + v])
+
+
+def prism_atom(name: str, material: str, polygon, z0: float, z1: float) -> Atom:
+    """Vertical prism over a convex polygon ``(K, 2)`` (counter-clockwise, metres) from
+    ``z0`` up to ``z1``."""
+    p = np.asarray(polygon, dtype=np.float64)
+    k = p.shape[0]
+    verts = [(x, y, z0) for x, y in p] + [(x, y, z1) for x, y in p]
+    faces = [list(range(k - 1, -1, -1)), list(range(k, 2 * k))]
+    faces += [[i, (i + 1) % k, k + (i + 1) % k, k + i] for i in range(k)]
+    return poly_atom(name, material, verts, faces)
+
+
+def _segment_crossings_x(polys: list[np.ndarray]) -> list[float]:
+    """x of every proper crossing between edges of different polygons."""
+    out = []
+    edges = []
+    for pi, p in enumerate(polys):
+        for i in range(len(p)):
+            edges.append((pi, p[i], p[(i + 1) % len(p)]))
+    for a in range(len(edges)):
+        pa, p0, p1 = edges[a]
+        for b in range(a + 1, len(edges)):
+            pb, q0, q1 = edges[b]
+            if pa == pb:
+                continue
+            r, s = p1 - p0, q1 - q0
+            den = r[0] * s[1] - r[1] * s[0]
+            if abs(den) < 1e-15:
+                continue
+            qp = q0 - p0
+            t = (qp[0] * s[1] - qp[1] * s[0]) / den
+            u = (qp[0] * r[1] - qp[1] * r[0]) / den
+            if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+                out.append(float(p0[0] + t * r[0]))
+    return out
+
+
+def _chord(poly: np.ndarray, xa: float, xb: float):
+    """The lower and upper boundary of convex ``poly`` over the slab ``[xa, xb]``
+    (containing no vertex strictly inside): ``((lo_a, lo_b), (hi_a, hi_b))`` or None."""
+    xm = 0.5 * (xa + xb)
+    lines = []
+    n = len(poly)
+    for i in range(n):
+        p, q = poly[i], poly[(i + 1) % n]
+        if not (min(p[0], q[0]) < xm < max(p[0], q[0])):
+            continue
+        k = (q[1] - p[1]) / (q[0] - p[0])
+        lines.append((float(p[1] + (xa - p[0]) * k), float(p[1] + (xb - p[0]) * k),
+                      float(p[1] + (xm - p[0]) * k)))
+    if len(lines) < 2:
+        return None
+    lo = min(lines, key=lambda v: v[2])
+    hi = max(lines, key=lambda v: v[2])
+    if not hi[2] > lo[2]:
+        return None
+    return (lo[0], lo[1]), (hi[0], hi[1])
+
+
+def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.ndarray]:
+    """Convex polygons covering ``extent`` minus the union of convex ``holes``.
+
+    Parameters
+    ----------
+    extent : (4,) float, metres
+        ``x0, y0, x1, y1`` of the floor.
+    holes : list of (K, 2) float ndarrays, metres
+        Convex polygons (any orientation), e.g. :func:`hole_polygon` of yawed pits.
+
+    Returns
+    -------
+    list of (3 or 4, 2) ndarrays, counter-clockwise
+        A vertical-slab decomposition: the extent is cut at every hole vertex and edge
+        crossing along x; inside a slab no edge ends or crosses, so the holes' unions
+        are intervals bounded by straight edges and the floor between them is a
+        trapezoid (a triangle where two boundaries meet). Runs of slabs without holes
+        are merged into one rectangle.
+    """
+    ex0, ey0, ex1, ey1 = (float(v) for v in extent)
+    polys = []
+    for h in holes:
+        p = np.asarray(h, dtype=np.float64).reshape(-1, 2)
+        area = 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
+        if area < 0:
+            p = p[::-1]
+        if abs(area) > tol:
+            polys.append(p)
+    xs = {ex0, ex1}
+    for p in polys:
+        xs.update(float(x) for x in p[:, 0])
+    xs.update(_segment_crossings_x(polys))
+    xs = _snap(sorted(x for x in xs if ex0 <= x <= ex1), tol)
+    out: list[np.ndarray] = []
+    run_start = None  # x where the current run of hole-free slabs began
+    for xa, xb in zip(xs[:-1], xs[1:], strict=True):
+        chords = []
+        for p in polys:
+            if p[:, 0].max() <= xa + tol or p[:, 0].min() >= xb - tol:
+                continue
+            c = _chord(p, xa, xb)
+            if c is not None:
+                chords.append(c)
+        if not chords:
+            if run_start is None:
+                run_start = xa
+            continue
+        if run_start is not None:
+            out.append(np.array([[run_start, ey0], [xa, ey0], [xa, ey1], [run_start, ey1]]))
+            run_start = None
+        # merge chords overlapping at the slab's middle (constant order inside a slab)
+        chords.sort(key=lambda c: c[0][0] + c[0][1])
+        merged = []
+        for lo, hi in chords:
+            if merged and lo[0] + lo[1] < merged[-1][1][0] + merged[-1][1][1]:
+                plo, phi = merged[-1]
+                if hi[0] + hi[1] > phi[0] + phi[1]:
+                    merged[-1] = (plo, hi)
+            else:
+                merged.append((lo, hi))
+        below = (ey0, ey0)
+        for lo, hi in merged + [((ey1, ey1), None)]:
+            poly = _quad(xa, xb, below, lo, tol)
+            if poly is not None:
+                out.append(poly)
+            below = hi
+    if run_start is not None:
+        out.append(np.array([[run_start, ey0], [ex1, ey0], [ex1, ey1], [run_start, ey1]]))
+    return out
+
+
+def _quad(xa: float, xb: float, lo, hi, tol: float) -> np.ndarray | None:
+    """The slab piece between boundary ``lo`` and ``hi`` (their y at xa and xb), CCW,
+    without repeated corners; None when empty."""
+    pts = [(xa, lo[0]), (xb, lo[1]), (xb, hi[1]), (xa, hi[0])]
+    if hi[0] - lo[0] <= tol and hi[1] - lo[1] <= tol:
+        return None
+    keep = []
+    for p in pts:
+        if not keep or abs(p[0] - keep[-1][0]) > tol or abs(p[1] - keep[-1][1]) > tol:
+            keep.append(p)
+    if len(keep) > 1 and abs(keep[0][0] - keep[-1][0]) <= tol and abs(keep[0][1] - keep[-1][1]) <= tol:
+        keep.pop()
+    if len(keep) < 3:
+        return None
+    return np.array(keep, dtype=np.float64)
 
 
 def _snap(vals: list[float], tol: float = 1e-6) -> list[float]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import field
+
 from scenes.primitives.base import MATERIALS, spec_field
 
 
@@ -21,3 +23,10 @@ def yaw_field():
 
 def base_field():
     return spec_field(None, nullable=True, doc="z of the bottom (m); default floor height")
+
+
+def hazard_field():
+    """The optional ``hazard`` section (:class:`scenes.hazards.Hazard`): which hazard
+    class and instance the object belongs to; left out of saved files when unset."""
+    return field(default=None, metadata=dict(kind="dc:Hazard", nullable=True, omit_none=True,
+                                             doc="hazard class and instance (scenes.hazards)"))

@@ -26,7 +26,11 @@ import numpy as np
 
 from safetygrid.errors import InputError
 
-MATERIALS = ("concrete", "asphalt", "wood", "brick", "tile", "grass", "plain")
+MATERIALS = ("concrete", "asphalt", "wood", "brick", "tile", "grass", "plain", "dark", "glass")
+
+#: Materials cameras cannot see: solid for the ground truth, the robot and planning,
+#: absent from rendered images and depth (and skipped by ``scenes.raycast`` unless asked).
+TRANSPARENT = ("glass",)
 
 
 class SceneError(InputError):
@@ -36,15 +40,17 @@ class SceneError(InputError):
 # ---------------------------------------------------------------------- schema
 def spec_field(default: Any = dataclasses.MISSING, *, kind: str = "float", gt=None, ge=None,
                le=None, lt=None, n: int | None = None, choices: tuple | None = None,
-               nullable: bool = False, doc: str = ""):
+               nullable: bool = False, omit_none: bool = False, doc: str = ""):
     """A dataclass field with its scene-format schema.
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``vec`` (``n`` floats),
     ``route`` (list of ``[x, y]``), ``choice`` (one of ``choices``) or ``dc:<Class>``
     (a nested section). ``gt/ge/le/lt`` bound numbers (each element of a ``vec``).
+    ``omit_none``: the key is left out of saved files while its value is None (keys
+    added to the format later, so older files and their saved form stay unchanged).
     """
     meta = dict(kind=kind, gt=gt, ge=ge, le=le, lt=lt, n=n, choices=choices,
-                nullable=nullable, doc=doc)
+                nullable=nullable, omit_none=omit_none, doc=doc)
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -160,6 +166,8 @@ def dataclass_to_dict(obj: Any) -> dict[str, Any]:
         if not f.metadata:
             continue
         v = getattr(obj, f.name)
+        if v is None and f.metadata.get("omit_none"):
+            continue
         out[to_file.get(f.name, f.name)] = _plain(v)
     return out
 

@@ -4,12 +4,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scenes.primitives._common import base_field, material_field, name_field, yaw_field
+from scenes.primitives._common import (
+    base_field,
+    hazard_field,
+    material_field,
+    name_field,
+    yaw_field,
+)
 from scenes.primitives.base import BuildContext, Primitive, SceneError, spec_field
 from scenes.solids import yaw_matrix, zbox_atom
+
+if TYPE_CHECKING:
+    from scenes.hazards import Hazard
 
 
 @dataclass(kw_only=True)
@@ -28,6 +38,7 @@ class Bench(Primitive):
     base: float | None = base_field()
     material: str | None = material_field()
     name: str | None = name_field()
+    hazard: Hazard | None = hazard_field()
 
     def check(self, path: str) -> None:
         if self.thickness >= self.height:

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from scenes.primitives._common import material_field, name_field, yaw_field
+from scenes.primitives._common import hazard_field, material_field, name_field, yaw_field
 from scenes.primitives.base import BuildContext, Primitive, spec_field
 from scenes.solids import zbox_atom
+
+if TYPE_CHECKING:
+    from scenes.hazards import Hazard
 
 
 @dataclass(kw_only=True)
@@ -22,6 +26,7 @@ class Box(Primitive):
     yaw_deg: float = yaw_field()
     material: str | None = material_field()
     name: str | None = name_field()
+    hazard: Hazard | None = hazard_field()
 
     def solids(self, ctx: BuildContext) -> list:
         cx, cy, cz = self.center

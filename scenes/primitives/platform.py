@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from scenes.primitives._common import material_field, name_field, yaw_field
+from scenes.primitives._common import hazard_field, material_field, name_field, yaw_field
 from scenes.primitives.base import BuildContext, Hole, Primitive, spec_field
 from scenes.solids import zbox_atom
+
+if TYPE_CHECKING:
+    from scenes.hazards import Hazard
 
 
 @dataclass(kw_only=True)
@@ -32,6 +36,7 @@ class Platform(Primitive):
     yaw_deg: float = yaw_field()
     material: str | None = material_field()
     name: str | None = name_field()
+    hazard: Hazard | None = hazard_field()
 
     def is_pit(self, ctx: BuildContext) -> bool:
         return self.top < ctx.floor_height

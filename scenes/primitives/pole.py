@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from scenes.primitives._common import base_field, material_field, name_field
+from scenes.primitives._common import base_field, hazard_field, material_field, name_field
 from scenes.primitives.base import BuildContext, Primitive, spec_field
 from scenes.solids import cylinder_atom
+
+if TYPE_CHECKING:
+    from scenes.hazards import Hazard
 
 
 @dataclass(kw_only=True)
@@ -22,6 +26,7 @@ class Pole(Primitive):
     base: float | None = base_field()
     material: str | None = material_field()
     name: str | None = name_field()
+    hazard: Hazard | None = hazard_field()
 
     def solids(self, ctx: BuildContext) -> list:
         z0 = ctx.floor_height if self.base is None else self.base

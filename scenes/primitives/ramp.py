@@ -5,12 +5,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scenes.primitives._common import base_field, material_field, name_field, yaw_field
+from scenes.primitives._common import (
+    base_field,
+    hazard_field,
+    material_field,
+    name_field,
+    yaw_field,
+)
 from scenes.primitives.base import BuildContext, Primitive, SceneError, spec_field
 from scenes.solids import box_atom, wedge_atom, yaw_matrix, zbox_atom
+
+if TYPE_CHECKING:
+    from scenes.hazards import Hazard
 
 
 @dataclass(kw_only=True)
@@ -43,6 +53,7 @@ class Ramp(Primitive):
     post_spacing: float = spec_field(1.0, gt=0.0)
     material: str | None = material_field()
     name: str | None = name_field()
+    hazard: Hazard | None = hazard_field()
 
     POST = 0.05  # post and rail cross-section, m
 

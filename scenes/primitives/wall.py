@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from scenes.primitives._common import base_field, material_field, name_field
+from scenes.primitives._common import base_field, hazard_field, material_field, name_field
 from scenes.primitives.base import BuildContext, Primitive, SceneError, spec_field
 from scenes.solids import zbox_atom
+
+if TYPE_CHECKING:
+    from scenes.hazards import Hazard
 
 
 @dataclass(kw_only=True)
@@ -24,6 +28,7 @@ class Wall(Primitive):
     base: float | None = base_field()
     material: str | None = material_field()
     name: str | None = name_field()
+    hazard: Hazard | None = hazard_field()
 
     #: scene-file key -> field name (``from`` is a Python keyword)
     KEYS = {"from": "start", "to": "end"}

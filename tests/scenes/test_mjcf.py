@@ -124,3 +124,29 @@ def test_textures_match_in_stereo_plain_does_not():
             assert np.mean(np.abs(disp[ok] - exact) > 1.0) < 0.02
     assert dens["wood"] > 0.8
     assert dens["plain"] < 0.3
+
+
+def test_glass_is_invisible_yawed_pit_renders_exactly():
+    """A glass panel across the view is in no rendered pixel (RGB or depth) and the ray
+    cast skips it by default; a yawed pit (prism floor) renders as ray-cast."""
+    from scenes import scene_from_dict
+
+    base = {"format": "safetymap-scene/1", "name": "glass", "bounds": [-2, -4, 10, 4],
+            "objects": [{"type": "platform", "center": [4.5, 0.3], "size": [1.5, 0.8],
+                         "top": -0.4, "yaw_deg": 35.0}]}
+    clear = scene_from_dict(base)
+    with_glass = scene_from_dict({**base, "objects": base["objects"] + [
+        {"type": "wall", "from": [2.5, -2], "to": [2.5, 2], "height": 2.0, "thickness": 0.02,
+         "material": "glass"}]})
+    pose = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    l0, r0, d0, intr, T = render(clear, pose, 160, 120, texture_px=32)
+    l1, r1, d1, _, _ = render(with_glass, pose, 160, 120, texture_px=32)
+    assert np.array_equal(l0, l1) and np.array_equal(r0, r1) and np.array_equal(d0, d1)
+    zr = ray_depth(with_glass, intr, T)
+    both = np.isfinite(zr) & (d1 < 140.0)
+    assert np.median(np.abs(zr - d1)[both]) < 1e-4
+    assert np.mean(np.abs(zr - d1)[both] < 1e-3) > 0.995
+    # the ray cast that includes glass hits the panel 2.5 m ahead
+    t = raycast(with_glass, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]], include_transparent=True)
+    assert t[0] == pytest.approx(2.49)
+    assert np.isinf(raycast(with_glass, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])[0])

@@ -59,7 +59,13 @@ def test_defaults_are_the_spec_defaults():
     (base(objects=[{"type": "stairs", "start": [2, 0], "width": 1, "steps": 2.5, "rise": 0.1,
                     "run": 0.3}]), r"^objects\[0\]\.steps: must be an integer"),
     (base(objects=[{"type": "platform", "center": [2, 0], "size": [1, 1], "top": -0.2,
-                    "yaw_deg": 30}]), r"^objects\[0\]\.yaw_deg: holes in the floor"),
+                    "hazard": {"class": "lava"}}]), r"^objects\[0\]\.hazard\.class: must be one of"),
+    (base(objects=[{"type": "pole", "center": [2, 1], "hazard": {"class": "thin", "id": "a/b"}}]),
+     r"^objects\[0\]\.hazard\.id: must be a non-empty name"),
+    (base(objects=[{"type": "pole", "center": [2, 1], "hazard": {"class": "thin", "x": 1}}]),
+     r"^objects\[0\]\.hazard\.x: unknown key"),
+    (base(robot={"deceleration": 0}), r"^robot\.deceleration: must be > 0"),
+    (base(robot={"latency": -0.1}), r"^robot\.latency: must be >= 0"),
     (base(objects=[{"type": "box", "center": [0, 0, 1], "size": [2, 2, 2]}]),
      r"^robot\.start: not on any walkable surface"),
     (base(objects=[{"type": "wall", "from": [1, 1], "to": [1, 1]}]),
@@ -180,3 +186,25 @@ def test_fuzzed_fields_raise_scene_error_naming_a_path(data):
         assert "\n" not in msg
         head = msg.split(":")[0]
         assert head.split("[")[0].split(".")[0] in d or head in ("scene", "format")
+
+
+def test_hazard_section_and_braking_round_trip():
+    from scenes.hazards import stopping_distance
+
+    s = scene_from_dict(base(
+        robot={"deceleration": 1.0, "latency": 0.2, "speed": 0.6},
+        objects=[{"type": "platform", "center": [3, 0], "size": [1, 1], "top": -0.3,
+                  "hazard": {"class": "pit", "variant": "narrow", "appearance": "plain"}},
+                 {"type": "pole", "center": [2, 2]}]))
+    d = scene_to_dict(s)
+    assert d["objects"][0]["hazard"] == {"class": "pit", "variant": "narrow",
+                                         "appearance": "plain"}
+    assert "hazard" not in d["objects"][1]  # unset: not written
+    assert scene_from_dict(d) == s
+    assert stopping_distance(s.robot, s.camera.fps) == pytest.approx(
+        0.36 / 2.0 + 0.6 * 0.2 + 0.3)
+    # latency defaults to one frame period; old files without the keys load unchanged
+    plain = scene_from_dict(base())
+    assert plain.robot.latency is None and plain.robot.deceleration == 0.5
+    assert "latency" not in scene_to_dict(plain)["robot"]
+    assert stopping_distance(plain.robot, 10.0) == pytest.approx(0.25 / 1.0 + 0.05 + 0.3)

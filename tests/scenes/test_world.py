@@ -69,3 +69,79 @@ def test_import_scenes_is_light():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["False", "False"]
+
+
+# ---------------------------------------------------------------- yawed holes
+yawed = st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.2, 4), st.floats(0.2, 4),
+                  st.floats(-180, 180))
+
+
+def _in_poly(p, x, y):
+    """Strictly inside convex CCW polygon ``p`` (margin 1e-6)."""
+    for i in range(len(p)):
+        a, b = p[i], p[(i + 1) % len(p)]
+        if (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]) <= 1e-6:
+            return False
+    return True
+
+
+def _near_boundary(p, x, y, tol=1e-5):
+    for i in range(len(p)):
+        a, b = np.asarray(p[i]), np.asarray(p[(i + 1) % len(p)])
+        d = b - a
+        t = np.clip(np.dot([x - a[0], y - a[1]], d) / max(np.dot(d, d), 1e-300), 0, 1)
+        if np.hypot(*(a + t * d - (x, y))) < tol:
+            return True
+    return False
+
+
+@settings(max_examples=80, deadline=None)
+@given(holes=st.lists(yawed, max_size=4), px=st.floats(-9.9, 9.9), py=st.floats(-9.9, 9.9))
+def test_floor_pieces_cover_extent_minus_yawed_holes(holes, px, py):
+    from scenes.primitives.base import Hole
+    from scenes.world import floor_pieces, hole_polygon
+
+    polys = [hole_polygon(Hole(cx, cy, sx, sy, np.radians(yaw))) for cx, cy, sx, sy, yaw in holes]
+    pieces = floor_pieces((-10.0, -10.0, 10.0, 10.0), polys)
+    for q in pieces:
+        area = 0.5 * np.sum(q[:, 0] * np.roll(q[:, 1], -1) - np.roll(q[:, 0], -1) * q[:, 1])
+        assert area > 0  # counter-clockwise, non-degenerate
+    if any(_near_boundary(q, px, py) for q in pieces + polys):
+        return
+    in_hole = any(_in_poly(p, px, py) for p in polys)
+    n = sum(_in_poly(q, px, py) for q in pieces)
+    assert n == (0 if in_hole else 1)
+
+
+def test_yawed_pit_and_stairs_geometry_agree_with_the_rotated_layout():
+    """A pit and descending stairs at 90 degrees (box tiling) and the same layout at
+    30 degrees (prisms) give the same surfaces, rotated."""
+    from scenes import ground_truth
+
+    def layout(yaw):
+        c, s = np.cos(np.radians(yaw)), np.sin(np.radians(yaw))
+
+        def rot(x, y):
+            return [4.0 + c * (x - 4.0) - s * y, s * (x - 4.0) + c * y]
+
+        return scene([{"type": "platform", "center": rot(4.0, 1.5), "size": [2.0, 1.0],
+                       "top": -0.4, "yaw_deg": yaw},
+                      {"type": "stairs", "start": rot(3.0, -1.0), "yaw_deg": yaw - 90.0,
+                       "width": 1.2, "steps": 3, "rise": -0.15, "run": 0.3}],
+                     bounds=(-2.0, -5.0, 10.0, 5.0))
+
+    a, b = layout(0.0), layout(30.0)
+    pts = np.random.default_rng(0).uniform([1.0, -3.0], [7.0, 3.0], size=(4000, 2))
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    rp = np.stack([4.0 + c * (pts[:, 0] - 4.0) - s * pts[:, 1],
+                   s * (pts[:, 0] - 4.0) + c * pts[:, 1]], axis=1)
+    za = support_height(a, pts, 0.0)
+    zb = support_height(b, rp, 0.0)
+    assert np.allclose(za, zb, atol=1e-9)
+    assert {-0.4, -0.15, -0.3, -0.45} <= set(np.round(za, 6))
+    # rays straight down agree too (the floor prisms leave no crack)
+    o = np.concatenate([rp, np.full((len(rp), 1), 2.0)], axis=1)
+    t = raycast(b, o, np.tile([0.0, 0.0, -1.0], (len(o), 1)))
+    assert np.allclose(2.0 - t, zb, atol=1e-9)
+    gt = ground_truth(b, supersample=2)
+    assert gt.labels.shape == ground_truth(a, supersample=2).labels.shape

@@ -23,6 +23,9 @@ _LAZY = {
     "MjcfModel": ("scenes.mjcf", "MjcfModel"),
     "to_trimesh": ("scenes.mesh", "to_trimesh"),
     "support_height": ("scenes.support", "support_height"),
+    "suite": ("scenes.suites", "suite"),
+    "suites": ("scenes.suites", None),
+    "hazard_instances": ("scenes.hazards", "hazard_instances"),
 }
 
 
@@ -34,6 +37,7 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'scenes' has no attribute {name!r}")
 
 
-__all__ = ["GroundTruthModel", "MjcfModel", "Scene", "SceneError", "ground_truth", "library",
-           "load_scene", "random_scene", "raycast", "save_scene", "scene_from_dict",
-           "scene_to_dict", "support_height", "to_mjcf", "to_trimesh", "validate_file"]
+__all__ = ["GroundTruthModel", "MjcfModel", "Scene", "SceneError", "ground_truth",
+           "hazard_instances", "library", "load_scene", "random_scene", "raycast",
+           "save_scene", "scene_from_dict", "scene_to_dict", "suite", "suites",
+           "support_height", "to_mjcf", "to_trimesh", "validate_file"]

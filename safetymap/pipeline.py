@@ -205,6 +205,8 @@ class Pipeline:
         params = dict(params or {})
         own = {k: params.pop(k) for k in PIPELINE_PARAMS if k in params}
         own.update(kwargs)
+        if s == "exact":  # the renderer's exact disparity (safetymap.stereo.exact)
+            own.setdefault("disparity_source", "exact")
         classes = {"stereo": resolve("stereo", s), "model": resolve("model", m),
                    "analysis": resolve("analysis", a)}
         routed = split_params(classes, params)

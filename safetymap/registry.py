@@ -19,6 +19,7 @@ STEREO_METHODS: dict[str, str] = {
     "sgbm": "safetymap.stereo.correlation:SemiGlobalStereo",     # reference, OpenCV SGBM
     "ss": "safetymap.stereo.segmentation:SegmentationStereo",    # §4.3.1
     "es": "safetymap.stereo.edge_segmentation:EdgeSegmentationStereo",  # §4.3.2
+    "exact": "safetymap.stereo.exact:ExactDisparity",  # the renderer's exact disparity
 }
 MODELS: dict[str, str] = {
     "og": "safetymap.model.occupancy:OccupancyGrid",             # §5.2

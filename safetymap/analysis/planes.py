@@ -370,6 +370,10 @@ class PlaneAnalysis:
         neighbour, above which the cell is unsupported (0.25: covered less than half).
     edge_passes : int
         Peeling passes of the edge-support test.
+    gap_seeds : bool
+        Extension (on by default): Algorithm 1's second start cell beyond the camera's
+        blind zone when the robot's own cell has data (docs/analysis.md "Footprint
+        and the blind zone"); False: the dissertation's single start segment.
 
     References
     ----------
@@ -394,7 +398,7 @@ class PlaneAnalysis:
                  frontier_radius: float = 2.0, frontier_evidence: bool = True,
                  frontier_cone: float = np.pi / 3, frontier_inclined: bool = False,
                  edge_support: bool = True, edge_min_offset: float = 0.25,
-                 edge_passes: int = 2) -> None:
+                 edge_passes: int = 2, gap_seeds: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -418,6 +422,7 @@ class PlaneAnalysis:
         self.frontier_evidence = check_bool("frontier_evidence", frontier_evidence)
         self.frontier_inclined = check_bool("frontier_inclined", frontier_inclined)
         self.frontier_cone = check_positive("frontier_cone", frontier_cone, allow_zero=True)
+        self.gap_seeds = check_bool("gap_seeds", gap_seeds)
         if self.frontier_cone > np.pi:
             raise AnalysisInputError(f"frontier_cone: must be in [0, pi] rad, got {frontier_cone!r}")
         self.edge_support = check_bool("edge_support", edge_support)
@@ -446,7 +451,7 @@ class PlaneAnalysis:
             "frontier_cone": self.frontier_cone,
             "frontier_inclined": self.frontier_inclined,
             "edge_support": self.edge_support, "edge_min_offset": self.edge_min_offset,
-            "edge_passes": self.edge_passes,
+            "edge_passes": self.edge_passes, "gap_seeds": self.gap_seeds,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -486,7 +491,8 @@ class PlaneAnalysis:
         w_g = int(hm.z_index(pose[2]))
         segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
                                     mean_height=self.mean_height, theta_max=p["theta_max"],
-                                    seed_across_gaps=True, min_seed_cells=self.n_small)
+                                    seed_across_gaps=self.gap_seeds,
+                                    min_seed_cells=self.n_small)
         labels = traversability_labels(hm, segs, examined)
         S = segs.n_segments
         seg = segs.labels

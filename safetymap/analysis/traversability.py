@@ -58,6 +58,12 @@ class TraversabilityAnalysis:
     remove_islands : bool
         Island removal of §8.5.
     island_max_cells : int
+    gap_seeds : bool
+        Extension (on by default): when the robot's own cell has data, also start
+        Algorithm 1 from the nearest ground seen beyond the camera's blind zone
+        (``traversable_segments(..., seed_across_gaps=True)``, see
+        docs/analysis.md "Footprint and the blind zone"); False: the dissertation's
+        single start cell.
 
     References
     ----------
@@ -74,20 +80,23 @@ class TraversabilityAnalysis:
 
     def __init__(self, *, planning_radius: float = 4.0, w_T: int = 1,
                  mean_height: bool = False, theta_max: float | None = None,
-                 remove_islands: bool = False, island_max_cells: int = 4) -> None:
+                 remove_islands: bool = False, island_max_cells: int = 4,
+                 gap_seeds: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.mean_height = check_bool("mean_height", mean_height)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
         self.remove_islands = check_bool("remove_islands", remove_islands)
         self.island_max_cells = check_count("island_max_cells", island_max_cells, minimum=1)
+        self.gap_seeds = check_bool("gap_seeds", gap_seeds)
 
     def params(self, limits: RobotLimits) -> dict:
         return jsonable({"planning_radius": self.planning_radius, "w_T": self.w_T,
                          "mean_height": self.mean_height,
                          "theta_max": self._theta_max(limits),
                          "remove_islands": self.remove_islands,
-                         "island_max_cells": self.island_max_cells})
+                         "island_max_cells": self.island_max_cells,
+                         "gap_seeds": self.gap_seeds})
 
     def _theta_max(self, limits: RobotLimits) -> float:
         return float(limits.max_slope if self.theta_max is None else self.theta_max)
@@ -112,7 +121,7 @@ class TraversabilityAnalysis:
         seg = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
                                    mean_height=self.mean_height,
                                    theta_max=self._theta_max(limits),
-                                   seed_across_gaps=True)
+                                   seed_across_gaps=self.gap_seeds)
         labels = traversability_labels(hm, seg, examined)
         if self.remove_islands:
             labels = _remove_islands(labels, max_cells=self.island_max_cells)

@@ -191,9 +191,10 @@ def _segment_crossings_x(polys: list[np.ndarray]) -> list[float]:
     return out
 
 
-def _chord(poly: np.ndarray, xa: float, xb: float):
-    """The lower and upper boundary of convex ``poly`` over the slab ``[xa, xb]``
-    (containing no vertex strictly inside): ``((lo_a, lo_b), (hi_a, hi_b))`` or None."""
+def _chord(poly: np.ndarray, pid: int, xa: float, xb: float):
+    """The lower and upper boundary lines of convex ``poly`` (number ``pid``) over the
+    slab ``[xa, xb]`` (containing no vertex strictly inside), or None. A line is
+    ``(key, x0, y0, slope)`` with ``y = y0 + (x - x0) * slope``; its key names the edge."""
     xm = 0.5 * (xa + xb)
     lines = []
     n = len(poly)
@@ -201,16 +202,19 @@ def _chord(poly: np.ndarray, xa: float, xb: float):
         p, q = poly[i], poly[(i + 1) % n]
         if not (min(p[0], q[0]) < xm < max(p[0], q[0])):
             continue
-        k = (q[1] - p[1]) / (q[0] - p[0])
-        lines.append((float(p[1] + (xa - p[0]) * k), float(p[1] + (xb - p[0]) * k),
-                      float(p[1] + (xm - p[0]) * k)))
+        k = float((q[1] - p[1]) / (q[0] - p[0]))
+        lines.append(((pid, i), float(p[0]), float(p[1]), k))
     if len(lines) < 2:
         return None
-    lo = min(lines, key=lambda v: v[2])
-    hi = max(lines, key=lambda v: v[2])
-    if not hi[2] > lo[2]:
+    lo = min(lines, key=lambda ln: _y(ln, xm))
+    hi = max(lines, key=lambda ln: _y(ln, xm))
+    if not _y(hi, xm) > _y(lo, xm):
         return None
-    return (lo[0], lo[1]), (hi[0], hi[1])
+    return lo, hi
+
+
+def _y(line, x: float) -> float:
+    return line[2] + (x - line[1]) * line[3]
 
 
 def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.ndarray]:
@@ -229,8 +233,9 @@ def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.
         A vertical-slab decomposition: the extent is cut at every hole vertex and edge
         crossing along x; inside a slab no edge ends or crosses, so the holes' unions
         are intervals bounded by straight edges and the floor between them is a
-        trapezoid (a triangle where two boundaries meet). Runs of slabs without holes
-        are merged into one rectangle.
+        trapezoid (a triangle where two boundaries meet). Pieces of consecutive slabs
+        bounded by the same two lines (edges or the extent's sides) are merged, so
+        the only cuts are where a boundary changes.
     """
     ex0, ey0, ex1, ey1 = (float(v) for v in extent)
     polys = []
@@ -246,41 +251,45 @@ def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.
         xs.update(float(x) for x in p[:, 0])
     xs.update(_segment_crossings_x(polys))
     xs = _snap(sorted(x for x in xs if ex0 <= x <= ex1), tol)
-    out: list[np.ndarray] = []
-    run_start = None  # x where the current run of hole-free slabs began
+    bottom, top = (("b",), ex0, ey0, 0.0), (("t",), ex0, ey1, 0.0)
+    open_: dict[tuple, tuple] = {}   # (lo key, hi key) -> (x start, lo line, hi line)
+    done: list[tuple] = []
     for xa, xb in zip(xs[:-1], xs[1:], strict=True):
+        xm = 0.5 * (xa + xb)
         chords = []
-        for p in polys:
+        for pid, p in enumerate(polys):
             if p[:, 0].max() <= xa + tol or p[:, 0].min() >= xb - tol:
                 continue
-            c = _chord(p, xa, xb)
+            c = _chord(p, pid, xa, xb)
             if c is not None:
                 chords.append(c)
-        if not chords:
-            if run_start is None:
-                run_start = xa
-            continue
-        if run_start is not None:
-            out.append(np.array([[run_start, ey0], [xa, ey0], [xa, ey1], [run_start, ey1]]))
-            run_start = None
         # merge chords overlapping at the slab's middle (constant order inside a slab)
-        chords.sort(key=lambda c: c[0][0] + c[0][1])
+        chords.sort(key=lambda c: _y(c[0], xm))
         merged = []
         for lo, hi in chords:
-            if merged and lo[0] + lo[1] < merged[-1][1][0] + merged[-1][1][1]:
-                plo, phi = merged[-1]
-                if hi[0] + hi[1] > phi[0] + phi[1]:
-                    merged[-1] = (plo, hi)
+            if merged and _y(lo, xm) < _y(merged[-1][1], xm):
+                if _y(hi, xm) > _y(merged[-1][1], xm):
+                    merged[-1] = (merged[-1][0], hi)
             else:
                 merged.append((lo, hi))
-        below = (ey0, ey0)
-        for lo, hi in merged + [((ey1, ey1), None)]:
-            poly = _quad(xa, xb, below, lo, tol)
-            if poly is not None:
-                out.append(poly)
+        cur = {}
+        below = bottom
+        for lo, hi in merged + [(top, None)]:
+            cur[(below[0], lo[0])] = (below, lo)
             below = hi
-    if run_start is not None:
-        out.append(np.array([[run_start, ey0], [ex1, ey0], [ex1, ey1], [run_start, ey1]]))
+        for key in [k for k in open_ if k not in cur]:
+            x0, lo, hi = open_.pop(key)
+            done.append((x0, xa, lo, hi))
+        for key, (lo, hi) in cur.items():
+            if key not in open_:
+                open_[key] = (xa, lo, hi)
+    for x0, lo, hi in open_.values():
+        done.append((x0, ex1, lo, hi))
+    out = []
+    for x0, x1, lo, hi in sorted(done, key=lambda d: (d[0], _y(d[2], d[0]))):
+        poly = _quad(x0, x1, (_y(lo, x0), _y(lo, x1)), (_y(hi, x0), _y(hi, x1)), tol)
+        if poly is not None:
+            out.append(poly)
     return out
 
 

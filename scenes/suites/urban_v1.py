@@ -28,6 +28,8 @@ the robot's disc stays clear of every NON_GROUND and DROP_OFF cell.
 :func:`generate_checked` tries attempts ``0, 1, ...`` until :func:`check_scene` passes
 (validation, GT builds, route on reachable ground with the disc clear, every hazard
 that needs it approached within the stopping distance, every hazard present in the GT).
+The camera runs at :data:`FPS` (5 frames/s; everything else is the scene format's
+default camera and robot).
 Parameter ranges are tabulated in docs/benchmark.md.
 """
 
@@ -48,6 +50,10 @@ SUITE = "urban-hazards-v1"
 TEXTURED = ("concrete", "asphalt", "wood", "brick", "tile", "grass")
 #: Appearances cycled by the primary hazard (``glass`` adds a glass panel instead).
 PRIMARY_APPEARANCES = ("textured", "plain", "no-contrast", "dark", "glass")
+
+#: Camera frame rate of the suite's scenes (the rate the pipeline runs at; the error-rates
+#: experiment also processes 5 frames/s). Latency 1 / FPS = 0.2 s.
+FPS = 5.0
 
 #: Approach gap beside / ahead of the route, metres (robot centre to the hazard).
 GAP = (0.45, 0.52)
@@ -516,6 +522,7 @@ def generate(seed: int, attempt: int = 0) -> dict:
                    round(float(hi[1]), 1)],
         "floor": {"height": 0.0, "material": floor},
         "robot": {"start": [0.0, 0.0, float(yaw)], "route": route},
+        "camera": {"fps": FPS},
         "objects": objects,
     }
 

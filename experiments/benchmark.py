@@ -1,0 +1,348 @@
+"""The hazard benchmark (issue 15): one method over a split of a scene suite, on the
+sweep runner, with hazard-level and cell-level metrics.
+
+One task is one scene of the split: render its drive, run the method
+(:func:`safetymap.presets.build_pipeline`, so ``METHOD@PRESET`` works), and score every
+frame: the hazard instances (:func:`scenes.hazards.hazard_instances`) with
+:class:`safetymap.evaluation.hazards.HazardScorer` (cells in view from the frame's
+depth, :func:`~safetymap.evaluation.hazards.cells_in_view`), and, unless
+``cell_metrics`` is off, the cell-level §8 counts against the per-frame GT
+(:func:`safetymap.evaluation.score_frame`). Tasks run on any back end of
+:func:`experiments.runner.run_tasks` (resumable ``results.jsonl``, progress bar);
+:func:`summarize` pools the records into per-class and per-appearance tables.
+
+Protocol (the defaults; docs/benchmark.md): the scene camera's frame rate (5 fps in
+``urban-hazards-v1``), every frame processed (``stride`` 1), the whole drive, image noise
+seeded by the scene seed, exact robot poses from the simulator (pose model "exact"),
+scoring within the 4 m planning radius. The stopping distance uses the scene robot's
+speed, deceleration and radius and a latency of one *processed* frame
+(``stride / fps``) unless the robot sets ``latency``.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Bump when a change makes old results.jsonl records incomparable (part of task keys).
+BENCH_VERSION = 1
+POSE_MODEL = "exact"
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """How each scene is driven and scored.
+
+    Attributes
+    ----------
+    width, height : int, pixels
+        Render size (the scene camera's field of view).
+    stride : int
+        Process every ``stride``-th camera frame (1: all).
+    frames : int or None
+        Only the first ``frames`` camera frames of each drive (None: the whole drive).
+    radius : float, metres
+        Planning radius: the scoring horizon.
+    cell_metrics : bool
+        Also score the cell-level metrics of SPEC §8 (one GT flood fill per frame,
+        about a third of the time at 320x240).
+    detect_share : float
+        In-view share above which a hazard counts as labelled unsafe.
+    """
+
+    width: int = 320
+    height: int = 240
+    stride: int = 1
+    frames: int | None = None
+    radius: float = 4.0
+    cell_metrics: bool = True
+    detect_share: float = 0.5
+
+
+def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | None = None,
+               settings: BenchSettings = BenchSettings()) -> list[dict[str, Any]]:
+    """One task per scene of ``split`` (JSON-serialisable; the runner's key is its hash)."""
+    import scenes
+    from safetymap.presets import method_label, resolve
+
+    s = scenes.suite(suite)
+    resolve(method, params)  # fail early on a bad method / preset
+    return [{"bench": BENCH_VERSION, "suite": suite, "split": split, "seed": int(seed),
+             "method": method_label(method), "params": dict(params or {}),
+             "settings": asdict(settings)} for seed in s.seeds(split)]
+
+
+def run_scene(task: dict[str, Any]) -> dict[str, Any]:
+    """Drive one scene of a task and score it (module-level: runs on any back end).
+
+    Returns
+    -------
+    dict
+        ``scene``, ``seed``, ``frames`` (processed), ``frames_scored``,
+        ``stop_distance`` (m), ``hazards`` (one :func:`summarize_track` dict per
+        instance) and, with cell metrics, ``cells`` (summed §8 counts) and
+        ``cell_rates``. No wall-clock times (results must not depend on the back end).
+    """
+    import scenes
+    from safetymap.evaluation.hazards import HazardScorer, cells_in_view
+    from safetymap.evaluation.metrics import rates_from_counts, score_frame
+    from safetymap.presets import build_pipeline
+    from scenes.hazards import hazard_instances, stopping_distance
+    from sim.camera import depth_to_disparity
+    from sim.frame import Frame, add_image_noise, frame_rng, noise_settings
+    from sim.render import StereoRenderer
+    from sim.robot import plan_drive
+
+    st = BenchSettings(**task["settings"])
+    scene = scenes.suite(task["suite"]).scene(task["seed"])
+    model = scenes.GroundTruthModel(scene)
+    instances = hazard_instances(scene, model)
+    fps = float(scene.camera.fps) / st.stride
+    stop = stopping_distance(scene.robot, fps)
+    scorer = HazardScorer(instances, model.grid, radius=st.radius, stop_distance=stop)
+    pipe = build_pipeline(task["method"], scene=scene, params=task["params"])
+    plan = plan_drive(scene, gt=model.map())
+    seed, sigma = noise_settings(scene, None, None)
+    renderer = StereoRenderer(scene, st.width, st.height)
+    intr = renderer.intrinsics
+    view_pts = [np.concatenate([np.repeat(h.xy[:, None, :], h.view_z.shape[1], axis=1),
+                                h.view_z[:, :, None]], axis=2) for h in instances]
+    n = len(plan) if st.frames is None else min(len(plan), int(st.frames))
+    counts: dict[str, int] | None = None
+    processed = scored = 0
+    try:
+        for k in range(0, n, st.stride):
+            T = plan.T_world_camera[k]
+            left, right, depth = renderer.render(T)
+            rng = frame_rng(seed, k)
+            frame = Frame(left=add_image_noise(left, sigma, rng),
+                          right=add_image_noise(right, sigma, rng), depth=depth,
+                          disparity=depth_to_disparity(depth, intr), pose=plan.poses[k].copy(),
+                          T_world_camera=T.copy(), intrinsics=intr,
+                          stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k)
+            est = pipe.process(frame)
+            processed += 1
+            if frame.stationary:
+                continue
+            scored += 1
+            xy = (float(frame.pose[0]), float(frame.pose[1]))
+            scorer.add(k, xy, est, [cells_in_view(p, T, intr, depth) for p in view_pts])
+            if st.cell_metrics:
+                gt = model.map(center=xy, radius=st.radius)
+                fs = score_frame(est, gt, center=xy, radius=st.radius, index=k)
+                if counts is None:
+                    counts = dict.fromkeys(fs.counts, 0)
+                for key, v in fs.counts.items():
+                    counts[key] += int(v)
+    finally:
+        renderer.close()
+    out: dict[str, Any] = {
+        "scene": scene.name, "seed": int(task["seed"]), "frames": processed,
+        "frames_scored": scored, "stop_distance": stop,
+        "hazards": scorer.summaries(st.detect_share),
+    }
+    if counts is not None:
+        out["cells"] = counts
+        out["cell_rates"] = rates_from_counts(counts)
+    return _jsonable(out)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+# ---------------------------------------------------------------------- summary
+def git_commit() -> str | None:
+    """Short commit hash of the code (``+dirty`` with uncommitted changes), or None."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        h = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
+                           capture_output=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, text=True, capture_output=True, timeout=10).stdout
+        return h + ("+dirty" if dirty.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, method: str,
+              params: dict[str, Any], settings: BenchSettings) -> dict[str, Any]:
+    """Pool per-scene records into the benchmark summary (JSON-ready).
+
+    Returns
+    -------
+    dict
+        ``suite, split, method, preset, params, settings, pose_model, commit, scenes,
+        frames``; ``classes`` and ``appearances`` (:func:`class_table`, per class /
+        appearance plus ``"all"``); ``cells`` (pooled §8 rates and the mean / std over
+        scenes) when cell metrics were on.
+    """
+    from safetymap.evaluation.hazards import class_table
+    from safetymap.evaluation.metrics import mean_std, rates_from_counts
+    from safetymap.presets import split_preset
+
+    results = [r["result"] if "result" in r else r for r in records]
+    hz = [h for r in results for h in r["hazards"]]
+    out: dict[str, Any] = {
+        "suite": suite, "split": split, "method": method, "preset": split_preset(method)[1],
+        "params": params, "settings": asdict(settings), "pose_model": POSE_MODEL,
+        "commit": git_commit(), "scenes": len(results),
+        "frames": int(sum(r["frames"] for r in results)),
+        "stop_distance_m": sorted({round(float(r["stop_distance"]), 4) for r in results}),
+        "classes": class_table(hz, by="cls"),
+        "appearances": class_table(hz, by="appearance"),
+    }
+    cells = [r for r in results if r.get("cells")]
+    if cells:
+        tot = dict.fromkeys(cells[0]["cells"], 0)
+        for r in cells:
+            for k, v in r["cells"].items():
+                tot[k] += int(v)
+        out["cells"] = {"pooled": rates_from_counts(tot),
+                        "over_scenes": mean_std([r["cell_rates"] for r in cells])}
+    return _jsonable(out)
+
+
+def _pct(v) -> str:
+    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{100 * v:.1f}"
+
+
+def _m(v) -> str:
+    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.2f}"
+
+
+def class_markdown(summary: dict[str, Any]) -> str:
+    """The per-class (and per-appearance) Markdown table of one summary."""
+    st = summary["settings"]
+    head = (f"**{summary['method']}** on `{summary['suite']}` / `{summary['split']}` "
+            f"({summary['scenes']} scenes, {summary['frames']} frames), preset "
+            f"`{summary['preset']}`, {st['width']}x{st['height']}, stride {st['stride']}, "
+            f"pose model {summary['pose_model']}, commit {summary.get('commit')}; stopping "
+            f"distance {', '.join(f'{v:.2f}' for v in summary['stop_distance_m'])} m.\n\n")
+    cols = ["group", "instances", "seen", "detected", "FN %", "FP %", "drop-off recall %",
+            "det. dist. median m", "det. dist. p5 m", "missed", "misses / instance"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for key, label in (("classes", ""), ("appearances", "appearance: ")):
+        for g, v in summary[key].items():
+            if key == "appearances" and g == "all":
+                continue
+            lines.append("| " + " | ".join([
+                f"{label}{g}", str(v["instances"]), str(v["encountered"]), str(v["detected"]),
+                _pct(v["fn_rate"]), _pct(v["fp_rate"]), _pct(v["dropoff_recall"]),
+                _m(v["detection_median_m"]), _m(v["detection_p5_m"]), str(v["missed"]),
+                _m(v["misses_per_instance"])]) + " |")
+    text = head + "\n".join(lines) + "\n"
+    if "cells" in summary:
+        p, o = summary["cells"]["pooled"], summary["cells"]["over_scenes"]
+        text += (f"\nCell-level (SPEC §8, per-frame GT in the planning radius): FN "
+                 f"{_pct(p['fn_rate'])} %, FP {_pct(p['fp_rate'])} %, drop-off recall "
+                 f"{_pct(p['dropoff_recall'])} %, coverage {_pct(p['coverage'])} % (pooled "
+                 f"over frames); over scenes FN {_pct(o['fn_rate']['mean'])} ± "
+                 f"{_pct(o['fn_rate']['std'])} %, FP {_pct(o['fp_rate']['mean'])} ± "
+                 f"{_pct(o['fp_rate']['std'])} %.\n")
+    return text
+
+
+def leaderboard_markdown(summaries: Sequence[dict[str, Any]]) -> str:
+    """One row per method: the overall hazard metrics and the misses per class."""
+    classes = sorted({c for s in summaries for c in s["classes"] if c != "all"})
+    cols = (["method", "misses / instance", "FN %", "FP %", "drop-off recall %",
+             "det. median m", "det. p5 m", "cell FN %", "cell FP %"]
+            + [f"missed {c}" for c in classes])
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for s in sorted(summaries, key=lambda s: (s["classes"]["all"]["misses_per_instance"] or 0)):
+        a = s["classes"]["all"]
+        cp = s.get("cells", {}).get("pooled", {})
+        row = [s["method"], _m(a["misses_per_instance"]), _pct(a["fn_rate"]), _pct(a["fp_rate"]),
+               _pct(a["dropoff_recall"]), _m(a["detection_median_m"]), _m(a["detection_p5_m"]),
+               _pct(cp.get("fn_rate")), _pct(cp.get("fp_rate"))]
+        for c in classes:
+            v = s["classes"].get(c)
+            row.append("–" if v is None else f"{v['missed']}/{v['with_cells']}")
+        lines.append("| " + " | ".join(row) + " |")
+    s0 = summaries[0]
+    st = s0["settings"]
+    head = (f"Leaderboard on `{s0['suite']}` / `{s0['split']}` ({s0['scenes']} scenes), "
+            f"{st['width']}x{st['height']}, stride {st['stride']}, pose model "
+            f"{s0['pose_model']}, commit {s0.get('commit')}.\n\n")
+    return head + "\n".join(lines) + "\n"
+
+
+def detection_plot(path, summary: dict[str, Any], records: Sequence[dict[str, Any]]) -> Path:
+    """Box plot of detection distance by class (undetected seen hazards at 0 m)."""
+    from experiments.report import _figure, save_figure
+
+    results = [r["result"] if "result" in r else r for r in records]
+    by: dict[str, list[float]] = {}
+    for r in results:
+        for h in r["hazards"]:
+            if h["encountered"]:
+                by.setdefault(h["cls"], []).append(h["detection_distance"] if h["detected"]
+                                                   else 0.0)
+    fig = _figure(9.0, 4.5)
+    ax = fig.add_subplot(1, 1, 1)
+    names = sorted(by)
+    if names:
+        ax.boxplot([by[n] for n in names], whis=(5, 95))
+        ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right")
+    stop = summary["stop_distance_m"]
+    if stop:
+        ax.axhline(stop[0], color="r", lw=1, ls="--", label=f"stopping distance {stop[0]:.2f} m")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_ylabel("detection distance (m)")
+    ax.set_title(f"{summary['method']} on {summary['suite']}/{summary['split']} "
+                 f"({summary['settings']['width']}x{summary['settings']['height']}); "
+                 "whiskers 5-95 %, undetected = 0", fontsize=9)
+    return save_figure(fig, path)
+
+
+def run_benchmark(suite: str, split: str, method: str, *, params: dict[str, Any] | None = None,
+                  settings: BenchSettings = BenchSettings(), out_dir, backend: str = "local",
+                  workers: int | None = None, address: str | None = None,
+                  progress: bool = True) -> dict[str, Any]:
+    """Run (or resume) one method over one split; writes ``results.jsonl``,
+    ``summary.json``, ``table.md`` and ``detection_distance.png`` into ``out_dir``.
+
+    Returns the summary, with ``elapsed_s`` (this call's wall-clock seconds: not a
+    property of the results).
+    """
+    from experiments.report import write_markdown, write_summary
+    from experiments.runner import run_tasks
+
+    params = dict(params or {})
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    tasks = make_tasks(suite, split, method, params, settings)
+    records = run_tasks(run_scene, tasks, out, backend=backend, workers=workers,
+                        address=address, progress=progress, desc=f"{method} {split}")
+    summary = summarize(records, suite=suite, split=split, method=tasks[0]["method"],
+                        params=params, settings=settings)
+    summary["elapsed_s"] = round(time.perf_counter() - t0, 1)
+    summary["backend"] = backend
+    write_summary(out, summary)
+    write_markdown(out / "table.md", class_markdown(summary))
+    detection_plot(out / "detection_distance.png", summary, records)
+    return summary
+
+
+__all__ = ["BENCH_VERSION", "POSE_MODEL", "BenchSettings", "class_markdown", "detection_plot",
+           "git_commit", "leaderboard_markdown", "make_tasks", "run_benchmark", "run_scene",
+           "summarize"]

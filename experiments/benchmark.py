@@ -184,14 +184,15 @@ def git_commit() -> str | None:
 
 
 def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, method: str,
-              params: dict[str, Any], settings: BenchSettings) -> dict[str, Any]:
+              params: dict[str, Any], settings: BenchSettings,
+              commit: str | None = None) -> dict[str, Any]:
     """Pool per-scene records into the benchmark summary (JSON-ready).
 
     Returns
     -------
     dict
-        ``suite, split, method, preset, params, settings, pose_model, commit, scenes,
-        frames``; ``classes`` and ``appearances`` (:func:`class_table`, per class /
+        ``suite, split, method, preset, params, settings, pose_model, commit (given,
+        else the current one), scenes, frames``; ``classes`` and ``appearances`` (:func:`class_table`, per class /
         appearance plus ``"all"``); ``cells`` (pooled §8 rates and the mean / std over
         scenes) when cell metrics were on.
     """
@@ -204,7 +205,7 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
     out: dict[str, Any] = {
         "suite": suite, "split": split, "method": method, "preset": split_preset(method)[1],
         "params": params, "settings": asdict(settings), "pose_model": POSE_MODEL,
-        "commit": git_commit(), "scenes": len(results),
+        "commit": commit if commit is not None else git_commit(), "scenes": len(results),
         "frames": int(sum(r["frames"] for r in results)),
         "stop_distance_m": sorted({round(float(r["stop_distance"]), 4) for r in results}),
         "classes": class_table(hz, by="cls"),
@@ -330,11 +331,12 @@ def run_benchmark(suite: str, split: str, method: str, *, params: dict[str, Any]
     params = dict(params or {})
     out = Path(out_dir)
     t0 = time.perf_counter()
+    commit = git_commit()  # the code that runs (before any edit made while it runs)
     tasks = make_tasks(suite, split, method, params, settings)
     records = run_tasks(run_scene, tasks, out, backend=backend, workers=workers,
                         address=address, progress=progress, desc=f"{method} {split}")
     summary = summarize(records, suite=suite, split=split, method=tasks[0]["method"],
-                        params=params, settings=settings)
+                        params=params, settings=settings, commit=commit)
     summary["elapsed_s"] = round(time.perf_counter() - t0, 1)
     summary["backend"] = backend
     write_summary(out, summary)

@@ -19,8 +19,9 @@ random order); each hazard is placed in its slot:
 ``obstacle``
     a box, pole, wall segment or railing beside the route.
 
-Pits and descending stairs are axis-aligned (holes in the floor must be); everything
-else takes a random yaw where it does not come near the route.
+Pits and descending stairs are axis-aligned (as they had to be when this generator
+was written; holes at any yaw are possible now, see ``scenes.suites`` for the benchmark
+generator); everything else takes a random yaw where it does not come near the route.
 """
 
 from __future__ import annotations

@@ -24,8 +24,8 @@ class Platform(Primitive):
     -----
     ``top`` above the floor: a solid from the floor up to ``top``. ``top`` below the
     floor: a pit, i.e. the floor has a hole over the footprint whose bottom is a solid
-    from the floor slab's bottom up to ``top``. Pits must be axis-aligned
-    (``yaw_deg`` a multiple of 90) because the floor is tiled with boxes around holes.
+    from the floor slab's bottom up to ``top``. Pits may take any yaw
+    (:func:`scenes.world.build_world` decomposes the floor around them).
     """
 
     TYPE = "platform"

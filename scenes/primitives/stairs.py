@@ -35,7 +35,7 @@ class Stairs(Primitive):
     -----
     Ascending treads are solid from ``base``. Descending stairs (``rise < 0``) cut a hole
     in the floor over the whole staircase and their treads are solid from the floor
-    slab's bottom; the hole must be axis-aligned (``yaw_deg`` a multiple of 90). A lower
+    slab's bottom; the hole may take any yaw. A lower
     level beyond the last tread is a pit ``platform`` at ``base + steps * rise``.
     """
 

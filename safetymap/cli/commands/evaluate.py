@@ -41,7 +41,8 @@ def register(sub) -> None:
                     "the analytic ground truth.")
     p.add_argument("source", metavar="SCENE_OR_DIR",
                    help="library scene name, scene file, or recorded sequence folder")
-    p.add_argument("--method", default="cs+og+pf", help="STEREO+MODEL+ANALYSIS (default cs+og+pf)")
+    p.add_argument("--method", default="cs+og+pf",
+                   help="STEREO+MODEL+ANALYSIS[@PRESET] (default cs+og+pf; e.g. cs+og+pf@paper)")
     p.add_argument("--param", action="append", metavar="K=V", default=[],
                    help="method parameter, repeatable (e.g. --param decr=-3)")
     p.add_argument("--frames", type=int, default=None, help="at most N frames")
@@ -59,7 +60,7 @@ def register(sub) -> None:
 def _run(args) -> int:
     from safetymap.evaluation.evaluate import evaluate, open_source, parse_size
     from safetymap.evaluation.report import human_table, to_json
-    from safetymap.pipeline import Pipeline
+    from safetymap.presets import build_pipeline
 
     params = parse_params(args.param)
     width, height = parse_size(args.size)
@@ -67,7 +68,7 @@ def _run(args) -> int:
                       seed=args.seed)
     if args.exact_disparity:
         params["disparity_source"] = "exact"
-    pipe = Pipeline.from_method(args.method, scene=src.scene, params=params)
+    pipe = build_pipeline(args.method, scene=src.scene, params=params)
     result = evaluate(src.scene, src.frames, pipeline=pipe, radius=args.radius,
                       progress=not (args.json or args.no_progress))
     summary = result.summary

@@ -292,7 +292,7 @@ def ahead(rng, cls: str, var: str, g: float, mat: str, side: int, leg2: float) -
     raise ValueError(f"no ahead form of {cls}/{var}")
 
 
-def _ramp_over(rng, theta: float, rise: float, plateau: float, w: float, skew: float,
+def _ramp_over(theta: float, rise: float, plateau: float, w: float, skew: float,
                mat: str) -> tuple[list, float]:
     """Up-ramp, plateau, down-ramp turned by ``skew`` about its centre, the route along
     +x through its centre (which lies at x = ext / 2); returns (objects, ext)."""
@@ -318,14 +318,14 @@ def on_route(rng, cls: str, var: str, g: float, mat: str) -> Built:
         half = rise / math.tan(math.radians(theta)) + plateau / 2
         smax = math.degrees(math.atan(max(0.0, w / 2 - 0.5) / half))
         skew = _u(rng, -min(15.0, smax), min(15.0, smax))
-        objs, ext = _ramp_over(rng, theta, rise, plateau, w, skew, mat)
+        objs, ext = _ramp_over(theta, rise, plateau, w, skew, mat)
         return Built(objs, ext=ext, approach=False, extra={"slope_deg": theta})
     if cls == "cross-slope":
         theta, rise = _u(rng, 4.0, 9.0), _u(rng, 0.08, 0.15)
         plateau, beta = _u(rng, 0.3, 0.6), _u(rng, 35.0, 55.0)
         half = rise / math.tan(math.radians(theta)) + plateau / 2
         w = round(2 * (half * math.tan(math.radians(beta)) + 0.6), 3)
-        objs, ext = _ramp_over(rng, theta, rise, plateau, w, beta * (1 if rng.random() < 0.5 else -1),
+        objs, ext = _ramp_over(theta, rise, plateau, w, beta * (1 if rng.random() < 0.5 else -1),
                                mat)
         return Built(objs, ext=ext, approach=False,
                      extra={"slope_deg": theta, "cross_deg": round(math.degrees(math.asin(
@@ -419,8 +419,7 @@ def generate(seed: int, attempt: int = 0) -> dict:
     L1 = _u(rng, 4.0, 5.5)
     on = None
     if placement == "on":
-        app = papp if pcls != "thin" else "glass"
-        b = on_route(rng, pcls, pvar, gap(), _material(rng, app, floor))
+        b = on_route(rng, pcls, pvar, gap(), _material(rng, papp, floor))
         xp = _u(rng, 1.8, 2.6)
         on = (xp, b)
         objs = [transform(o, 0.0, (xp, 0.0)) for o in b.objects]

@@ -232,6 +232,8 @@ class Pipeline:
                   for role, name in (("stereo", s), ("model", m), ("analysis", a))]
         routed = route_params(steps, params)
         own = {**routed["pipeline"], **kwargs}       # keywords win, as before
+        if s == "exact":  # the renderer's exact disparity (safetymap.stereo.exact)
+            own.setdefault("disparity_source", "exact")
         stereo = None
         if own.get("disparity_source", "stereo") == "stereo":
             stereo_params = dict(routed["stereo"])

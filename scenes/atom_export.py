@@ -11,7 +11,12 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from scenes.materials import TRANSPARENT
+
 CYLINDER_SECTIONS = 64
+
+#: MJCF geom group of transparent materials (MuJoCo's renderer does not draw it by default).
+GLASS_GROUP = 3
 
 
 def atom_triangles(atom) -> tuple[np.ndarray, np.ndarray]:
@@ -111,13 +116,14 @@ def atom_xml(atom) -> tuple[str | None, str]:
     """``(mesh asset xml or None, geom xml)`` of one atom."""
     name = quoteattr(atom.name)
     mat = _material_name(atom.material)
+    group = f' group="{GLASS_GROUP}"' if atom.material in TRANSPARENT else ""
     if atom.kind == "cylinder":
         geom = (f'<geom name={name} type="cylinder" pos="{_f(atom.center)}" '
-                f'size="{_f([atom.half[0], atom.half[2]])}" material="{mat}"/>')
+                f'size="{_f([atom.half[0], atom.half[2]])}" material="{mat}"{group}/>')
         return None, geom
     v, t, f = _mesh_arrays(atom)
     mesh_name = quoteattr("mesh:" + atom.name)
     mesh = (f'<mesh name={mesh_name} vertex="{_f(v)}" texcoord="{_f(t)}" '
             f'face="{" ".join(str(int(i)) for i in f.ravel())}"/>')
-    geom = f'<geom name={name} type="mesh" mesh={mesh_name} material="{mat}"/>'
+    geom = f'<geom name={name} type="mesh" mesh={mesh_name} material="{mat}"{group}/>'
     return mesh, geom

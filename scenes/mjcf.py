@@ -11,6 +11,12 @@ added (``sim`` adds its rig).
 
 Clipping: ``<statistic extent="1">`` makes ``<map znear/zfar>`` absolute: znear
 ``0.01`` m, zfar ``ZFAR`` m.
+
+Transparent materials (``glass``, :data:`scenes.primitives.base.TRANSPARENT`): their
+geoms are in geom group ``GLASS_GROUP`` (3), which MuJoCo's renderer does not draw by
+default, with a fully transparent colour: no camera sees them, in RGB or in depth (a
+panel that stereo, and any depth sensor built on images, cannot see). They stay in the
+model (named as usual), so a viewer can show them by enabling group 3.
 """
 
 from __future__ import annotations
@@ -23,13 +29,14 @@ from xml.sax.saxutils import quoteattr
 
 from safetygrid.io import make_folder
 from scenes.atom_export import (  # noqa: F401  (re-exported)
+    GLASS_GROUP,
     _f,
     _material_name,
     _mesh_arrays,
     atom_xml,
     mat_to_quat,
 )
-from scenes.materials import PLAIN_RGB, TEXTURED, texture_png
+from scenes.materials import GLASS_RGBA, PLAIN_RGB, TEXTURED, TRANSPARENT, texture_png
 from scenes.world import build_world
 
 ZNEAR = 0.01
@@ -130,6 +137,9 @@ def to_mjcf(scene, *, offwidth: int | None = None, offheight: int | None = None,
             asset_xml.append(f'<material name="{_material_name(m)}" texture="tex_{m}" '
                              f'texrepeat="1 1" texuniform="false" specular="0.05" '
                              f'shininess="0.1" reflectance="0"/>')
+        elif m in TRANSPARENT:
+            asset_xml.append(f'<material name="{_material_name(m)}" '
+                             f'rgba="{_f(GLASS_RGBA[:3])} 0" specular="0" shininess="0"/>')
         else:
             asset_xml.append(f'<material name="{_material_name(m)}" '
                              f'rgba="{_f(PLAIN_RGB)} 1" specular="0.05" shininess="0.1"/>')

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from safetygrid import GridSpec
@@ -89,6 +89,9 @@ def test_any_beam_ends_in_the_cell_of_its_end_point(angle, r):
     s = scan_at((0.05, 0.05, 0.3), [math.degrees(angle)], [r], max_range=5.0)
     obs = trace_scan(s, GRID)
     end = np.array([0.05 + r * math.cos(angle), 0.05 + r * math.sin(angle)])
+    # an end point on a cell boundary belongs to either cell, by rounding (found:
+    # angle 1e-5, r 0.15 ends at x = 0.2)
+    assume(np.all(np.abs(end / 0.1 - np.round(end / 0.1)) > 1e-9))
     iy, ix = GRID.world_to_cell(end)
     assert obs[iy, ix] == 2 and np.count_nonzero(obs == 2) == 1
     # the free cells form one 8-connected chain from the sensor's cell

@@ -11,8 +11,8 @@ CI settings (chosen for cost, not tuned): 320x240 images (the error-rates experi
 size; at 160x120 StereoBM's 64-disparity search leaves 40 % of the image without
 readings), every second camera frame (``stride`` 2: 2.5 frames/s of the suite's 5;
 stopping distance 0.75 m with a 0.4 s latency), the whole drive, no cell-level §8
-scoring (only hazard metrics are gated), the process back end with 2 workers. About 55 s
-on 2 idle cores, 90 s on the loaded development machine.
+scoring (only hazard metrics are gated), the process back end with 2 workers: 78-87 s
+on the development machine at load average 5-7 (other engineers' jobs).
 
 Limits: the values measured at commit ``b14b87a`` (``MEASURED``) plus a margin
 (``FN_MARGIN`` = 0.10 absolute on every FN rate; ``MISS_MARGIN`` = 1 missed instance

@@ -242,6 +242,67 @@ def _select_matches(pj, li, score, m2, n_points, n_landmarks):  # pragma: no cov
             n += 1
     return out
 
+@numba.njit(cache=True, nogil=True)
+def _count_finite(pts):  # pragma: no cover - compiled
+    """Number of rows of ``pts`` (N, 3) with three finite coordinates."""
+    c = 0
+    for i in range(pts.shape[0]):
+        if np.isfinite(pts[i, 0]) and np.isfinite(pts[i, 1]) and np.isfinite(pts[i, 2]):
+            c += 1
+    return c
+
+
+@numba.njit(cache=True, nogil=True)
+def _select_readings(pts, cov, px, has_px, stride, lo, hi):  # pragma: no cover - compiled
+    """Indices of the readings DA uses: finite point, on the pixel stride (every
+    ``stride**2``-th reading without pixels), finite covariance with a non-negative
+    diagonal, inside the window ``[lo, hi)``."""
+    n = pts.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    m = 0
+    ss = stride * stride
+    for i in range(n):
+        x = pts[i, 0]
+        y = pts[i, 1]
+        z = pts[i, 2]
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
+            continue
+        if stride > 1:
+            if has_px:
+                if px[i, 0] % stride != 0 or px[i, 1] % stride != 0:
+                    continue
+            elif i % ss != 0:
+                continue
+        ok = True
+        for a in range(3):
+            for b in range(3):
+                if not np.isfinite(cov[i, a, b]):
+                    ok = False
+        if not ok or not (cov[i, 0, 0] >= 0 and cov[i, 1, 1] >= 0 and cov[i, 2, 2] >= 0):
+            continue
+        if not (x >= lo[0] and y >= lo[1] and z >= lo[2] and x < hi[0] and y < hi[1]
+                and z < hi[2]):
+            continue
+        out[m] = i
+        m += 1
+    return out[:m]
+
+
+@numba.njit(cache=True, nogil=True)
+def _gather_readings(pts, cov, idx, s2):  # pragma: no cover - compiled
+    """``pts[idx]`` and ``cov[idx] + s2 I`` (the ``min_sigma`` guard)."""
+    m = idx.shape[0]
+    p = np.empty((m, 3))
+    c = np.empty((m, 3, 3))
+    for q in range(m):
+        i = idx[q]
+        for a in range(3):
+            p[q, a] = pts[i, a]
+            for b in range(3):
+                c[q, a, b] = cov[i, a, b] + (s2 if a == b else 0.0)
+    return p, c
+
+
 # ---------------------------------------------------------------- the model
 class DataAssociation:
     """The probabilistic data association 3D model (DA, §5.1), a ``Model3D``.
@@ -489,27 +550,19 @@ class DataAssociation:
             colors = np.asarray(r.colors)
             if colors.shape != (n, 3):
                 raise DataAssociationInputError(f"readings.colors: expected ({n}, 3), got shape {colors.shape}")
-        finite = np.all(np.isfinite(pts), axis=1)
         stride = self.stride
         if stride is None:
-            stride = max(1, math.ceil(math.sqrt(int(finite.sum()) / self.max_readings)))
-        sel = finite.copy()
-        if stride > 1:
-            if r.pixels is not None:
-                px = np.asarray(r.pixels)
-                if px.shape != (n, 2):
-                    raise DataAssociationInputError(f"readings.pixels: expected ({n}, 2), got shape {px.shape}")
-                sel &= (px[:, 0] % stride == 0) & (px[:, 1] % stride == 0)
-            else:
-                sel &= (np.arange(n) % (stride * stride)) == 0
+            stride = max(1, math.ceil(math.sqrt(_count_finite(pts) / self.max_readings)))
+        has_px = stride > 1 and r.pixels is not None
+        px = np.zeros((1, 2), dtype=np.int64)
+        if has_px:
+            px = np.asarray(r.pixels)
+            if px.shape != (n, 2):
+                raise DataAssociationInputError(f"readings.pixels: expected ({n}, 2), got shape {px.shape}")
         self.last_stride = stride
-        sel &= np.all(np.isfinite(cov.reshape(n, 9)), axis=1)
-        sel &= (cov[:, 0, 0] >= 0) & (cov[:, 1, 1] >= 0) & (cov[:, 2, 2] >= 0)
         lo, hi = self._window()
-        sel &= np.all((pts >= lo) & (pts < hi), axis=1)
-        idx = np.nonzero(sel)[0]
-        pts = pts[idx]
-        cov = cov[idx] + np.eye(3) * self.min_sigma ** 2
+        idx = _select_readings(pts, cov, px, has_px, int(stride), lo, hi)
+        pts, cov = _gather_readings(pts, cov, idx, float(self.min_sigma) ** 2)
         if colors is not None:
             colors = colors[idx].astype(np.float32)
         return pts, cov, colors, origin

@@ -303,6 +303,107 @@ def _gather_readings(pts, cov, idx, s2):  # pragma: no cover - compiled
     return p, c
 
 
+@numba.njit(cache=True, nogil=True)
+def _in_box(mu, lo, hi):  # pragma: no cover - compiled
+    """Indices of the rows of ``mu`` (L, 3) inside the closed box ``[lo, hi]``."""
+    out = np.empty(mu.shape[0], dtype=np.int64)
+    m = 0
+    for i in range(mu.shape[0]):
+        if (mu[i, 0] >= lo[0] and mu[i, 1] >= lo[1] and mu[i, 2] >= lo[2]
+                and mu[i, 0] <= hi[0] and mu[i, 1] <= hi[1] and mu[i, 2] <= hi[2]):
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+def _nearest_landmarks(means, pts, k, radius):
+    """``(count, nbr)``: per reading its (up to) ``k`` nearest landmark means within
+    ``radius`` (indices into ``means``), nearest first (:mod:`safetymap.model.knn`)."""
+    from scipy.spatial import cKDTree
+
+    dist, nn = cKDTree(means).query(pts, k=k, distance_upper_bound=radius)
+    dist = dist.reshape(len(pts), k)
+    nn = nn.reshape(len(pts), k)
+    ok = np.isfinite(dist)
+    return ok.sum(axis=1).astype(np.int64), np.where(ok, nn, -1).astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _match(count, nbr, cand, pts, cov, mu, lcov, dirs, feat, nfeat, colors, origin,
+           euclid_scale2, use_colors, inv_csig2, m2max, n_landmarks):  # pragma: no cover
+    """The pairs (reading, candidate landmark) in reading order and nearest first, their
+    Eq. 5.10 terms (:func:`_pair_terms`), the location gate ``m2 <= m2max`` and the
+    selection (:func:`_select_matches`). Returns ``has_match`` (per reading: inside
+    some landmark's gate) and the accepted ``(landmark, reading, database entry)``."""
+    n = count.shape[0]
+    tot = 0
+    for j in range(n):
+        tot += count[j]
+    pj = np.empty(tot, dtype=np.int64)
+    li = np.empty(tot, dtype=np.int64)
+    q = 0
+    for j in range(n):
+        for t in range(count[j]):
+            pj[q] = j
+            li[q] = cand[nbr[j, t]]
+            q += 1
+    m2, ft, best = _pair_terms(pj, li, pts, cov, mu, lcov, dirs, feat, nfeat, colors,
+                               origin, euclid_scale2, use_colors, inv_csig2)
+    has_match = np.zeros(n, dtype=np.bool_)
+    g = 0
+    for q in range(tot):
+        if m2[q] <= m2max:
+            has_match[pj[q]] = True
+            pj[g] = pj[q]
+            li[g] = li[q]
+            m2[g] = m2[q]
+            ft[g] = m2[q] + ft[q]          # the score of Eq. 5.10
+            best[g] = best[q]
+            g += 1
+    pj = pj[:g]
+    li = li[:g]
+    m2 = m2[:g]
+    score = ft[:g]
+    ch = _select_matches(pj, li, score, m2, n, n_landmarks)
+    L = np.empty(ch.shape[0], dtype=np.int64)
+    P = np.empty(ch.shape[0], dtype=np.int64)
+    E = np.empty(ch.shape[0], dtype=np.int64)
+    for t in range(ch.shape[0]):
+        L[t] = li[ch[t]]
+        P[t] = pj[ch[t]]
+        E[t] = best[ch[t]]
+    return has_match, L, P, E
+
+
+@numba.njit(cache=True, nogil=True)
+def _record_matches(L, P, entry, pts, origin, count, nfeat, feat, dirs, colors,
+                    use_colors):  # pragma: no cover - compiled
+    """Match count + 1 and the feature database update of §5.1.2 for the accepted
+    pairs ``(L[t], P[t])``: the reading's colour and unit viewing direction go to the
+    next free slot, or replace database entry ``entry[t]`` when full."""
+    K = dirs.shape[1]
+    for t in range(L.shape[0]):
+        i = L[t]
+        j = P[t]
+        count[i] += 1
+        vx = pts[j, 0] - origin[0]
+        vy = pts[j, 1] - origin[1]
+        vz = pts[j, 2] - origin[2]
+        nv = vx * vx
+        nv += vy * vy
+        nv += vz * vz
+        nv = max(np.sqrt(nv), 1e-12)
+        nf = np.int64(nfeat[i])
+        slot = nf if nf < K else entry[t]
+        dirs[i, slot, 0] = vx / nv
+        dirs[i, slot, 1] = vy / nv
+        dirs[i, slot, 2] = vz / nv
+        if use_colors:
+            for ch in range(3):
+                feat[i, slot, ch] = colors[j, ch]
+            nfeat[i] = min(nf + 1, K)
+
+
 # ---------------------------------------------------------------- the model
 class DataAssociation:
     """The probabilistic data association 3D model (DA, §5.1), a ``Model3D``.
@@ -644,57 +745,33 @@ class DataAssociation:
         # candidate landmarks: inside the readings' bounding box (+ search radius)
         lo = pts.min(axis=0) - r
         hi = pts.max(axis=0) + r
-        cand = np.nonzero(np.all((self._mu >= lo) & (self._mu <= hi), axis=1))[0]
-        has_match = np.zeros(n, dtype=bool)
+        cand = _in_box(self._mu, lo, hi)
         if len(cand) == 0:
-            return has_match
-        tree = cKDTree(self._mu[cand])
+            return np.zeros(n, dtype=bool)
         k = min(self.candidates, len(cand))
-        dist, nn = tree.query(pts, k=k, distance_upper_bound=r)
-        dist = dist.reshape(n, k)
-        nn = nn.reshape(n, k)
-        ok = np.isfinite(dist)
-        pj = np.nonzero(ok)[0]                      # reading index of each pair
-        li = cand[nn[ok]]                            # landmark index of each pair
-        if len(pj) == 0:
-            return has_match
+        count, nbr = _nearest_landmarks(self._mu[cand], pts, k, r)
         use_colors = colors is not None
         s2 = (self.euclidean_max / self.m_max) ** 2 if self.gate == "euclidean" else 0.0
-        m2, fterm, best_entry = _pair_terms(
-            pj, li, pts, cov, self._mu, self._cov, self._dirs, self._feat, self._nfeat,
-            colors if use_colors else np.zeros((1, 3), dtype=np.float32), origin,
-            s2, use_colors, 1.0 / self.color_sigma ** 2)
-        gated = m2 <= self.m_max ** 2
-        has_match[pj[gated]] = True
-        pj, li, m2 = pj[gated], li[gated], m2[gated]
-        best_entry = best_entry[gated]
-        if len(pj) == 0:
+        # Eq. 5.10 per pair (location term + feature term; the landmark's feature is the
+        # database entry whose viewing direction is closest to its current one), the
+        # gate, then each landmark picks its best reading; a reading picked by several
+        # landmarks goes to the one with the lower Mahalanobis distance
+        has_match, L_idx, P_idx, entry = _match(
+            count, nbr, cand, pts, cov, self._mu, self._cov, self._dirs, self._feat,
+            self._nfeat, colors if use_colors else np.zeros((1, 3), dtype=np.float32),
+            origin, s2, use_colors, 1.0 / self.color_sigma ** 2, self.m_max ** 2,
+            len(self._mu))
+        if len(L_idx) == 0:
             return has_match
-        # Eq. 5.10: location term + feature term (the landmark's feature is the database
-        # entry whose viewing direction is closest to its current viewing direction)
-        score = m2 + fterm[gated]
-        K = self.n_features
-        # each landmark picks its best reading; a reading picked by several landmarks
-        # goes to the one with the lower Mahalanobis distance
-        ch = _select_matches(pj, li, score, m2, len(pts), len(self._mu))
-        L_idx, P_idx = li[ch], pj[ch]
         # Kalman update, Eq. 5.11
         self._mu[L_idx], self._cov[L_idx] = kalman_update(
             self._mu[L_idx], self._cov[L_idx], pts[P_idx], cov[P_idx])
-        self._count[L_idx] += 1
-        # feature database (§5.1.2): add (feature, viewing direction) of the reading
-        v = pts[P_idx] - origin
-        v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-12)
-        nf = self._nfeat[L_idx].astype(np.int64)
-        if colors is not None:
-            slot = np.where(nf < K, nf, best_entry[ch])
-            self._feat[L_idx, slot] = colors[P_idx]
-            self._dirs[L_idx, slot] = v
-            self._nfeat[L_idx] = np.minimum(nf + 1, K).astype(np.int16)
-        else:
-            # no features: keep the viewing direction history only
-            slot = np.where(nf < K, nf, best_entry[ch])
-            self._dirs[L_idx, slot] = v
+        # match count and feature database (§5.1.2): the reading's (feature, viewing
+        # direction) goes to a free slot, or replaces the entry closest in direction
+        _record_matches(L_idx, P_idx, entry, pts, origin, self._count, self._nfeat,
+                        self._feat, self._dirs,
+                        colors if use_colors else np.zeros((1, 3), dtype=np.float32),
+                        use_colors)
         stats["matched"] = int(len(L_idx))
         return has_match
 

@@ -319,8 +319,6 @@ def _in_box(mu, lo, hi):  # pragma: no cover - compiled
 def _nearest_landmarks(means, pts, k, radius):
     """``(count, nbr)``: per reading its (up to) ``k`` nearest landmark means within
     ``radius`` (indices into ``means``), nearest first (:mod:`safetymap.model.knn`)."""
-    from scipy.spatial import cKDTree
-
     dist, nn = cKDTree(means).query(pts, k=k, distance_upper_bound=radius)
     dist = dist.reshape(len(pts), k)
     nn = nn.reshape(len(pts), k)

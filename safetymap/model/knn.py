@@ -1,283 +1,282 @@
-"""Bounded k-nearest-neighbour search in 3D (a compiled k-d tree).
+"""Bounded k-nearest-neighbour search in 3D on a uniform grid (compiled).
 
 DA's candidate step (§5.1.1, :mod:`safetymap.model.data_association`) asks, for every
-stereo reading, for its ``k`` nearest landmark means within a radius. This module
-answers that query for a whole frame in two compiled passes: a k-d tree over the
-landmark means (median splits on the widest axis, leaves of at most ``leaf_size``
-points, an axis-aligned bounding box per node) and a depth-first search per query that
-visits the nearer child first and prunes a node whose box is no closer than the
-current k-th distance.
+stereo reading, for its ``k`` nearest landmark means within a radius. The points are
+dense on surfaces and the queries come in image scan order, so a uniform grid with a
+warm start is much cheaper than a tree walk:
 
-The result is the same as ``scipy.spatial.cKDTree(points).query(queries, k=k,
-distance_upper_bound=radius)``: for each query the (up to) ``k`` points with
-Euclidean distance ``< radius``, nearest first, with the squared distance summed over
-the axes in the order x, y, z (cKDTree's order for 3D points). Exact ties in distance
-are ordered by point index here (cKDTree leaves their order to its tree walk).
+* the points are counting-sorted into cubic cells of edge ``cell`` (a coarse grid of
+  ``8 x 8 x 8`` cells keeps a count, so empty space is skipped eight cells at a time);
+* each query first tests the previous query's neighbours (usually near: consecutive
+  readings are neighbouring pixels), which bounds its k-th distance ``b``; it then scans
+  every cell that meets the cube ``q +- b``. Without such a bound (or when fewer than
+  ``k`` points qualify) it scans cubes of growing half-width until the k-th distance is
+  inside the scanned cube or the cube reaches the radius.
+
+Every point that can be among the answer is examined (the cubes are widened by a margin
+far above the rounding of the coordinates), so the result is exact: for each query the
+(up to) ``k`` points with squared Euclidean distance ``< radius**2`` (summed over x, y, z
+in that order, as ``scipy.spatial.cKDTree`` does), nearest first, exact ties ordered by
+point index. ``scipy.spatial.cKDTree(points).query(queries, k, distance_upper_bound=
+radius)`` gives the same neighbours except possibly the order of exact ties.
 """
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
-__all__ = ["KDTree3", "radius_knn_pairs"]
+__all__ = ["bounded_knn"]
+
+#: fine cells per coarse cell along each axis
+_COARSE = 8
+#: upper bound on the number of fine cells (the cell edge grows to stay below it)
+_MAX_CELLS = 4_000_000
 
 
 @numba.njit(cache=True, nogil=True)
-def _build(pts, leaf_size):  # pragma: no cover - numba
-    """Nodes of a k-d tree over ``pts`` (n, 3): index permutation and per-node arrays."""
+def _build_grid(pts, origin, cell, nx, ny, nz):  # pragma: no cover - numba
+    """Counting sort of ``pts`` into cells: ``start`` (ncells + 1), the sorted points and
+    their original indices, and the per-coarse-cell counts."""
     n = pts.shape[0]
-    idx = np.arange(n).astype(np.int64)
-    # every leaf holds >= (leaf_size + 1) // 2 points, so there are at most that many leaves
-    cap = 2 * (n // max(1, (leaf_size + 1) // 2) + 1) + 1
-    lo = np.empty(cap, dtype=np.int64)
-    hi = np.empty(cap, dtype=np.int64)
-    left = np.full(cap, -1, dtype=np.int64)
-    right = np.full(cap, -1, dtype=np.int64)
-    bmin = np.empty((cap, 3))
-    bmax = np.empty((cap, 3))
-    stack = np.empty(128, dtype=np.int64)
-    nn = 1
-    lo[0] = 0
-    hi[0] = n
-    sp = 0
-    stack[0] = 0
-    sp = 1
-    while sp > 0:
-        sp -= 1
-        node = stack[sp]
-        a = lo[node]
-        b = hi[node]
-        for d in range(3):
-            mn = np.inf
-            mx = -np.inf
-            for t in range(a, b):
-                v = pts[idx[t], d]
-                if v < mn:
-                    mn = v
-                if v > mx:
-                    mx = v
-            bmin[node, d] = mn
-            bmax[node, d] = mx
-        if b - a <= leaf_size:
-            continue
-        dim = 0
-        ext = bmax[node, 0] - bmin[node, 0]
-        for d in range(1, 3):
-            e = bmax[node, d] - bmin[node, d]
-            if e > ext:
-                ext = e
-                dim = d
-        if not (ext > 0.0):
-            continue  # all points equal: keep as a (large) leaf
-        mid = (a + b) // 2
-        # quickselect on idx[a:b] by pts[:, dim] so that idx[mid] is the median
-        l = a
-        r = b - 1
-        while l < r:
-            piv = pts[idx[(l + r) // 2], dim]
-            i = l
-            j = r
-            while i <= j:
-                while pts[idx[i], dim] < piv:
-                    i += 1
-                while pts[idx[j], dim] > piv:
-                    j -= 1
-                if i <= j:
-                    tmp = idx[i]
-                    idx[i] = idx[j]
-                    idx[j] = tmp
-                    i += 1
-                    j -= 1
-            if mid <= j:
-                r = j
-            elif mid >= i:
-                l = i
-            else:
-                break
-        if nn + 2 > cap:  # cannot happen with the capacity above; guard anyway
-            continue
-        left[node] = nn
-        lo[nn] = a
-        hi[nn] = mid
-        right[node] = nn + 1
-        lo[nn + 1] = mid
-        hi[nn + 1] = b
-        if sp + 2 > stack.shape[0]:
-            s2 = np.empty(stack.shape[0] * 2, dtype=np.int64)
-            s2[:sp] = stack[:sp]
-            stack = s2
-        stack[sp] = nn
-        stack[sp + 1] = nn + 1
-        sp += 2
-        nn += 2
-    return idx, lo[:nn], hi[:nn], left[:nn], right[:nn], bmin[:nn], bmax[:nn]
+    ncell = nx * ny * nz
+    cid = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncell + 1, dtype=np.int32)
+    cx = (nx + _COARSE - 1) // _COARSE
+    cy = (ny + _COARSE - 1) // _COARSE
+    cz = (nz + _COARSE - 1) // _COARSE
+    coarse = np.zeros(cx * cy * cz, dtype=np.int32)
+    inv = 1.0 / cell
+    for i in range(n):
+        ix = min(max(int((pts[i, 0] - origin[0]) * inv), 0), nx - 1)
+        iy = min(max(int((pts[i, 1] - origin[1]) * inv), 0), ny - 1)
+        iz = min(max(int((pts[i, 2] - origin[2]) * inv), 0), nz - 1)
+        c = (ix * ny + iy) * nz + iz
+        cid[i] = c
+        start[c + 1] += 1
+        coarse[((ix // _COARSE) * cy + iy // _COARSE) * cz + iz // _COARSE] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    spts = np.empty((n, 3))
+    sidx = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cid[i]
+        t = fill[c]
+        fill[c] += 1
+        spts[t, 0] = pts[i, 0]
+        spts[t, 1] = pts[i, 1]
+        spts[t, 2] = pts[i, 2]
+        sidx[t] = i
+    return start, spts, sidx, coarse
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _box_d2(q0, q1, q2, bmin, bmax, node):  # pragma: no cover - numba
-    """Squared distance from a point to a node's box (0 inside); never more than the
-    squared distance to any point in the box, with the rounding of the point sum."""
-    v0 = max(bmin[node, 0] - q0, q0 - bmax[node, 0], 0.0)
-    v1 = max(bmin[node, 1] - q1, q1 - bmax[node, 1], 0.0)
-    v2 = max(bmin[node, 2] - q2, q2 - bmax[node, 2], 0.0)
-    s = v0 * v0
-    s += v1 * v1
-    s += v2 * v2
-    return s
+def _offer(dd, p, k, nb, bd, bi):  # pragma: no cover - numba
+    """Insert ``(dd, p)`` into the sorted best list ``bd, bi`` of length ``nb <= k``
+    (ties by point index); returns the new length."""
+    if nb == k and not (dd < bd[k - 1] or (dd == bd[k - 1] and p < bi[k - 1])):
+        return nb
+    j = nb if nb < k else k - 1
+    while j > 0 and (bd[j - 1] > dd or (bd[j - 1] == dd and bi[j - 1] > p)):
+        bd[j] = bd[j - 1]
+        bi[j] = bi[j - 1]
+        j -= 1
+    bd[j] = dd
+    bi[j] = p
+    return nb + 1 if nb < k else nb
 
 
 @numba.njit(cache=True, nogil=True)
-def _query(pts, idx, lo, hi, left, right, bmin, bmax, queries, k, r2):  # pragma: no cover
-    """Per query the (up to) ``k`` nearest points with squared distance ``< r2``:
-    ``(count (m,), nbr (m, k))``, nearest first (ties by point index)."""
+def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz, k, r2,
+                radius, margin, bd, bi):  # pragma: no cover - numba
+    """One query by cubes of growing half-width (1.5 cells, doubled up to the
+    radius); returns the number of neighbours left in ``bd, bi``."""
+    cy = (ny + _COARSE - 1) // _COARSE
+    cz = (nz + _COARSE - 1) // _COARSE
+    inv = 1.0 / cell
+    half = min(1.5 * cell, radius)
+    while True:
+        w = half * (1.0 + 1e-9) + margin
+        full = half >= radius
+        ax0 = max(int(math.floor((q0 - w - origin[0]) * inv)), 0)
+        ax1 = min(int(math.floor((q0 + w - origin[0]) * inv)), nx - 1)
+        ay0 = max(int(math.floor((q1 - w - origin[1]) * inv)), 0)
+        ay1 = min(int(math.floor((q1 + w - origin[1]) * inv)), ny - 1)
+        az0 = max(int(math.floor((q2 - w - origin[2]) * inv)), 0)
+        az1 = min(int(math.floor((q2 + w - origin[2]) * inv)), nz - 1)
+        nb = 0
+        if ax0 <= ax1 and ay0 <= ay1 and az0 <= az1:
+            for gx in range(ax0 // _COARSE, ax1 // _COARSE + 1):
+                for gy in range(ay0 // _COARSE, ay1 // _COARSE + 1):
+                    for gz in range(az0 // _COARSE, az1 // _COARSE + 1):
+                        if coarse[(gx * cy + gy) * cz + gz] == 0:
+                            continue
+                        x0 = max(ax0, gx * _COARSE)
+                        x1 = min(ax1, gx * _COARSE + _COARSE - 1)
+                        y0 = max(ay0, gy * _COARSE)
+                        y1 = min(ay1, gy * _COARSE + _COARSE - 1)
+                        z0 = max(az0, gz * _COARSE)
+                        z1 = min(az1, gz * _COARSE + _COARSE - 1)
+                        for ix in range(x0, x1 + 1):
+                            for iy in range(y0, y1 + 1):
+                                base = (ix * ny + iy) * nz
+                                for t in range(start[base + z0], start[base + z1 + 1]):
+                                    d0 = q0 - spts[t, 0]
+                                    d1 = q1 - spts[t, 1]
+                                    d2 = q2 - spts[t, 2]
+                                    dd = d0 * d0
+                                    dd += d1 * d1
+                                    dd += d2 * d2
+                                    if dd < r2:
+                                        nb = _offer(dd, sidx[t], k, nb, bd, bi)
+        # done when the scanned cube holds every point up to the k-th distance
+        if full or (nb == k and math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin <= half):
+            return nb
+        half = min(2.0 * half, radius)
+
+
+@numba.njit(cache=True, nogil=True)
+def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k, r2,
+                radius, blk):  # pragma: no cover - numba
+    """All queries. Queries are grouped by cell; the points of the 3 x 3 x 3 block
+    around a group's cell are copied once into a buffer and every query of the group
+    takes its k best from it; that answer is exact when the k-th distance is below the
+    query's distance to the block's faces (>= one cell), otherwise the query is
+    answered by :func:`_search_one`."""
     m = queries.shape[0]
     count = np.zeros(m, dtype=np.int64)
     nbr = np.full((m, k), -1, dtype=np.int64)
     bd = np.empty(k)
     bi = np.empty(k, dtype=np.int64)
-    seeds = np.empty(k, dtype=np.int64)
-    stack = np.empty(256, dtype=np.int64)
-    if pts.shape[0] == 0:
-        return count, nbr
-    for qi in range(m):
-        q0 = queries[qi, 0]
-        q1 = queries[qi, 1]
-        q2 = queries[qi, 2]
-        # warm start: the previous query's neighbours (queries come in scan order,
-        # so they are usually near) bound the search from the first node on; the
-        # result does not depend on it (every point is still tested exactly once)
-        nb = 0
-        bound = r2
-        ns = 0
-        if qi > 0:
-            ns = count[qi - 1]
-            for j0 in range(ns):
-                p = nbr[qi - 1, j0]
-                seeds[j0] = p
-                d0 = q0 - pts[p, 0]
-                d1 = q1 - pts[p, 1]
-                d2 = q2 - pts[p, 2]
-                dd = d0 * d0
-                dd += d1 * d1
-                dd += d2 * d2
-                if not (dd < bound):
-                    continue
-                j = nb if nb < k else k - 1
-                while j > 0 and (bd[j - 1] > dd or (bd[j - 1] == dd and bi[j - 1] > p)):
-                    if j < k:
-                        bd[j] = bd[j - 1]
-                        bi[j] = bi[j - 1]
-                    j -= 1
-                bd[j] = dd
-                bi[j] = p
-                if nb < k:
-                    nb += 1
-                if nb == k:
-                    bound = bd[k - 1] if bd[k - 1] < r2 else r2
-        sp = 1
-        stack[0] = 0
-        while sp > 0:
-            sp -= 1
-            node = stack[sp]
-            if _box_d2(q0, q1, q2, bmin, bmax, node) >= bound:
-                continue
-            lc = left[node]
-            if lc < 0:
-                for t in range(lo[node], hi[node]):
-                    p = idx[t]
-                    dup = False
-                    for j0 in range(ns):
-                        if seeds[j0] == p:
-                            dup = True
-                    if dup:
-                        continue
-                    d0 = q0 - pts[p, 0]
-                    d1 = q1 - pts[p, 1]
-                    d2 = q2 - pts[p, 2]
+    inv = 1.0 / cell
+    margin = 1e-9 * (abs(origin[0]) + abs(origin[1]) + abs(origin[2]) + radius + 1.0)
+    qcell = np.empty(m, dtype=np.int64)
+    big = nx * ny * nz
+    for i in range(m):
+        fx = (queries[i, 0] - origin[0]) * inv
+        fy = (queries[i, 1] - origin[1]) * inv
+        fz = (queries[i, 2] - origin[2]) * inv
+        if fx >= 0.0 and fy >= 0.0 and fz >= 0.0 and fx < nx and fy < ny and fz < nz:
+            qcell[i] = (int(fx) * ny + int(fy)) * nz + int(fz)
+        else:
+            qcell[i] = big            # outside the grid: answered one by one
+    order = np.argsort(qcell, kind="mergesort")
+    buf = np.empty((64, 3))
+    bufi = np.empty(64, dtype=np.int64)
+    g0 = 0
+    while g0 < m:
+        c = qcell[order[g0]]
+        g1 = g0 + 1
+        while g1 < m and qcell[order[g1]] == c:
+            g1 += 1
+        if c < big:
+            iz = c % nz
+            iy = (c // nz) % ny
+            ix = c // (ny * nz)
+            x0 = max(ix - blk, 0)
+            x1 = min(ix + blk, nx - 1)
+            y0 = max(iy - blk, 0)
+            y1 = min(iy + blk, ny - 1)
+            z0 = max(iz - blk, 0)
+            z1 = min(iz + blk, nz - 1)
+            nbuf = 0
+            for gx in range(x0, x1 + 1):
+                for gy in range(y0, y1 + 1):
+                    base = (gx * ny + gy) * nz
+                    nbuf += start[base + z1 + 1] - start[base + z0]
+            if nbuf > buf.shape[0]:
+                buf = np.empty((2 * nbuf, 3))
+                bufi = np.empty(2 * nbuf, dtype=np.int64)
+            u = 0
+            for gx in range(x0, x1 + 1):
+                for gy in range(y0, y1 + 1):
+                    base = (gx * ny + gy) * nz
+                    for t in range(start[base + z0], start[base + z1 + 1]):
+                        buf[u, 0] = spts[t, 0]
+                        buf[u, 1] = spts[t, 1]
+                        buf[u, 2] = spts[t, 2]
+                        bufi[u] = sidx[t]
+                        u += 1
+            # faces of the block (a clipped side has no points beyond it)
+            lo0 = origin[0] + (ix - blk) * cell if ix - blk > 0 else -np.inf
+            hi0 = origin[0] + (ix + blk + 1) * cell if ix + blk < nx - 1 else np.inf
+            lo1 = origin[1] + (iy - blk) * cell if iy - blk > 0 else -np.inf
+            hi1 = origin[1] + (iy + blk + 1) * cell if iy + blk < ny - 1 else np.inf
+            lo2 = origin[2] + (iz - blk) * cell if iz - blk > 0 else -np.inf
+            hi2 = origin[2] + (iz + blk + 1) * cell if iz + blk < nz - 1 else np.inf
+        for g in range(g0, g1):
+            qi = order[g]
+            q0 = queries[qi, 0]
+            q1 = queries[qi, 1]
+            q2 = queries[qi, 2]
+            nb = -1
+            if c < big:
+                nb = 0
+                for t in range(nbuf):
+                    d0 = q0 - buf[t, 0]
+                    d1 = q1 - buf[t, 1]
+                    d2 = q2 - buf[t, 2]
                     dd = d0 * d0
                     dd += d1 * d1
                     dd += d2 * d2
-                    if not (dd < bound):
-                        continue
-                    # insert (dd, p) into the sorted list, ties by point index
-                    j = nb if nb < k else k - 1
-                    while j > 0 and (bd[j - 1] > dd or (bd[j - 1] == dd and bi[j - 1] > p)):
-                        if j < k:
-                            bd[j] = bd[j - 1]
-                            bi[j] = bi[j - 1]
-                        j -= 1
-                    bd[j] = dd
-                    bi[j] = p
-                    if nb < k:
-                        nb += 1
-                    if nb == k:
-                        bound = bd[k - 1] if bd[k - 1] < r2 else r2
-                continue
-            rc = right[node]
-            # visit the nearer child first: push it last
-            dl = _box_d2(q0, q1, q2, bmin, bmax, lc)
-            dr = _box_d2(q0, q1, q2, bmin, bmax, rc)
-            if sp + 2 > stack.shape[0]:
-                s2 = np.empty(stack.shape[0] * 2, dtype=np.int64)
-                s2[:sp] = stack[:sp]
-                stack = s2
-            if dl <= dr:
-                stack[sp] = rc
-                stack[sp + 1] = lc
-            else:
-                stack[sp] = lc
-                stack[sp + 1] = rc
-            sp += 2
-        count[qi] = nb
-        for j in range(nb):
-            nbr[qi, j] = bi[j]
+                    if dd < r2:
+                        nb = _offer(dd, bufi[t], k, nb, bd, bi)
+                inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
+                if not (nb == k and math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin < inner):
+                    nb = -1
+            if nb < 0:
+                nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
+                                 ny, nz, k, r2, radius, margin, bd, bi)
+            count[qi] = nb
+            for j in range(nb):
+                nbr[qi, j] = bi[j]
+        g0 = g1
     return count, nbr
 
 
-class KDTree3:
-    """A k-d tree over 3D points for :meth:`query` (bounded k-nearest neighbours).
+def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
+                cell: float | None = None, block: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` nearest ``points`` within ``radius`` of each query (see module notes).
 
     Parameters
     ----------
     points : (n, 3) float ndarray
-        Any units (the query radius is in the same units).
-    leaf_size : int
-        Most points in a leaf.
+        Any length unit (the same for ``queries``, ``radius`` and ``cell``).
+    queries : (m, 3) float ndarray
+        Finite coordinates; the search is fastest when consecutive queries are near.
+    k : int
+    radius : float
+        Points at distance ``< radius`` qualify.
+    cell : float, optional
+        Grid cell edge; default ``radius / 12`` (grown if the grid would exceed four
+        million cells).
+
+    Returns
+    -------
+    count : (m,) int64 ndarray
+        Neighbours found per query (``<= k``).
+    neighbours : (m, k) int64 ndarray
+        Indices into ``points``, nearest first; ``-1`` past ``count``.
     """
-
-    def __init__(self, points: np.ndarray, leaf_size: int = 12) -> None:
-        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-        self.points = pts
-        self._tree = _build(pts, max(1, int(leaf_size)))
-
-    def query(self, queries: np.ndarray, k: int, radius: float
-              ) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest points within ``radius`` of each query.
-
-        Parameters
-        ----------
-        queries : (m, 3) float ndarray
-        k : int
-        radius : float
-            Points at distance ``< radius`` qualify.
-
-        Returns
-        -------
-        count : (m,) int64 ndarray
-            Neighbours found per query (``<= k``).
-        neighbours : (m, k) int64 ndarray
-            Point indices, nearest first; ``-1`` past ``count``.
-        """
-        q = np.ascontiguousarray(queries, dtype=np.float64).reshape(-1, 3)
-        return _query(self.points, *self._tree, q, max(1, int(k)), float(radius) ** 2)
-
-
-def radius_knn_pairs(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
-                     leaf_size: int = 12) -> tuple[np.ndarray, np.ndarray]:
-    """``(query index, point index)`` of every neighbour found by :meth:`KDTree3.query`,
-    in query order and nearest first within a query (int64 arrays)."""
-    count, nbr = KDTree3(points, leaf_size).query(queries, k, radius)
-    mask = np.arange(nbr.shape[1])[None, :] < count[:, None]
-    qi = np.nonzero(mask)[0]
-    return qi, nbr[mask]
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    q = np.ascontiguousarray(queries, dtype=np.float64).reshape(-1, 3)
+    k = max(1, int(k))
+    radius = float(radius)
+    if len(pts) == 0 or len(q) == 0:
+        return np.zeros(len(q), dtype=np.int64), np.full((len(q), k), -1, dtype=np.int64)
+    lo = pts.min(axis=0)
+    hi = pts.max(axis=0)
+    h = float(cell) if cell is not None else radius / 12.0
+    ext = np.maximum(hi - lo, 0.0)
+    while True:
+        dims = np.floor(ext / h).astype(np.int64) + 1
+        if int(np.prod(dims)) <= _MAX_CELLS:
+            break
+        h *= 1.25
+    nx, ny, nz = (int(d) for d in dims)
+    start, spts, sidx, coarse = _build_grid(pts, lo, h, nx, ny, nz)
+    return _query_grid(start, spts, sidx, coarse, lo, h, nx, ny, nz, q, k, radius * radius,
+                       radius, max(1, int(block)))

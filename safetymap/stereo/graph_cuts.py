@@ -29,7 +29,6 @@ import maxflow
 import numba
 import numpy as np
 
-from safetymap.stereo.disparity_planes import match_difference
 
 
 # --------------------------------------------------------------------- adjacency
@@ -190,34 +189,79 @@ class SparseCosts:
         return out
 
     def argmin(self) -> np.ndarray:
-        """Eq. 4.14: the cheapest candidate of each segment (-1 for an empty row)."""
-        out = np.full(self.n, -1, dtype=np.int64)
-        if self.costs.size == 0:
-            return out
-        order = np.lexsort((self.costs, self.rows))
-        first = np.concatenate([[True], self.rows[order][1:] != self.rows[order][:-1]])
-        out[self.rows[order[first]]] = self.labels[order[first]]
-        return out
+        """Eq. 4.14: the cheapest candidate of each segment (-1 for an empty row; ties
+        to the first listed, i.e. the lowest plane index)."""
+        return _row_argmin(self.indptr, self.labels, self.costs)
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_argmin(indptr, labels, costs):  # pragma: no cover - numba
+    n = indptr.shape[0] - 1
+    out = np.full(n, -1, dtype=np.int64)
+    for s in range(n):
+        best = -1
+        for q in range(indptr[s], indptr[s + 1]):
+            if best < 0 or costs[q] < costs[best]:
+                best = q
+        if best >= 0:
+            out[s] = labels[best]
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
 def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragma: no cover
+    """Eq. 4.12 per CSR entry. ``left``/``right`` are (H, W, C) float64. Pixels are
+    visited by runs of one segment along a row, each run once per candidate plane of
+    its segment, so every entry still sums its pixels in raster order (the same sums,
+    to the bit, as a per-pixel loop). The per-pixel arithmetic is
+    :func:`~safetymap.stereo.disparity_planes.match_difference`'s, written out for
+    three channels."""
     h, w, nch = left.shape
     out = np.zeros(labels.shape[0], dtype=np.float64)
+    L = left.ravel()
+    R = right.ravel()
+    wm1 = w - 1
     for r in range(h):
-        for c in range(w):
-            s = seg[r, c]
-            if s < 0:
-                continue
-            for k in range(indptr[s], indptr[s + 1]):
-                p = labels[k]
-                d = planes[p, 0] * c + planes[p, 1] * r + planes[p, 2]
-                x = c - d
-                if not (d >= 0.0) or x < 0.0 or x > w - 1:
-                    out[k] += oov
-                    continue
-                diff = match_difference(left, right, r, c, x)
-                out[k] += diff if diff < trunc else trunc
+        rowoff = r * w * nch
+        c0 = 0
+        while c0 < w:
+            s = seg[r, c0]
+            c1 = c0 + 1
+            while c1 < w and seg[r, c1] == s:
+                c1 += 1
+            if s >= 0:
+                for k in range(indptr[s], indptr[s + 1]):
+                    p = labels[k]
+                    a1 = planes[p, 0]
+                    a2 = planes[p, 1]
+                    a3 = planes[p, 2]
+                    acc = out[k]
+                    j = rowoff + c0 * nch
+                    for c in range(c0, c1):
+                        d = a1 * c + a2 * r + a3
+                        x = c - d
+                        if not (d >= 0.0) or x < 0.0 or x > wm1:
+                            acc += oov
+                            j += nch
+                            continue
+                        x0 = int(x)
+                        if x0 >= w - 1:
+                            x0 = w - 2
+                        t = x - x0
+                        u = 1.0 - t
+                        i = rowoff + x0 * nch
+                        if nch == 3:
+                            diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                                    + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+                            diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+                        else:
+                            diff = 0.0
+                            for ch in range(nch):
+                                diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+                        acc += diff if diff < trunc else trunc
+                        j += nch
+                    out[k] = acc
+            c0 = c1
     return out
 
 
@@ -266,10 +310,12 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
 
 
 def _as3(img: np.ndarray) -> np.ndarray:
+    """(H, W, C) float64 copy of an image, through float32 (grey levels as the
+    per-pixel costs have always seen them)."""
     a = np.asarray(img)
     if a.ndim == 2:
         a = a[..., None]
-    return np.ascontiguousarray(a, dtype=np.float32)
+    return np.ascontiguousarray(a, dtype=np.float32).astype(np.float64)
 
 
 # --------------------------------------------------------------------- energy
@@ -377,47 +423,86 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
             if not dirty[alpha]:
                 continue
             dirty[alpha] = False
-            ent = order[start[a_idx]:stop[a_idx]]
-            segs = rows[ent]
-            move = f[segs] != alpha
-            if not move.any():
-                history.append(e)
-                if callback is not None:
-                    callback(alpha, f, e)
-                continue
-            segs = segs[move]
-            c_alpha = cst[ent][move]
+            segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc = _move_setup(
+                alpha, order[start[a_idx]:stop[a_idx]], rows, cst, f, cur_cost, eptr,
+                eids, gi, gj, gw, local)
             m = segs.size
-            e0, e1, pi, pj, edge, inc = _move_terms(alpha, segs, c_alpha, f, cur_cost, eptr,
-                                                    eids, gi, gj, gw, local)
-            g = maxflow.Graph[float](m, max(1, pi.size))
-            nodes = g.add_nodes(m)
-            if pi.size:
-                g.add_edges(nodes[pi], nodes[pj], edge, np.zeros_like(edge))
-            # x=1 <=> sink side: the cost of the sink side goes on the source edge
-            base = np.minimum(e0, e1)
-            g.add_grid_tedges(nodes, e1 - base, e0 - base)
-            g.maxflow()
-            x = g.get_grid_segments(nodes).astype(np.bool_)
-            if not x.any():
-                history.append(e)
-                if callback is not None:
-                    callback(alpha, f, e)
-                continue
-            chg = segs[x]
-            d_e = _move_delta(alpha, chg, c_alpha[x], f, cur_cost, inc, gi, gj, gw)
-            if d_e < -1e-12 * max(1.0, abs(e)):
-                f[chg] = alpha
-                cur_cost[chg] = c_alpha[x]
-                e = e + d_e
-                _mark_dirty(chg, nb_ptr, nb, costs.indptr, labs, dirty)
+            if m:
+                g = maxflow.Graph[float](m, max(1, pi.size))
+                nodes = g.add_nodes(m)
+                if pi.size:
+                    g.add_edges(pi, pj, edge, np.zeros_like(edge))
+                # x=1 <=> sink side: the cost of the sink side goes on the source edge
+                g.add_grid_tedges(nodes, cap_src, cap_snk)
+                g.maxflow()
+                x = g.get_grid_segments(nodes)
+                e = _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw, e,
+                                 nb_ptr, nb, costs.indptr, labs, dirty)
             history.append(e)
             if callback is not None:
                 callback(alpha, f, e)
-            continue
     # recompute exactly (the running value accumulates round-off)
     e = float(cur_cost.sum() + gw[f[gi] != f[gj]].sum())
     return ExpansionResult(f, e, history, sweeps)
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_setup(alpha, ent, rows, cst, f, cur_cost, eptr, eids, gi, gj, gw,
+                local):  # pragma: no cover - numba
+    """The segments of an expansion move on ``alpha`` (those listing it, entries
+    ``ent``, whose label is not ``alpha``), their ``C(S, alpha)``, the terminal
+    capacities and the pairwise edges of the move's graph (:func:`_move_terms`)."""
+    m = 0
+    for q in range(ent.shape[0]):
+        if f[rows[ent[q]]] != alpha:
+            m += 1
+    segs = np.empty(m, dtype=np.int64)
+    c_alpha = np.empty(m)
+    m = 0
+    for q in range(ent.shape[0]):
+        s = rows[ent[q]]
+        if f[s] != alpha:
+            segs[m] = s
+            c_alpha[m] = cst[ent[q]]
+            m += 1
+    e0, e1, pi, pj, edge, inc = _move_terms(alpha, segs, c_alpha, f, cur_cost, eptr, eids,
+                                            gi, gj, gw, local)
+    cap_src = np.empty(m)
+    cap_snk = np.empty(m)
+    for k in range(m):
+        base = min(e0[k], e1[k])
+        cap_src[k] = e1[k] - base
+        cap_snk[k] = e0[k] - base
+    return segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw, e, nb_ptr, nb,
+                 indptr, labs, dirty):  # pragma: no cover - numba
+    """Apply the cut ``x`` (True: the segment takes ``alpha``) if it lowers the energy
+    ``e`` by its exact change; returns the energy after the move."""
+    nchg = 0
+    for k in range(segs.shape[0]):
+        if x[k]:
+            nchg += 1
+    if nchg == 0:
+        return e
+    chg = np.empty(nchg, dtype=np.int64)
+    c_new = np.empty(nchg)
+    nchg = 0
+    for k in range(segs.shape[0]):
+        if x[k]:
+            chg[nchg] = segs[k]
+            c_new[nchg] = c_alpha[k]
+            nchg += 1
+    d_e = _move_delta(alpha, chg, c_new, f, cur_cost, inc, gi, gj, gw)
+    if d_e < -1e-12 * max(1.0, abs(e)):
+        for k in range(nchg):
+            f[chg[k]] = alpha
+            cur_cost[chg[k]] = c_new[k]
+        e = e + d_e
+        _mark_dirty(chg, nb_ptr, nb, indptr, labs, dirty)
+    return e
 
 
 @numba.njit(cache=True, nogil=True)

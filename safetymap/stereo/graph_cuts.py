@@ -85,21 +85,55 @@ def segment_adjacency(segments: np.ndarray) -> SegmentGraph:
     if n <= 1 or h == 0 or w == 0:
         e = np.zeros(0, dtype=np.int64)
         return SegmentGraph(e, e, np.zeros(0), max(n, 0))
-    s_from, s_to = _boundary_pairs(np.ascontiguousarray(seg))
-    if s_from.size == 0:
+    i, j, cnt = _pair_counts(*_boundary_pairs(np.ascontiguousarray(seg)), n)
+    if i.size == 0:
         e = np.zeros(0, dtype=np.int64)
         return SegmentGraph(e, e, np.zeros(0), n)
-    lo, hi = np.minimum(s_from, s_to), np.maximum(s_from, s_to)
-    # count(a->b) + count(b->a) per unordered pair, halved below
-    key = lo * n + hi
-    if n * n <= 8_000_000:
-        cnt = np.bincount(key, minlength=n * n)
-        uk = np.flatnonzero(cnt)
-        length = cnt[uk].astype(np.float64) / 2.0
-    else:
-        uk, c = np.unique(key, return_counts=True)
-        length = c.astype(np.float64) / 2.0
-    return SegmentGraph(uk // n, uk % n, length, n)
+    # count(a->b) + count(b->a) per unordered pair, halved
+    return SegmentGraph(i, j, cnt.astype(np.float64) / 2.0, n)
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
+    """Unordered pairs ``i < j`` of ``(s_from, s_to)`` with their number of
+    occurrences, sorted by ``(i, j)``."""
+    m = s_from.shape[0]
+    lo = np.empty(m, dtype=np.int64)
+    hi = np.empty(m, dtype=np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for q in range(m):
+        a = s_from[q]
+        b = s_to[q]
+        if a > b:
+            a, b = b, a
+        lo[q] = a
+        hi[q] = b
+        ptr[a + 1] += 1
+    for a in range(n):
+        ptr[a + 1] += ptr[a]
+    fill = ptr[:-1].copy()
+    grp = np.empty(m, dtype=np.int64)
+    for q in range(m):
+        a = lo[q]
+        grp[fill[a]] = hi[q]
+        fill[a] += 1
+    oi = np.empty(m, dtype=np.int64)
+    oj = np.empty(m, dtype=np.int64)
+    oc = np.empty(m, dtype=np.int64)
+    u = 0
+    for a in range(n):
+        g = np.sort(grp[ptr[a]:ptr[a + 1]])
+        t = 0
+        while t < g.shape[0]:
+            t1 = t + 1
+            while t1 < g.shape[0] and g[t1] == g[t]:
+                t1 += 1
+            oi[u] = a
+            oj[u] = g[t]
+            oc[u] = t1 - t
+            u += 1
+            t = t1
+    return oi[:u], oj[:u], oc[:u]
 
 
 @numba.njit(cache=True, nogil=True)

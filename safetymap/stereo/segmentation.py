@@ -507,58 +507,123 @@ def segment_stereo(
 
 
 def _render(seg: np.ndarray, planes: np.ndarray, f: np.ndarray, dmax: float) -> np.ndarray:
-    h, w = seg.shape
+    """Disparity of every pixel from its segment's plane (Eq. 4.7), NaN outside
+    ``(0, dmax]`` or where the segment has no plane (``f < 0``)."""
     P = np.full((len(f), 3), np.nan)
     okf = f >= 0
     P[okf] = planes[f[okf]]
-    rr, cc = np.mgrid[0:h, 0:w]
-    d = plane_disparity(P[seg], rr, cc)
-    d = np.where((d > 0) & (d <= dmax), d, np.nan)
-    return d.astype(np.float32)
+    return _render_kernel(np.ascontiguousarray(seg, dtype=np.int64), P, float(dmax))
+
+
+@numba.njit(cache=True, nogil=True)
+def _render_kernel(seg, P, dmax):  # pragma: no cover - numba
+    h, w = seg.shape
+    out = np.empty((h, w), dtype=np.float32)
+    for r in range(h):
+        for c in range(w):
+            s = seg[r, c]
+            d = P[s, 0] * c + P[s, 1] * r + P[s, 2]
+            out[r, c] = d if (d > 0 and d <= dmax) else np.nan
+    return out
 
 
 def _candidate_lists(seg, graph, fit_ids, fit_rep, hplanes, h_rep, rings, dmax):
-    """CSR candidate lists, see :func:`segment_stereo` Notes."""
+    """CSR candidate lists, see :func:`segment_stereo` Notes: row ``S`` holds, sorted
+    and unique, the representatives of the planes fitted to segments within ``rings``
+    adjacency steps of ``S`` and of the horizontal planes valid over ``S``'s rows."""
     n = graph.n if graph.n else int(seg.max()) + 1
-    pairs_s, pairs_l = [], []
-    if fit_ids.size:
-        A = sparse.coo_matrix((np.ones(graph.i.size * 2, dtype=np.int32),
-                               (np.concatenate([graph.i, graph.j]),
-                                np.concatenate([graph.j, graph.i]))), shape=(n, n)).tocsr()
-        A = A + sparse.identity(n, dtype=np.int32, format="csr")
-        R = sparse.identity(n, dtype=np.int32, format="csr")
-        for _ in range(max(0, int(rings))):
-            R = (R @ A).tocsr()
-            R.data[:] = 1
-        rep_of = np.full(n, -1, dtype=np.int64)
-        rep_of[fit_ids] = fit_rep
-        Rc = R.tocoo()
-        sel = rep_of[Rc.col] >= 0
-        pairs_s.append(Rc.row[sel].astype(np.int64))
-        pairs_l.append(rep_of[Rc.col[sel]])
-    if len(hplanes):
-        h, w = seg.shape
-        rows = np.arange(h)
-        rmin = np.full(n, h, dtype=np.int64)
-        rmax = np.full(n, -1, dtype=np.int64)
-        rr = np.broadcast_to(rows[:, None], seg.shape).ravel()
-        np.minimum.at(rmin, seg.ravel(), rr)
-        np.maximum.at(rmax, seg.ravel(), rr)
-        d_lo = hplanes[None, :, 1] * rmin[:, None] + hplanes[None, :, 2]
-        d_hi = hplanes[None, :, 1] * rmax[:, None] + hplanes[None, :, 2]
-        ok = (np.minimum(d_lo, d_hi) > 0) & (np.maximum(d_lo, d_hi) <= dmax)
-        ss, hh = np.nonzero(ok)
-        pairs_s.append(ss.astype(np.int64))
-        pairs_l.append(np.asarray(h_rep)[hh])
-    if not pairs_s:
-        return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    s = np.concatenate(pairs_s)
-    lab = np.concatenate(pairs_l)
-    m = int(lab.max()) + 1 if lab.size else 1
-    key = np.unique(s * m + lab)
-    s, lab = key // m, key % m
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(s, minlength=n))]).astype(np.int64)
-    return indptr, lab.astype(np.int64)
+    rep_of = np.full(n, -1, dtype=np.int64)
+    rep_of[fit_ids] = fit_rep
+    nb_ptr, nb = graph.neighbours()
+    if len(nb_ptr) != n + 1:           # no adjacency (one segment)
+        nb_ptr = np.zeros(n + 1, dtype=np.int64)
+        nb = np.zeros(0, dtype=np.int64)
+    hp = np.asarray(hplanes, dtype=np.float64).reshape(-1, 3)
+    hr = np.asarray(h_rep, dtype=np.int64).reshape(-1)
+    nlab = 1 + max(int(rep_of.max()) if n else -1, int(hr.max()) if hr.size else -1)
+    return _candidates_kernel(np.ascontiguousarray(seg, dtype=np.int64), n, nb_ptr,
+                              np.asarray(nb, dtype=np.int64), rep_of, max(0, int(rings)),
+                              np.ascontiguousarray(hp[:, 1]), np.ascontiguousarray(hp[:, 2]),
+                              hr, float(dmax), max(nlab, 1))
+
+
+@numba.njit(cache=True, nogil=True)
+def _candidates_kernel(seg, n, nb_ptr, nb, rep_of, rings, hp_a2, hp_a3, h_rep, dmax,
+                       nlab):  # pragma: no cover - numba
+    h, w = seg.shape
+    rmin = np.full(n, h, dtype=np.int64)
+    rmax = np.full(n, -1, dtype=np.int64)
+    for r in range(h):
+        for c in range(w):
+            t = seg[r, c]
+            if r < rmin[t]:
+                rmin[t] = r
+            if r > rmax[t]:
+                rmax[t] = r
+    seen = np.full(n, -1, dtype=np.int64)
+    lab_seen = np.full(nlab, -1, dtype=np.int64)
+    frontier = np.empty(n, dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int64)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    labels = np.empty(max(16, 8 * n), dtype=np.int64)
+    q = 0
+    for s in range(n):
+        row0 = q
+        # segments within ``rings`` steps (breadth first)
+        seen[s] = s
+        frontier[0] = s
+        nf = 1
+        lab = rep_of[s]
+        if lab >= 0 and lab_seen[lab] != s:
+            lab_seen[lab] = s
+            if q == labels.shape[0]:
+                l2 = np.empty(2 * q, dtype=np.int64)
+                l2[:q] = labels[:q]
+                labels = l2
+            labels[q] = lab
+            q += 1
+        for _ in range(rings):
+            nn = 0
+            for a in range(nf):
+                u = frontier[a]
+                for e in range(nb_ptr[u], nb_ptr[u + 1]):
+                    v = nb[e]
+                    if seen[v] == s:
+                        continue
+                    seen[v] = s
+                    nxt[nn] = v
+                    nn += 1
+                    lab = rep_of[v]
+                    if lab >= 0 and lab_seen[lab] != s:
+                        lab_seen[lab] = s
+                        if q == labels.shape[0]:
+                            l2 = np.empty(2 * q, dtype=np.int64)
+                            l2[:q] = labels[:q]
+                            labels = l2
+                        labels[q] = lab
+                        q += 1
+            for a in range(nn):
+                frontier[a] = nxt[a]
+            nf = nn
+            if nf == 0:
+                break
+        # horizontal planes with a disparity in (0, dmax] over the segment's rows
+        for k in range(hp_a2.shape[0]):
+            d_lo = hp_a2[k] * rmin[s] + hp_a3[k]
+            d_hi = hp_a2[k] * rmax[s] + hp_a3[k]
+            if min(d_lo, d_hi) > 0 and max(d_lo, d_hi) <= dmax:
+                lab = h_rep[k]
+                if lab_seen[lab] != s:
+                    lab_seen[lab] = s
+                    if q == labels.shape[0]:
+                        l2 = np.empty(2 * q, dtype=np.int64)
+                        l2[:q] = labels[:q]
+                        labels = l2
+                    labels[q] = lab
+                    q += 1
+        labels[row0:q] = np.sort(labels[row0:q])
+        indptr[s + 1] = q
+    return indptr, labels[:q].copy()
 
 
 def _check_pair(left, right) -> tuple[np.ndarray, np.ndarray]:

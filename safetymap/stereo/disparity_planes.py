@@ -366,11 +366,17 @@ def cluster_planes(planes: np.ndarray, *, angle_deg: float = 0.25,
 
 
 def grey_sum(image: np.ndarray) -> np.ndarray:
-    """``(H, W, C)`` float32 image of the colour channels (a grey image gets ``C = 1``)."""
+    """``(H, W, C)`` float64 image of the colour channels (a grey image gets ``C = 1``).
+
+    A C-contiguous ``(H, W, C)`` float64 array is returned as it is (so a caller can
+    convert a frame once for several steps); anything else goes through float32 (the
+    grey levels of a uint8 image are exact either way)."""
     img = np.asarray(image)
     if img.ndim == 2:
         img = img[..., None]
-    return np.ascontiguousarray(img, dtype=np.float32)
+    if img.dtype == np.float64 and img.flags.c_contiguous:
+        return img
+    return np.ascontiguousarray(img, dtype=np.float32).astype(np.float64)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -393,21 +399,42 @@ def match_difference(left, right, r, c, x):  # pragma: no cover - numba
 
 @numba.njit(cache=True, nogil=True)
 def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover - numba
+    """Eq. 4.10-4.11 per plane on the ``stride`` grid; ``left``/``right`` (H, W, C)
+    float64. The per-pixel arithmetic is :func:`match_difference`'s, written out for
+    three channels on the flattened rows."""
     h, w, nch = left.shape
     k = planes.shape[0]
     out = np.zeros(k, dtype=np.int64)
+    L = left.ravel()
+    R = right.ravel()
+    wm1 = w - 1
     for p in range(k):
         a1, a2, a3 = planes[p, 0], planes[p, 1], planes[p, 2]
         cnt = 0
         for r in range(0, h, stride):
+            rowoff = r * w * nch
             for c in range(0, w, stride):
                 d = a1 * c + a2 * r + a3
                 if not (d >= 0.0):
                     continue
                 x = c - d
-                if x < 0.0 or x > w - 1:
+                if x < 0.0 or x > wm1:
                     continue
-                diff = match_difference(left, right, r, c, x)
+                x0 = int(x)
+                if x0 >= w - 1:
+                    x0 = w - 2
+                t = x - x0
+                u = 1.0 - t
+                i = rowoff + x0 * nch
+                j = rowoff + c * nch
+                if nch == 3:
+                    diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                            + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+                    diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+                else:
+                    diff = 0.0
+                    for ch in range(nch):
+                        diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
                 if diff < threshold:
                     cnt += 1
         out[p] = cnt

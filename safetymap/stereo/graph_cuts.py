@@ -29,6 +29,7 @@ import maxflow
 import numba
 import numpy as np
 
+from safetymap.stereo.disparity_planes import grey_sum
 
 
 # --------------------------------------------------------------------- adjacency
@@ -331,8 +332,8 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
     -------
     SparseCosts
     """
-    left_f = _as3(left)
-    right_f = _as3(right)
+    left_f = grey_sum(left)
+    right_f = grey_sum(right)
     trunc = float(truncation) if np.isfinite(truncation) else 255.0 * left_f.shape[2]
     seg = np.ascontiguousarray(segments, dtype=np.int64)
     ip = np.ascontiguousarray(indptr, dtype=np.int64)
@@ -341,15 +342,6 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
     oov = trunc if out_of_view_cost is None else float(out_of_view_cost)
     costs = _cost_kernel(seg, left_f, right_f, pl, ip, lab, trunc, oov)
     return SparseCosts(ip, lab, costs)
-
-
-def _as3(img: np.ndarray) -> np.ndarray:
-    """(H, W, C) float64 copy of an image, through float32 (grey levels as the
-    per-pixel costs have always seen them)."""
-    a = np.asarray(img)
-    if a.ndim == 2:
-        a = a[..., None]
-    return np.ascontiguousarray(a, dtype=np.float32).astype(np.float64)
 
 
 # --------------------------------------------------------------------- energy

@@ -31,6 +31,7 @@ from scipy import sparse
 from safetygrid.errors import InputError
 from safetymap.stereo.disparity_planes import (
     fit_segment_planes,
+    grey_sum,
     horizontal_planes,
     plane_disparity,
     refine_planes,
@@ -478,7 +479,8 @@ def segment_stereo(
         support_stride = max(1, int(round(math.sqrt(h * w / 8000.0))))
     nv = np.bincount(seg.ravel()[np.isfinite(base.ravel())], minlength=n).astype(np.float64)
     priority = np.concatenate([nv[fit_ids], np.full(len(hplanes), np.inf)])
-    cand, rep = refine_planes(allp, left, right, angle_deg=cluster_angle_deg,
+    left_f, right_f = grey_sum(left), grey_sum(right)   # float64 once for (v) and (vi)
+    cand, rep = refine_planes(allp, left_f, right_f, angle_deg=cluster_angle_deg,
                               distance=cluster_distance, support_threshold=support_threshold,
                               support_stride=support_stride, priority=priority,
                               max_members=max_cluster_members)
@@ -495,7 +497,7 @@ def segment_stereo(
         none = np.full(n, -1, dtype=np.int64)
         return SegmentStereoResult(nan, seg, fitted, cand, none, none, None, info)
     # (vi) energy and alpha-expansion
-    costs = matching_costs(seg, left, right, cand, indptr, labels, truncation=cost_truncation,
+    costs = matching_costs(seg, left_f, right_f, cand, indptr, labels, truncation=cost_truncation,
                            out_of_view_cost=out_of_view_cost)
     f0 = costs.argmin()
     res = alpha_expansion(costs, graph, smoothness=smoothness, init=f0, max_sweeps=max_sweeps)

@@ -116,30 +116,117 @@ def fit_segment_planes(
     planes = np.full((max(n, 0), 3), np.nan)
     if n <= 0:
         return planes, np.zeros(0, dtype=bool)
-    flat = seg.ravel().astype(np.int64)
-    size = np.bincount(flat[flat >= 0], minlength=n)
-    dflat = disp.ravel()
-    valid = (flat >= 0) & np.isfinite(dflat) & (dflat > 0)
-    idx = np.flatnonzero(valid)
-    s = flat[idx]
-    nvalid = np.bincount(s, minlength=n)
-    ok = (size >= min_size) & (nvalid >= min_valid)
-    keep = ok[s]
-    idx, s = idx[keep], s[keep]
-    if idx.size == 0:
+    c, r, d, starts, ok = _group_valid(np.ascontiguousarray(seg, dtype=np.int64).ravel(),
+                                       np.ascontiguousarray(disp).ravel(), n, seg.shape[1],
+                                       int(min_size), int(min_valid))
+    if c.size == 0:
         return planes, np.zeros(n, dtype=bool)
-    order = np.argsort(s, kind="stable")
-    idx, s = idx[order], s[order]
-    w = seg.shape[1]
-    r = (idx // w).astype(np.float64)
-    c = (idx % w).astype(np.float64)
-    d = dflat[idx]
-    starts = np.concatenate([[0], np.cumsum(np.bincount(s, minlength=n))]).astype(np.int64)
     out = _irls_kernel(c, r, d, starts, int(max(0, iterations)), float(tukey_c),
                        float(min_scale))
     fitted = ok & np.all(np.isfinite(out), axis=1)
     planes[fitted] = out[fitted]
     return planes, fitted
+
+
+@numba.njit(cache=True, nogil=True)
+def _group_valid(flat, dflat, n, w, min_size, min_valid):  # pragma: no cover - numba
+    """Valid disparities (finite, > 0) of the segments with ``>= min_size`` pixels and
+    ``>= min_valid`` of them, grouped by segment in raster order: column, row and
+    disparity arrays, CSR ``starts`` (n + 1) and the ``ok`` mask."""
+    size = np.zeros(n, dtype=np.int64)
+    nvalid = np.zeros(n, dtype=np.int64)
+    for i in range(flat.shape[0]):
+        s = flat[i]
+        if s < 0:
+            continue
+        size[s] += 1
+        v = dflat[i]
+        if np.isfinite(v) and v > 0:
+            nvalid[s] += 1
+    ok = (size >= min_size) & (nvalid >= min_valid)
+    starts = np.zeros(n + 1, dtype=np.int64)
+    for s in range(n):
+        starts[s + 1] = starts[s] + (nvalid[s] if ok[s] else 0)
+    m = starts[n]
+    c = np.empty(m)
+    r = np.empty(m)
+    d = np.empty(m)
+    fill = starts[:-1].copy()
+    for i in range(flat.shape[0]):
+        s = flat[i]
+        if s < 0 or not ok[s]:
+            continue
+        v = dflat[i]
+        if np.isfinite(v) and v > 0:
+            t = fill[s]
+            fill[s] += 1
+            r[t] = i // w
+            c[t] = i % w
+            d[t] = v
+    return c, r, d, starts, ok
+
+
+@numba.njit(cache=True, nogil=True)
+def _median_of(src, i0, m, buf):  # pragma: no cover - numba
+    """Median of ``src[i0:i0 + m]`` (exact order statistics, the same value as
+    ``np.median``), using ``buf`` (length >= m) as scratch."""
+    for t in range(m):
+        buf[t] = src[i0 + t]
+    return _median_inplace(buf, m)
+
+
+@numba.njit(cache=True, nogil=True)
+def _median_inplace(buf, m):  # pragma: no cover - numba
+    """Median of ``buf[:m]``, reordering it (quickselect, median-of-three pivots)."""
+    k = m >> 1
+    lo = 0
+    hi = m - 1
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        # median of three as the pivot
+        a = buf[lo]
+        b = buf[mid]
+        c = buf[hi]
+        if a < b:
+            if b < c:
+                piv = b
+            elif a < c:
+                piv = c
+            else:
+                piv = a
+        elif a < c:
+            piv = a
+        elif b < c:
+            piv = c
+        else:
+            piv = b
+        i = lo
+        j = hi
+        while i <= j:
+            while buf[i] < piv:
+                i += 1
+            while buf[j] > piv:
+                j -= 1
+            if i <= j:
+                t = buf[i]
+                buf[i] = buf[j]
+                buf[j] = t
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    upper = buf[k]
+    if m & 1:
+        return upper
+    lower = buf[0]
+    for t in range(1, k):
+        if buf[t] > lower:
+            lower = buf[t]
+    return (lower + upper) / 2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -164,12 +251,26 @@ def _solve3(A, b):  # pragma: no cover - numba
     return x
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _same(a, b):  # pragma: no cover - numba
+    """``a`` and ``b`` are the same float (zeros of either sign are told apart)."""
+    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
+
+
 @numba.njit(cache=True, nogil=True)
 def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no cover
+    """Per segment (CSR ``starts``): the robust start and ``iterations`` Tukey
+    re-weightings of :func:`fit_segment_planes`. The weighted sums run in pixel order
+    in scalar accumulators, each iteration's weights computed as they are summed."""
     n = starts.shape[0] - 1
     out = np.full((n, 3), np.nan)
     A = np.zeros((3, 3))
     b = np.zeros(3)
+    mmax = 0
+    for s in range(n):
+        mmax = max(mmax, starts[s + 1] - starts[s])
+    buf = np.empty(mmax)
+    res = np.empty(mmax)
     for s in range(n):
         i0, i1 = starts[s], starts[s + 1]
         m = i1 - i0
@@ -182,58 +283,84 @@ def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no
             rm += r[i]
         cm /= m
         rm /= m
-        res = np.empty(m)
         # robust start: the constant plane at the segment's median disparity, with
         # Tukey weights around it (a bimodal segment starts in its majority mode)
-        med = np.median(d[i0:i1])
+        med = _median_of(d, i0, m, buf)
         for k in range(m):
-            res[k] = abs(d[i0 + k] - med)
-        wt = np.ones(m)
-        if iterations > 0:
-            sc = 1.4826 * np.median(res)
+            v = abs(d[i0 + k] - med)
+            res[k] = v
+            buf[k] = v
+        weighted = iterations > 0
+        lim = 1.0
+        if weighted:
+            sc = 1.4826 * _median_inplace(buf, m)
             if sc < min_scale:
                 sc = min_scale
             lim = tukey_c * sc
-            for k in range(m):
-                u = res[k] / lim
-                wt[k] = (1.0 - u * u) ** 2 if u < 1.0 else 0.0
         sol = np.full(3, np.nan)
         for it in range(iterations + 1):
-            A[:, :] = 0.0
-            b[:] = 0.0
+            a00 = 0.0
+            a01 = 0.0
+            a02 = 0.0
+            a11 = 0.0
+            a12 = 0.0
+            a22 = 0.0
+            b0 = 0.0
+            b1 = 0.0
+            b2 = 0.0
             for k in range(m):
                 i = i0 + k
                 x0 = c[i] - cm
                 x1 = r[i] - rm
-                ww = wt[k]
-                A[0, 0] += ww * x0 * x0
-                A[0, 1] += ww * x0 * x1
-                A[0, 2] += ww * x0
-                A[1, 1] += ww * x1 * x1
-                A[1, 2] += ww * x1
-                A[2, 2] += ww
-                b[0] += ww * x0 * d[i]
-                b[1] += ww * x1 * d[i]
-                b[2] += ww * d[i]
-            A[1, 0] = A[0, 1]
-            A[2, 0] = A[0, 2]
-            A[2, 1] = A[1, 2]
+                if weighted:
+                    u = res[k] / lim
+                    if u < 1.0:
+                        v = 1.0 - u * u
+                        ww = v * v
+                    else:
+                        ww = 0.0
+                else:
+                    ww = 1.0
+                di = d[i]
+                a00 += ww * x0 * x0
+                a01 += ww * x0 * x1
+                a02 += ww * x0
+                a11 += ww * x1 * x1
+                a12 += ww * x1
+                a22 += ww
+                b0 += ww * x0 * di
+                b1 += ww * x1 * di
+                b2 += ww * di
+            A[0, 0] = a00
+            A[0, 1] = a01
+            A[0, 2] = a02
+            A[1, 1] = a11
+            A[1, 2] = a12
+            A[2, 2] = a22
+            A[1, 0] = a01
+            A[2, 0] = a02
+            A[2, 1] = a12
+            b[0] = b0
+            b[1] = b1
+            b[2] = b2
             x = _solve3(A, b)
             if np.isnan(x[0]):
                 break  # keep the previous solution (NaN on the first pass: no plane)
+            if _same(x[0], sol[0]) and _same(x[1], sol[1]) and _same(x[2], sol[2]):
+                break  # a fixed point: every further iteration gives this solution again
             sol = x
             if it == iterations:
                 break
             for k in range(m):
                 i = i0 + k
-                res[k] = abs(d[i] - (sol[0] * (c[i] - cm) + sol[1] * (r[i] - rm) + sol[2]))
-            sc = 1.4826 * np.median(res)
+                v = abs(d[i] - (sol[0] * (c[i] - cm) + sol[1] * (r[i] - rm) + sol[2]))
+                res[k] = v
+                buf[k] = v
+            sc = 1.4826 * _median_inplace(buf, m)
             if sc < min_scale:
                 sc = min_scale
             lim = tukey_c * sc
-            for k in range(m):
-                u = res[k] / lim
-                wt[k] = (1.0 - u * u) ** 2 if u < 1.0 else 0.0
+            weighted = True
         if not np.isnan(sol[0]):
             out[s, 0] = sol[0]
             out[s, 1] = sol[1]

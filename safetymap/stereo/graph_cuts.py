@@ -95,6 +95,18 @@ def segment_adjacency(segments: np.ndarray) -> SegmentGraph:
 
 
 @numba.njit(cache=True, nogil=True)
+def _insertion_sort(a):  # pragma: no cover - numba
+    """Sort a short int array in place."""
+    for i in range(1, a.shape[0]):
+        v = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
+@numba.njit(cache=True, nogil=True)
 def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
     """Unordered pairs ``i < j`` of ``(s_from, s_to)`` with their number of
     occurrences, sorted by ``(i, j)``."""
@@ -123,7 +135,8 @@ def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
     oc = np.empty(m, dtype=np.int64)
     u = 0
     for a in range(n):
-        g = np.sort(grp[ptr[a]:ptr[a + 1]])
+        g = grp[ptr[a]:ptr[a + 1]]
+        _insertion_sort(g)
         t = 0
         while t < g.shape[0]:
             t1 = t + 1

@@ -38,6 +38,7 @@ from safetymap.stereo.disparity_planes import (
 )
 from safetymap.stereo.graph_cuts import (
     ExpansionResult,
+    _insertion_sort,
     alpha_expansion,
     matching_costs,
     segment_adjacency,
@@ -623,7 +624,7 @@ def _candidates_kernel(seg, n, nb_ptr, nb, rep_of, rings, hp_a2, hp_a3, h_rep, d
                         labels = l2
                     labels[q] = lab
                     q += 1
-        labels[row0:q] = np.sort(labels[row0:q])
+        _insertion_sort(labels[row0:q])
         indptr[s + 1] = q
     return indptr, labels[:q].copy()
 

@@ -26,10 +26,10 @@ import math
 
 import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from safetygrid.errors import InputError
 from safetymap.model.base import FrameReadings, OccupiedVoxels
+from safetymap.model.knn import bounded_knn
 
 __all__ = ["DataAssociation", "DataAssociationInputError", "kalman_update",
            "mahalanobis_sq", "sym3_inverse"]
@@ -142,12 +142,63 @@ def kalman_update(mu: np.ndarray, cov: np.ndarray, x: np.ndarray, cov_x: np.ndar
     ----------
     Murarka (2009), Eq. 5.11; Gelb (1974).
     """
-    S_inv = sym3_inverse(cov + cov_x)
-    K = cov @ S_inv
-    mu_new = mu + (K @ (x - mu)[:, :, None])[:, :, 0]
-    cov_new = cov - K @ cov
-    cov_new = 0.5 * (cov_new + np.swapaxes(cov_new, 1, 2))
+    mu_new = np.array(mu, dtype=np.float64, copy=True).reshape(-1, 3)
+    cov_new = np.array(cov, dtype=np.float64, copy=True).reshape(-1, 3, 3)
+    idx = np.arange(len(mu_new))
+    _kalman_inplace(idx, idx, mu_new, cov_new, np.asarray(x, dtype=np.float64).reshape(-1, 3),
+                    np.asarray(cov_x, dtype=np.float64).reshape(-1, 3, 3))
     return mu_new, cov_new
+
+
+@numba.njit(cache=True, nogil=True)
+def _kalman_inplace(L, P, mu, lcov, x, xcov):  # pragma: no cover - compiled
+    """Eq. 5.11 in gain form for landmarks ``L[t]`` with observations ``P[t]``, in place:
+    ``S = Sigma_l + Sigma_p`` (inverse by the adjugate, ``inf`` if ``det S <= 0``),
+    ``K = Sigma_l S^-1``, ``mu += K (x - mu)``, ``Sigma_l -= K Sigma_l``, symmetrised."""
+    K = np.empty((3, 3))
+    Si = np.empty((3, 3))
+    C = np.empty((3, 3))
+    for t in range(L.shape[0]):
+        i = L[t]
+        j = P[t]
+        a = lcov[i, 0, 0] + xcov[j, 0, 0]
+        b = lcov[i, 0, 1] + xcov[j, 0, 1]
+        c = lcov[i, 0, 2] + xcov[j, 0, 2]
+        d = lcov[i, 1, 1] + xcov[j, 1, 1]
+        e = lcov[i, 1, 2] + xcov[j, 1, 2]
+        f = lcov[i, 2, 2] + xcov[j, 2, 2]
+        A = d * f - e * e
+        B = c * e - b * f
+        Cc = b * e - c * d
+        D = a * f - c * c
+        E = b * c - a * e
+        F = a * d - b * b
+        det = a * A + b * B + c * Cc
+        inv_det = 1.0 / det if det > 0 else np.inf
+        Si[0, 0] = A * inv_det
+        Si[0, 1] = B * inv_det
+        Si[1, 0] = Si[0, 1]
+        Si[0, 2] = Cc * inv_det
+        Si[2, 0] = Si[0, 2]
+        Si[1, 1] = D * inv_det
+        Si[1, 2] = E * inv_det
+        Si[2, 1] = Si[1, 2]
+        Si[2, 2] = F * inv_det
+        for r in range(3):
+            for q in range(3):
+                K[r, q] = lcov[i, r, 0] * Si[0, q] + lcov[i, r, 1] * Si[1, q] + lcov[i, r, 2] * Si[2, q]
+        r0 = x[j, 0] - mu[i, 0]
+        r1 = x[j, 1] - mu[i, 1]
+        r2 = x[j, 2] - mu[i, 2]
+        for r in range(3):
+            for q in range(3):
+                C[r, q] = lcov[i, r, q] - (K[r, 0] * lcov[i, 0, q] + K[r, 1] * lcov[i, 1, q]
+                                           + K[r, 2] * lcov[i, 2, q])
+        for r in range(3):
+            mu[i, r] = mu[i, r] + (K[r, 0] * r0 + K[r, 1] * r1 + K[r, 2] * r2)
+        for r in range(3):
+            for q in range(3):
+                lcov[i, r, q] = 0.5 * (C[r, q] + C[q, r])
 
 
 
@@ -319,11 +370,7 @@ def _in_box(mu, lo, hi):  # pragma: no cover - compiled
 def _nearest_landmarks(means, pts, k, radius):
     """``(count, nbr)``: per reading its (up to) ``k`` nearest landmark means within
     ``radius`` (indices into ``means``), nearest first (:mod:`safetymap.model.knn`)."""
-    dist, nn = cKDTree(means).query(pts, k=k, distance_upper_bound=radius)
-    dist = dist.reshape(len(pts), k)
-    nn = nn.reshape(len(pts), k)
-    ok = np.isfinite(dist)
-    return ok.sum(axis=1).astype(np.int64), np.where(ok, nn, -1).astype(np.int64)
+    return bounded_knn(means, pts, k, radius)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -762,8 +809,7 @@ class DataAssociation:
         if len(L_idx) == 0:
             return has_match
         # Kalman update, Eq. 5.11
-        self._mu[L_idx], self._cov[L_idx] = kalman_update(
-            self._mu[L_idx], self._cov[L_idx], pts[P_idx], cov[P_idx])
+        _kalman_inplace(L_idx, P_idx, self._mu, self._cov, pts, cov)
         # match count and feature database (§5.1.2): the reading's (feature, viewing
         # direction) goes to a free slot, or replaces the entry closest in direction
         _record_matches(L_idx, P_idx, entry, pts, origin, self._count, self._nfeat,

@@ -91,13 +91,13 @@ def _offer(dd, p, k, nb, bd, bi):  # pragma: no cover - numba
 
 @numba.njit(cache=True, nogil=True)
 def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz, k, r2,
-                radius, margin, bd, bi):  # pragma: no cover - numba
-    """One query by cubes of growing half-width (1.5 cells, doubled up to the
+                radius, margin, bd, bi, half):  # pragma: no cover - numba
+    """One query by cubes of growing half-width (from ``half``, doubled up to the
     radius); returns the number of neighbours left in ``bd, bi``."""
     cy = (ny + _COARSE - 1) // _COARSE
     cz = (nz + _COARSE - 1) // _COARSE
     inv = 1.0 / cell
-    half = min(1.5 * cell, radius)
+    half = min(half, radius)
     while True:
         w = half * (1.0 + 1e-9) + margin
         full = half >= radius
@@ -164,8 +164,11 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
         else:
             qcell[i] = big            # outside the grid: answered one by one
     order = np.argsort(qcell, kind="mergesort")
-    buf = np.empty((64, 3))
+    bx = np.empty(64)
+    by = np.empty(64)
+    bz = np.empty(64)
     bufi = np.empty(64, dtype=np.int64)
+    dd_buf = np.empty(64)
     g0 = 0
     while g0 < m:
         c = qcell[order[g0]]
@@ -187,17 +190,20 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
                 for gy in range(y0, y1 + 1):
                     base = (gx * ny + gy) * nz
                     nbuf += start[base + z1 + 1] - start[base + z0]
-            if nbuf > buf.shape[0]:
-                buf = np.empty((2 * nbuf, 3))
+            if nbuf > bx.shape[0]:
+                bx = np.empty(2 * nbuf)
+                by = np.empty(2 * nbuf)
+                bz = np.empty(2 * nbuf)
                 bufi = np.empty(2 * nbuf, dtype=np.int64)
+                dd_buf = np.empty(2 * nbuf)
             u = 0
             for gx in range(x0, x1 + 1):
                 for gy in range(y0, y1 + 1):
                     base = (gx * ny + gy) * nz
                     for t in range(start[base + z0], start[base + z1 + 1]):
-                        buf[u, 0] = spts[t, 0]
-                        buf[u, 1] = spts[t, 1]
-                        buf[u, 2] = spts[t, 2]
+                        bx[u] = spts[t, 0]
+                        by[u] = spts[t, 1]
+                        bz[u] = spts[t, 2]
                         bufi[u] = sidx[t]
                         u += 1
             # faces of the block (a clipped side has no points beyond it)
@@ -213,23 +219,36 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
             q1 = queries[qi, 1]
             q2 = queries[qi, 2]
             nb = -1
+            half = 1.5 * cell
             if c < big:
-                nb = 0
                 for t in range(nbuf):
-                    d0 = q0 - buf[t, 0]
-                    d1 = q1 - buf[t, 1]
-                    d2 = q2 - buf[t, 2]
+                    d0 = q0 - bx[t]
+                    d1 = q1 - by[t]
+                    d2 = q2 - bz[t]
                     dd = d0 * d0
                     dd += d1 * d1
                     dd += d2 * d2
-                    if dd < r2:
-                        nb = _offer(dd, bufi[t], k, nb, bd, bi)
+                    dd_buf[t] = dd
+                nb = 0
+                thr = r2
+                for t in range(nbuf):
+                    dd = dd_buf[t]
+                    if dd <= thr:
+                        if dd < r2:
+                            nb = _offer(dd, bufi[t], k, nb, bd, bi)
+                            if nb == k:
+                                thr = bd[k - 1]
                 inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
-                if not (nb == k and math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin < inner):
+                if nb == k:
+                    kth = math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin
+                    if not kth < inner:
+                        half = kth      # every answer lies within the buffer's k-th
+                        nb = -1
+                else:
                     nb = -1
             if nb < 0:
                 nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
-                                 ny, nz, k, r2, radius, margin, bd, bi)
+                                 ny, nz, k, r2, radius, margin, bd, bi, half)
             count[qi] = nb
             for j in range(nb):
                 nbr[qi, j] = bi[j]

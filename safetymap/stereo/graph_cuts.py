@@ -452,37 +452,86 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
     history = [e]
     local = np.full(n, -1, dtype=np.int64)
     dirty = np.ones(int(labs.max()) + 1 if labs.size else 1, dtype=np.bool_)
-    sweeps = 0
-    for _ in range(max(1, int(max_sweeps))):
-        if not dirty[uniq].any():
-            break
-        sweeps += 1
-        for a_idx in range(uniq.size):
-            alpha = int(uniq[a_idx])
-            if not dirty[alpha]:
-                continue
-            dirty[alpha] = False
-            segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc = _move_setup(
-                alpha, order[start[a_idx]:stop[a_idx]], rows, cst, f, cur_cost, eptr,
-                eids, gi, gj, gw, local)
-            m = segs.size
-            if m:
-                g = maxflow.Graph[float](m, max(1, pi.size))
-                nodes = g.add_nodes(m)
-                if pi.size:
-                    g.add_edges(pi, pj, edge, np.zeros_like(edge))
-                # x=1 <=> sink side: the cost of the sink side goes on the source edge
-                g.add_grid_tedges(nodes, cap_src, cap_snk)
-                g.maxflow()
-                x = g.get_grid_segments(nodes)
-                e = _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw, e,
-                                 nb_ptr, nb, costs.indptr, labs, dirty)
-            history.append(e)
-            if callback is not None:
+    if callback is None:
+        hist, sweeps = _sweeps(int(max_sweeps), uniq, order, start, stop, rows, cst, f,
+                               cur_cost, eptr, eids, gi, gj, gw, local, nb_ptr, nb,
+                               np.asarray(costs.indptr, dtype=np.int64), labs, dirty, e)
+        history = hist.tolist()
+        e = history[-1]
+    else:
+        sweeps = 0
+        for _ in range(max(1, int(max_sweeps))):
+            if not dirty[uniq].any():
+                break
+            sweeps += 1
+            for a_idx in range(uniq.size):
+                alpha = int(uniq[a_idx])
+                if not dirty[alpha]:
+                    continue
+                dirty[alpha] = False
+                segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc = _move_setup(
+                    alpha, order[start[a_idx]:stop[a_idx]], rows, cst, f, cur_cost, eptr,
+                    eids, gi, gj, gw, local)
+                if segs.size:
+                    x = _min_cut(segs.size, pi, pj, edge, cap_src, cap_snk)
+                    e = _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw,
+                                     e, nb_ptr, nb, costs.indptr, labs, dirty)
+                history.append(e)
                 callback(alpha, f, e)
     # recompute exactly (the running value accumulates round-off)
     e = float(cur_cost.sum() + gw[f[gi] != f[gj]].sum())
     return ExpansionResult(f, e, history, sweeps)
+
+
+def _min_cut(m, pi, pj, edge, cap_src, cap_snk):
+    """Minimum cut of one expansion move's graph with PyMaxflow (Boykov-Kolmogorov):
+    ``True`` for the nodes on the sink side (they take ``alpha``)."""
+    g = maxflow.Graph[float](m, max(1, pi.size))
+    nodes = g.add_nodes(m)
+    if pi.size:
+        g.add_edges(pi, pj, edge, np.zeros_like(edge))
+    # x=1 <=> sink side: the cost of the sink side goes on the source edge
+    g.add_grid_tedges(nodes, cap_src, cap_snk)
+    g.maxflow()
+    return np.ascontiguousarray(g.get_grid_segments(nodes), dtype=np.bool_)
+
+
+@numba.njit(cache=True)
+def _sweeps(max_sweeps, uniq, order, start, stop, rows, cst, f, cur_cost, eptr, eids, gi,
+            gj, gw, local, nb_ptr, nb, indptr, labs, dirty, e):  # pragma: no cover - numba
+    """The sweeps of :func:`alpha_expansion` (no callback): returns the energy history
+    (after each move tried) and the number of sweeps. Each move's cut is
+    :func:`_min_cut`, called in object mode."""
+    hist = np.empty(1 + max(1, max_sweeps) * uniq.shape[0])
+    hist[0] = e
+    nh = 1
+    sweeps = 0
+    for _ in range(max(1, max_sweeps)):
+        anyd = False
+        for a_idx in range(uniq.shape[0]):
+            if dirty[uniq[a_idx]]:
+                anyd = True
+                break
+        if not anyd:
+            break
+        sweeps += 1
+        for a_idx in range(uniq.shape[0]):
+            alpha = uniq[a_idx]
+            if not dirty[alpha]:
+                continue
+            dirty[alpha] = False
+            segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc = _move_setup(
+                alpha, order[start[a_idx]:stop[a_idx]], rows, cst, f, cur_cost, eptr, eids,
+                gi, gj, gw, local)
+            m = segs.shape[0]
+            if m:
+                with numba.objmode(x="boolean[::1]"):
+                    x = _min_cut(m, pi, pj, edge, cap_src, cap_snk)
+                e = _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw, e,
+                                 nb_ptr, nb, indptr, labs, dirty)
+            hist[nh] = e
+            nh += 1
+    return hist[:nh].copy(), sweeps
 
 
 @numba.njit(cache=True, nogil=True)

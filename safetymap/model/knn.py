@@ -28,7 +28,13 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["bounded_knn"]
+from safetygrid.errors import InputError
+
+__all__ = ["KNNInputError", "bounded_knn"]
+
+
+class KNNInputError(InputError):
+    """Non-finite points or queries given to :func:`bounded_knn`."""
 
 #: fine cells per coarse cell along each axis
 _COARSE = 8
@@ -265,7 +271,8 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
     points : (n, 3) float ndarray
         Any length unit (the same for ``queries``, ``radius`` and ``cell``).
     queries : (m, 3) float ndarray
-        Finite coordinates; the search is fastest when consecutive queries are near.
+        Finite coordinates (as ``points``); the search is fastest when queries that
+        are near each other come together.
     k : int
     radius : float
         Points at distance ``< radius`` qualify.
@@ -286,16 +293,20 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
     radius = float(radius)
     if len(pts) == 0 or len(q) == 0:
         return np.zeros(len(q), dtype=np.int64), np.full((len(q), k), -1, dtype=np.int64)
+    for name, arr in (("points", pts), ("queries", q)):
+        if not np.all(np.isfinite(arr)):
+            raise KNNInputError(f"{name}: coordinates must be finite")
+    if not (math.isfinite(radius) and radius > 0):
+        raise KNNInputError(f"radius: must be a finite number > 0, got {radius!r}")
     lo = pts.min(axis=0)
     hi = pts.max(axis=0)
     h = float(cell) if cell is not None else radius / 12.0
     ext = np.maximum(hi - lo, 0.0)
     while True:
-        dims = np.floor(ext / h).astype(np.int64) + 1
-        if int(np.prod(dims)) <= _MAX_CELLS:
+        nx, ny, nz = (int(math.floor(float(e) / h)) + 1 for e in ext)
+        if nx * ny * nz <= _MAX_CELLS:
             break
         h *= 1.25
-    nx, ny, nz = (int(d) for d in dims)
     start, spts, sidx, coarse = _build_grid(pts, lo, h, nx, ny, nz)
     return _query_grid(start, spts, sidx, coarse, lo, h, nx, ny, nz, q, k, radius * radius,
                        radius, max(1, int(block)))

@@ -33,7 +33,6 @@ from safetymap.stereo.disparity_planes import (
     fit_segment_planes,
     grey_sum,
     horizontal_planes,
-    plane_disparity,
     refine_planes,
 )
 from safetymap.stereo.graph_cuts import (

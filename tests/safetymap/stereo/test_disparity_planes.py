@@ -177,3 +177,119 @@ def test_refine_max_members_keeps_priority_planes_competing():
     cand, _ = refine_planes(planes, left, right, support_threshold=1.0, support_stride=1,
                             priority=pr, max_members=2)
     np.testing.assert_allclose(cand[0], (0, 0, 8.0))
+
+
+# ------------------------------------------------------------------ bit-exact references
+def _reference_irls(seg, disp, min_size=100, min_valid=50, iterations=10, tukey_c=4.685,
+                    min_scale=0.1):
+    """The IRLS of fit_segment_planes written plainly: numpy medians, the weighted sums
+    accumulated pixel by pixel in raster order, all ``iterations`` re-weightings."""
+    from safetymap.stereo.disparity_planes import _solve3
+
+    n = int(seg.max()) + 1
+    out = np.full((n, 3), np.nan)
+    h, w = seg.shape
+    for s in range(n):
+        rr, cc = np.nonzero(seg == s)
+        d = disp[rr, cc]
+        ok = np.isfinite(d) & (d > 0)
+        if rr.size < min_size or ok.sum() < min_valid or ok.sum() < 3:
+            continue
+        c, r, d = cc[ok].astype(float), rr[ok].astype(float), d[ok]
+        m = d.size
+        cm = 0.0
+        rm = 0.0
+        for i in range(m):
+            cm += c[i]
+            rm += r[i]
+        cm /= m
+        rm /= m
+        res = np.abs(d - np.median(d))
+        wt = np.ones(m)
+        if iterations > 0:
+            lim = tukey_c * max(1.4826 * np.median(res), min_scale)
+            u = res / lim
+            wt = np.where(u < 1.0, (1.0 - u * u) ** 2, 0.0)
+        sol = np.full(3, np.nan)
+        for it in range(iterations + 1):
+            A = np.zeros((3, 3))
+            b = np.zeros(3)
+            for k in range(m):
+                x0, x1, ww = c[k] - cm, r[k] - rm, wt[k]
+                A[0, 0] += ww * x0 * x0
+                A[0, 1] += ww * x0 * x1
+                A[0, 2] += ww * x0
+                A[1, 1] += ww * x1 * x1
+                A[1, 2] += ww * x1
+                A[2, 2] += ww
+                b[0] += ww * x0 * d[k]
+                b[1] += ww * x1 * d[k]
+                b[2] += ww * d[k]
+            A[1, 0], A[2, 0], A[2, 1] = A[0, 1], A[0, 2], A[1, 2]
+            x = _solve3(A, b)
+            if np.isnan(x[0]):
+                break
+            sol = x
+            if it == iterations:
+                break
+            res = np.abs(d - (sol[0] * (c - cm) + sol[1] * (r - rm) + sol[2]))
+            lim = tukey_c * max(1.4826 * np.median(res), min_scale)
+            u = res / lim
+            wt = np.where(u < 1.0, (1.0 - u * u) ** 2, 0.0)
+        if not np.isnan(sol[0]):
+            out[s] = (sol[0], sol[1], sol[2] - sol[0] * cm - sol[1] * rm)
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_irls_bit_identical_to_plain_reference(seed):
+    rng = np.random.default_rng(seed)
+    h, w = 36, 48
+    seg = (np.arange(w)[None, :] // 16 + 3 * (np.arange(h)[:, None] // 12)).astype(np.int64)
+    disp = np.zeros((h, w))
+    for s in range(int(seg.max()) + 1):
+        plane = (rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(10, 40))
+        disp = np.where(seg == s, _plane_image(h, w, plane), disp)
+    disp += rng.normal(0, 0.3, disp.shape)
+    bad = rng.random(disp.shape) < 0.25
+    disp[bad] = rng.uniform(1, 60, bad.sum())              # gross outliers
+    disp[rng.random(disp.shape) < 0.1] = np.nan             # missing readings
+    disp[:12, :16] = 20.0 + 0.25 * (np.arange(16)[None, :] % 2)   # even-count ties
+    for iterations in (0, 3, 10):
+        planes, fitted = fit_segment_planes(seg, disp, min_size=50, min_valid=30,
+                                            iterations=iterations)
+        ref = _reference_irls(seg, disp, min_size=50, min_valid=30, iterations=iterations)
+        assert fitted.sum() >= 8
+        assert np.array_equal(planes, ref, equal_nan=True)
+
+
+def test_support_bit_identical_to_plain_reference():
+    rng = np.random.default_rng(8)
+    h, w = 20, 45
+    left = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    right = np.roll(left, -5, axis=1)
+    right = np.clip(right.astype(int) + rng.integers(-6, 7, right.shape), 0, 255).astype(np.uint8)
+    planes = np.column_stack([rng.uniform(-0.1, 0.1, 12), rng.uniform(-0.1, 0.1, 12),
+                              rng.uniform(-2, 12, 12)])
+    planes[0] = (0.0, 0.0, 5.0)
+    for stride in (1, 3):
+        got = plane_support(planes, left, right, threshold=20.0, stride=stride)
+        ref = []
+        L, R = left.astype(float), right.astype(float)
+        for a1, a2, a3 in planes:
+            cnt = 0
+            for r in range(0, h, stride):
+                for c in range(0, w, stride):
+                    d = a1 * c + a2 * r + a3
+                    x = c - d
+                    if not (d >= 0.0) or x < 0.0 or x > w - 1:
+                        continue
+                    x0 = min(int(x), w - 2)
+                    t = x - x0
+                    diff = 0.0
+                    for ch in range(3):
+                        diff += abs(L[r, c, ch] - ((1.0 - t) * R[r, x0, ch] + t * R[r, x0 + 1, ch]))
+                    cnt += diff < 20.0
+            ref.append(cnt)
+        np.testing.assert_array_equal(got, ref)
+        assert got[0] > 0.8 * len(range(0, h, stride)) * len(range(0, w - 5, stride))

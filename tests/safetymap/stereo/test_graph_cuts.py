@@ -150,3 +150,96 @@ def test_matching_costs_against_direct_sum():
 
     expect = [direct(0, 0), direct(0, 1), direct(1, 2)]
     np.testing.assert_allclose(sc.costs, expect, rtol=1e-5)
+
+
+# ------------------------------------------------------------------ bit-exact references
+# The compiled kernels visit pixels by segment runs and keep sums in registers; these
+# plain-Python references do the per-pixel loop in raster order, so equality (not
+# closeness) shows the reorganisation changed no floating-point result.
+def _reference_costs(seg, left, right, planes, indptr, labels, trunc, oov):
+    L = np.asarray(left, dtype=np.float64).reshape(*seg.shape, -1)
+    R = np.asarray(right, dtype=np.float64).reshape(*seg.shape, -1)
+    h, w = seg.shape
+    out = [0.0] * len(labels)
+    for r in range(h):
+        for c in range(w):
+            s = int(seg[r, c])
+            if s < 0:
+                continue
+            for k in range(indptr[s], indptr[s + 1]):
+                a1, a2, a3 = (float(v) for v in planes[labels[k]])
+                d = a1 * c + a2 * r + a3
+                x = c - d
+                if not (d >= 0.0) or x < 0.0 or x > w - 1:
+                    out[k] += oov
+                    continue
+                x0 = min(int(x), w - 2)
+                t = x - x0
+                diff = 0.0
+                for ch in range(L.shape[2]):
+                    diff += abs(L[r, c, ch] - ((1.0 - t) * R[r, x0, ch] + t * R[r, x0 + 1, ch]))
+                out[k] += diff if diff < trunc else trunc
+    return np.array(out)
+
+
+@pytest.mark.parametrize("channels", [3, 1])
+def test_matching_costs_bit_identical_to_per_pixel_loop(channels):
+    rng = np.random.default_rng(11)
+    h, w = 14, 37
+    shape = (h, w, 3) if channels == 3 else (h, w)
+    left = rng.integers(0, 256, shape).astype(np.uint8)
+    right = rng.integers(0, 256, shape).astype(np.uint8)
+    seg = (np.arange(w)[None, :] // 6 + 3 * (np.arange(h)[:, None] // 5)).astype(np.int64)
+    seg[2, 3] = -1                                   # an ignored pixel
+    n = int(seg.max()) + 1
+    planes = np.column_stack([rng.uniform(-0.2, 0.2, 9), rng.uniform(-0.1, 0.1, 9),
+                              rng.uniform(-3, 25, 9)])
+    rows = [np.sort(rng.choice(9, rng.integers(1, 5), replace=False)) for _ in range(n)]
+    indptr = np.concatenate([[0], np.cumsum([len(x) for x in rows])])
+    labels = np.concatenate(rows)
+    sc = matching_costs(seg, left, right, planes, indptr, labels, truncation=60.0,
+                        out_of_view_cost=20.0)
+    ref = _reference_costs(seg, left, right, planes, indptr, labels, 60.0, 20.0)
+    assert np.array_equal(sc.costs, ref)
+
+
+def test_segment_adjacency_equals_unique_count_reference():
+    rng = np.random.default_rng(3)
+    seg = rng.integers(0, 7, (9, 11)).astype(np.int64)
+    seg = np.unique(seg, return_inverse=True)[1].reshape(seg.shape)
+    g = segment_adjacency(seg)
+    h, w = seg.shape
+    pairs = {}
+    for r in range(h):
+        for c in range(w):
+            seen = set()
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    r2, c2 = r + dr, c + dc
+                    if (dr or dc) and 0 <= r2 < h and 0 <= c2 < w and seg[r2, c2] != seg[r, c]:
+                        seen.add(int(seg[r2, c2]))
+            for t in seen:
+                key = (min(int(seg[r, c]), t), max(int(seg[r, c]), t))
+                pairs[key] = pairs.get(key, 0) + 1
+    keys = sorted(pairs)
+    np.testing.assert_array_equal(g.i, [k[0] for k in keys])
+    np.testing.assert_array_equal(g.j, [k[1] for k in keys])
+    assert np.array_equal(g.length, np.array([pairs[k] / 2.0 for k in keys]))
+
+
+def test_argmin_ties_go_to_the_first_listed_plane():
+    c = SparseCosts(np.array([0, 3]), np.array([1, 4, 6]), np.array([2.0, 1.0, 1.0]))
+    np.testing.assert_array_equal(c.argmin(), [4])
+
+
+def test_callback_and_compiled_sweeps_give_the_same_result():
+    rng = np.random.default_rng(5)
+    costs = _sparse(40, 7, rng)
+    graph = _grid_graph(5, 8, rng)
+    fast = alpha_expansion(costs, graph, smoothness=30.0, max_sweeps=4)
+    seen = []
+    slow = alpha_expansion(costs, graph, smoothness=30.0, max_sweeps=4,
+                           callback=lambda a, f, e: seen.append(e))
+    np.testing.assert_array_equal(fast.labelling, slow.labelling)
+    assert fast.history == slow.history and fast.sweeps == slow.sweeps
+    assert seen == slow.history[1:]

@@ -143,3 +143,58 @@ def test_mean_shift_option_and_small_segment_merge():
     small = np.array([[0, 0, 0, 1], [0, 0, 0, 0], [2, 2, 2, 2]])
     merged = merge_small_segments(small, 2)
     assert merged.max() + 1 == 2 and merged[0, 3] == merged[0, 0]
+
+
+def _reference_candidates(seg, graph, fit_ids, fit_rep, hplanes, h_rep, rings, dmax):
+    """The candidate lists by sparse reachability products and np.unique (the plain
+    formulation of segment_stereo's Notes)."""
+    from scipy import sparse
+
+    n = graph.n
+    s_l = []
+    A = sparse.coo_matrix((np.ones(graph.i.size * 2, dtype=np.int32),
+                           (np.concatenate([graph.i, graph.j]),
+                            np.concatenate([graph.j, graph.i]))), shape=(n, n)).tocsr()
+    A = A + sparse.identity(n, dtype=np.int32, format="csr")
+    R = sparse.identity(n, dtype=np.int32, format="csr")
+    for _ in range(rings):
+        R = (R @ A).tocsr()
+        R.data[:] = 1
+    rep_of = np.full(n, -1)
+    rep_of[fit_ids] = fit_rep
+    Rc = R.tocoo()
+    for a, b in zip(Rc.row, Rc.col, strict=True):
+        if rep_of[b] >= 0:
+            s_l.append((a, rep_of[b]))
+    rows = np.arange(seg.shape[0])[:, None].repeat(seg.shape[1], 1)
+    for s in range(n):
+        r0, r1 = rows[seg == s].min(), rows[seg == s].max()
+        for k, (_, a2, a3) in enumerate(hplanes):
+            d0, d1 = a2 * r0 + a3, a2 * r1 + a3
+            if min(d0, d1) > 0 and max(d0, d1) <= dmax:
+                s_l.append((s, h_rep[k]))
+    pairs = sorted(set(s_l))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount([p[0] for p in pairs], minlength=n))])
+    return indptr, np.array([p[1] for p in pairs])
+
+
+@pytest.mark.parametrize("rings", [0, 1, 2])
+def test_candidate_lists_equal_reachability_reference(rings):
+    from safetymap.stereo.disparity_planes import horizontal_planes
+    from safetymap.stereo.graph_cuts import segment_adjacency
+    from safetymap.stereo.segmentation import _candidate_lists
+
+    left, _, _ = two_plane_pair(3)
+    seg = felzenszwalb_segments(left, k=200, min_size=30)
+    graph = segment_adjacency(seg)
+    n = graph.n
+    rng = np.random.default_rng(rings)
+    fit_ids = np.flatnonzero(rng.random(n) < 0.7)
+    fit_rep = rng.integers(0, 30, fit_ids.size)
+    hpl, _ = horizontal_planes(INTR, camera_height=1.0, camera_pitch=-0.3)
+    h_rep = rng.integers(20, 60, len(hpl))
+    got = _candidate_lists(seg, graph, fit_ids, fit_rep, hpl, h_rep, rings, 30.0)
+    ref = _reference_candidates(seg, graph, fit_ids, fit_rep, hpl, h_rep, rings, 30.0)
+    assert n > 10 and got[1].size > n
+    np.testing.assert_array_equal(got[0], ref[0])
+    np.testing.assert_array_equal(got[1], ref[1])

@@ -449,6 +449,54 @@ def _record_matches(L, P, entry, pts, origin, count, nfeat, feat, dirs, colors,
             nfeat[i] = min(nf + 1, K)
 
 
+#: per-landmark arrays: name -> (row shape as a function of n_features, dtype)
+_LANDMARK_FIELDS = {
+    "mu": (lambda K: (3,), np.float64),        # mean, m, map frame
+    "cov": (lambda K: (3, 3), np.float64),     # covariance, m^2
+    "count": (lambda K: (), np.int32),         # matches so far (the first reading counts)
+    "birth": (lambda K: (), np.int64),         # frame of the first reading
+    "perm": (lambda K: (), np.bool_),          # permanent
+    "nfeat": (lambda K: (), np.int16),         # feature database entries in use
+    "feat": (lambda K: (K, 3), np.float32),    # feature vectors (RGB)
+    "dirs": (lambda K: (K, 3), np.float32),    # their unit viewing directions
+}
+
+
+@numba.njit(cache=True, nogil=True)
+def _compact_rows(a, mask):  # pragma: no cover - compiled
+    """Move the rows ``a[i]`` with ``mask[i]`` to the front, in order; returns their
+    number (``a`` has at least ``len(mask)`` rows)."""
+    m = 0
+    for i in range(mask.shape[0]):
+        if mask[i]:
+            if m != i:
+                for j in range(a.shape[1]):
+                    a[m, j] = a[i, j]
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def _promote_expire(perm, count, birth, frame, cmin, fmax):  # pragma: no cover - compiled
+    """§5.1.3 in place: temporary landmarks with ``count >= cmin`` become permanent;
+    the other temporary ones whose ``fmax`` frames are over expire. Returns the mask of
+    landmarks kept and the numbers promoted and expired."""
+    n = perm.shape[0]
+    keep = np.ones(n, dtype=np.bool_)
+    n_prom = 0
+    n_exp = 0
+    for i in range(n):
+        if perm[i]:
+            continue
+        if count[i] >= cmin:
+            perm[i] = True
+            n_prom += 1
+        elif frame - birth[i] + 1 >= fmax:
+            keep[i] = False
+            n_exp += 1
+    return keep, n_prom, n_exp
+
+
 # ---------------------------------------------------------------- the model
 class DataAssociation:
     """The probabilistic data association 3D model (DA, §5.1), a ``Model3D``.
@@ -543,6 +591,16 @@ class DataAssociation:
     #: DA consumes Eq. 4.6 covariances: build readings with ``with_covariances=True``.
     needs_covariances = True
 
+    # views of the landmark rows in use (writes go to the buffers)
+    _mu = property(lambda self: self._buf["mu"][:self._n])
+    _cov = property(lambda self: self._buf["cov"][:self._n])
+    _count = property(lambda self: self._buf["count"][:self._n])
+    _birth = property(lambda self: self._buf["birth"][:self._n])
+    _perm = property(lambda self: self._buf["perm"][:self._n])
+    _nfeat = property(lambda self: self._buf["nfeat"][:self._n])
+    _feat = property(lambda self: self._buf["feat"][:self._n])
+    _dirs = property(lambda self: self._buf["dirs"][:self._n])
+
     def __init__(self, *, m_max: float = 3.66, cmin: int = 5, fmax: int | None = None,
                  gate: str = "mahalanobis", euclidean_max: float = 0.05,
                  resolution: float = 0.1, size=(10.0, 10.0, 3.0), z_min: float | None = None,
@@ -608,14 +666,11 @@ class DataAssociation:
     def reset(self) -> None:
         """Forget all landmarks and the window centre."""
         K = self.n_features
-        self._mu = np.zeros((0, 3))
-        self._cov = np.zeros((0, 3, 3))
-        self._count = np.zeros(0, dtype=np.int32)
-        self._birth = np.zeros(0, dtype=np.int64)
-        self._perm = np.zeros(0, dtype=bool)
-        self._nfeat = np.zeros(0, dtype=np.int16)
-        self._feat = np.zeros((0, K, 3), dtype=np.float32)
-        self._dirs = np.zeros((0, K, 3), dtype=np.float32)
+        # landmark arrays live in buffers with spare rows (``_n`` in use); ``_mu`` etc.
+        # are views of the rows in use (see _LANDMARK_FIELDS)
+        self._n = 0
+        self._buf = {name: np.zeros((0, *shape(K)), dtype=dt)
+                     for name, (shape, dt) in _LANDMARK_FIELDS.items()}
         self._frame = 0
         self._center: np.ndarray | None = None
         #: stride used by the last :meth:`insert` (see ``stride``)
@@ -642,14 +697,23 @@ class DataAssociation:
         return self._mu[m].copy(), self._cov[m].copy()
 
     def _keep(self, mask: np.ndarray) -> None:
-        self._mu = self._mu[mask]
-        self._cov = self._cov[mask]
-        self._count = self._count[mask]
-        self._birth = self._birth[mask]
-        self._perm = self._perm[mask]
-        self._nfeat = self._nfeat[mask]
-        self._feat = self._feat[mask]
-        self._dirs = self._dirs[mask]
+        """Keep the landmarks where ``mask`` (in order), compacting the buffers."""
+        m = 0
+        for buf in self._buf.values():
+            m = _compact_rows(buf.reshape(len(buf), -1), mask)
+        self._n = m
+
+    def _reserve(self, extra: int) -> None:
+        """Room for ``extra`` more landmarks (buffers grow by half at least)."""
+        need = self._n + extra
+        cap = len(self._buf["mu"])
+        if need <= cap:
+            return
+        cap = max(need, cap + cap // 2, 1024)
+        for name, buf in self._buf.items():
+            grown = np.empty((cap, *buf.shape[1:]), dtype=buf.dtype)
+            grown[:self._n] = buf[:self._n]
+            self._buf[name] = grown
 
     # ------------------------------------------------------------ window
     def _window(self) -> tuple[np.ndarray, np.ndarray]:
@@ -751,14 +815,12 @@ class DataAssociation:
             self._add(pts[new], cov[new], None if colors is None else colors[new], origin, frame)
         stats["new"] = int(len(new))
         # --- promotion and removal (§5.1.3)
-        temp = ~self._perm
-        promote = temp & (self._count >= self.cmin)
-        self._perm |= promote
-        expired = temp & ~promote & (frame - self._birth + 1 >= self.fmax)
-        stats["promoted"] = int(promote.sum())
-        stats["removed"] = int(expired.sum())
-        if expired.any():
-            self._keep(~expired)
+        keep, n_prom, n_exp = _promote_expire(self._perm, self._count, self._birth, frame,
+                                              self.cmin, self.fmax)
+        stats["promoted"] = int(n_prom)
+        stats["removed"] = int(n_exp)
+        if n_exp:
+            self._keep(keep)
         self.last_stats = stats
 
     def _add(self, pts, cov, colors, origin, frame) -> None:
@@ -773,14 +835,18 @@ class DataAssociation:
         if colors is not None:
             feat[:, 0] = colors
             nfeat[:] = 1
-        self._mu = np.concatenate([self._mu, pts])
-        self._cov = np.concatenate([self._cov, cov])
-        self._count = np.concatenate([self._count, np.ones(m, dtype=np.int32)])
-        self._birth = np.concatenate([self._birth, np.full(m, frame, dtype=np.int64)])
-        self._perm = np.concatenate([self._perm, np.full(m, self.cmin <= 1)])
-        self._nfeat = np.concatenate([self._nfeat, nfeat])
-        self._feat = np.concatenate([self._feat, feat])
-        self._dirs = np.concatenate([self._dirs, dirs])
+        self._reserve(m)
+        a, b = self._n, self._n + m
+        B = self._buf
+        B["mu"][a:b] = pts
+        B["cov"][a:b] = cov
+        B["count"][a:b] = 1
+        B["birth"][a:b] = frame
+        B["perm"][a:b] = self.cmin <= 1
+        B["nfeat"][a:b] = nfeat
+        B["feat"][a:b] = feat
+        B["dirs"][a:b] = dirs
+        self._n = b
 
     def _associate(self, pts, cov, colors, origin, stats) -> np.ndarray:
         """Match readings to landmarks, update the matched ones; returns, per reading,

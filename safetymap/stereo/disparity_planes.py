@@ -503,6 +503,8 @@ def grey_sum(image: np.ndarray) -> np.ndarray:
         img = img[..., None]
     if img.dtype == np.float64 and img.flags.c_contiguous:
         return img
+    if img.dtype in (np.uint8, np.int8, np.uint16, np.int16, np.float32, np.bool_):
+        return np.ascontiguousarray(img, dtype=np.float64)   # exact in float32 already
     return np.ascontiguousarray(img, dtype=np.float32).astype(np.float64)
 
 

@@ -107,63 +107,69 @@ def felzenszwalb_segments(image: np.ndarray, *, sigma: float = 0.5, k: float = 2
         if f.ndim == 2:
             f = f[..., None]
     h, w = f.shape[:2]
-    a, b, wt = _felz_edges(np.ascontiguousarray(f))
-    a, b, wt = _counting_sort(a, b, wt, 64.0)
-    lab = _felz_merge(a, b, wt, h * w, float(k), int(min_size))
+    code, wt = _felz_sorted_edges(np.ascontiguousarray(f), 64.0)
+    lab = _felz_merge(code, wt, h, w, float(k), int(min_size))
     return _relabel(lab.reshape(h, w))
 
 
 @numba.njit(cache=True, nogil=True)
-def _counting_sort(a, b, wt, per_level):  # pragma: no cover - numba
-    """Edges sorted by weight quantised to ``1/per_level`` (stable counting sort)."""
-    m = wt.shape[0]
-    nb = 65536
-    key = np.empty(m, dtype=np.int64)
-    cnt = np.zeros(nb + 1, dtype=np.int64)
-    for q in range(m):
-        kq = int(wt[q] * per_level + 0.5)
-        if kq > nb - 1:
-            kq = nb - 1
-        key[q] = kq
-        cnt[kq + 1] += 1
-    for i in range(nb):
-        cnt[i + 1] += cnt[i]
-    a2 = np.empty_like(a)
-    b2 = np.empty_like(b)
-    w2 = np.empty_like(wt)
-    for q in range(m):
-        pos = cnt[key[q]]
-        cnt[key[q]] += 1
-        a2[pos] = a[q]
-        b2[pos] = b[q]
-        w2[pos] = wt[q]
-    return a2, b2, w2
-
-
-@numba.njit(cache=True, nogil=True)
-def _felz_edges(f):  # pragma: no cover - numba
+def _felz_sorted_edges(f, per_level):  # pragma: no cover - numba
+    """The 8-neighbourhood edges of a (blurred) image sorted by weight quantised to
+    ``1/per_level`` (a stable counting sort: equal keys keep raster order, neighbours
+    ``(0, 1), (1, 0), (1, 1), (-1, 1)`` of a pixel in that order). Each edge is
+    ``code = 4 * pixel + direction`` and its Euclidean colour distance (float32); the
+    histogram is taken while the weights are computed, and the scatter moves one
+    (code, weight) record per edge."""
     h, w, nch = f.shape
     m = h * (w - 1) + (h - 1) * w + 2 * (h - 1) * (w - 1)
-    a = np.empty(m, dtype=np.int32)
-    b = np.empty(m, dtype=np.int32)
+    nb = 65536
+    code = np.empty(m, dtype=np.int32)
     wt = np.empty(m, dtype=np.float32)
+    cnt = np.zeros(nb + 1, dtype=np.int64)
     q = 0
     for r in range(h):
         for c in range(w):
-            for dr, dc in ((0, 1), (1, 0), (1, 1), (-1, 1)):
-                r2 = r + dr
-                c2 = c + dc
+            for di in range(4):
+                if di == 0:
+                    r2 = r
+                    c2 = c + 1
+                elif di == 1:
+                    r2 = r + 1
+                    c2 = c
+                elif di == 2:
+                    r2 = r + 1
+                    c2 = c + 1
+                else:
+                    r2 = r - 1
+                    c2 = c + 1
                 if r2 < 0 or r2 >= h or c2 >= w:
                     continue
                 s = 0.0
                 for ch in range(nch):
                     d = f[r, c, ch] - f[r2, c2, ch]
                     s += d * d
-                a[q] = r * w + c
-                b[q] = r2 * w + c2
-                wt[q] = math.sqrt(s)
+                ww = np.float32(math.sqrt(s))
+                code[q] = (r * w + c) * 4 + di
+                wt[q] = ww
+                kq = int(ww * per_level + 0.5)
+                if kq > nb - 1:
+                    kq = nb - 1
+                cnt[kq + 1] += 1
                 q += 1
-    return a[:q], b[:q], wt[:q]
+    for i in range(nb):
+        cnt[i + 1] += cnt[i]
+    code2 = np.empty(m, dtype=np.int32)
+    wt2 = np.empty(m, dtype=np.float32)
+    for t in range(m):
+        ww = wt[t]
+        kq = int(ww * per_level + 0.5)
+        if kq > nb - 1:
+            kq = nb - 1
+        p = cnt[kq]
+        cnt[kq] = p + 1
+        code2[p] = code[t]
+        wt2[p] = ww
+    return code2, wt2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -179,24 +185,33 @@ def _find(parent, x):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True, nogil=True)
-def _felz_merge(a, b, wt, n, k, min_size):  # pragma: no cover - numba
+def _felz_merge(code, wt, h, w, k, min_size):  # pragma: no cover - numba
+    """Felzenszwalb-Huttenlocher's union-find pass over the sorted edges, then the
+    ``min_size`` pass; returns the root of every pixel."""
+    n = h * w
+    offs = np.array([1, w, w + 1, -w + 1], dtype=np.int64)
     parent = np.arange(n).astype(np.int32)
     size = np.ones(n, dtype=np.int32)
     thr = np.full(n, k)          # Int(C) + k / |C|
-    for q in range(a.shape[0]):
-        x = _find(parent, a[q])
-        y = _find(parent, b[q])
+    for q in range(code.shape[0]):
+        cd = code[q]
+        a = cd >> 2
+        x = _find(parent, a)
+        y = _find(parent, a + offs[cd & 3])
         if x == y:
             continue
-        if wt[q] <= thr[x] and wt[q] <= thr[y]:
+        wq = wt[q]
+        if wq <= thr[x] and wq <= thr[y]:
             if size[x] < size[y]:
                 x, y = y, x
             parent[y] = x
             size[x] += size[y]
-            thr[x] = wt[q] + k / size[x]
-    for q in range(a.shape[0]):
-        x = _find(parent, a[q])
-        y = _find(parent, b[q])
+            thr[x] = wq + k / size[x]
+    for q in range(code.shape[0]):
+        cd = code[q]
+        a = cd >> 2
+        x = _find(parent, a)
+        y = _find(parent, a + offs[cd & 3])
         if x != y and (size[x] < min_size or size[y] < min_size):
             if size[x] < size[y]:
                 x, y = y, x

@@ -198,3 +198,60 @@ def test_candidate_lists_equal_reachability_reference(rings):
     assert n > 10 and got[1].size > n
     np.testing.assert_array_equal(got[0], ref[0])
     np.testing.assert_array_equal(got[1], ref[1])
+
+
+def _reference_felzenszwalb(img, k, min_size):
+    """Plain Felzenszwalb-Huttenlocher on an already blurred float image: the edges in
+    raster order, a stable sort by weight quantised to 1/64, union by size."""
+    h, w, _ = img.shape
+    edges = []
+    for r in range(h):
+        for c in range(w):
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (-1, 1)):
+                r2, c2 = r + dr, c + dc
+                if 0 <= r2 < h and c2 < w:
+                    d = img[r, c].astype(np.float64) - img[r2, c2]
+                    edges.append((r * w + c, r2 * w + c2, np.float32(np.sqrt((d * d).sum()))))
+    key = np.array([min(int(e[2] * 64.0 + 0.5), 65535) for e in edges])
+    order = np.argsort(key, kind="stable")
+    parent = list(range(h * w))
+    size = [1] * (h * w)
+    thr = [k] * (h * w)
+
+    def find(x):
+        while parent[x] != x:
+            x = parent[x]
+        return x
+
+    for q in order:
+        a, b, wq = edges[q]
+        x, y = find(a), find(b)
+        if x != y and wq <= thr[x] and wq <= thr[y]:
+            if size[x] < size[y]:
+                x, y = y, x
+            parent[y] = x
+            size[x] += size[y]
+            thr[x] = wq + k / size[x]
+    for q in order:
+        a, b, _ = edges[q]
+        x, y = find(a), find(b)
+        if x != y and (size[x] < min_size or size[y] < min_size):
+            if size[x] < size[y]:
+                x, y = y, x
+            parent[y] = x
+            size[x] += size[y]
+    return np.array([find(i) for i in range(h * w)]).reshape(h, w)
+
+
+def test_felzenszwalb_equals_plain_reference():
+    import cv2
+
+    from safetymap.stereo.segmentation import _relabel
+
+    left, _, _ = two_plane_pair(5)
+    img = left[20:56, 30:90]
+    got = felzenszwalb_segments(img, sigma=0.5, k=20.0, min_size=15)
+    f = cv2.GaussianBlur(img.astype(np.float32), (5, 5), 0.5, borderType=cv2.BORDER_REFLECT)
+    ref = _relabel(_reference_felzenszwalb(f, 20.0, 15))
+    assert got.max() > 3
+    np.testing.assert_array_equal(got, ref)

@@ -81,7 +81,7 @@ def felzenszwalb_segments(image: np.ndarray, *, sigma: float = 0.5, k: float = 2
     with Euclidean RGB distances as edge weights (the authors' code instead segments
     each channel and intersects the results). The numba version smooths with
     ``cv2.GaussianBlur`` (reflected border, kernel radius ``ceil(4 sigma)``), sorts the
-    edges by weight quantised to 1/64 grey level (radix sort), then runs the same
+    edges by weight quantised to 1/64 grey level (a stable counting sort), then runs the same
     union-find merge (``w <= min(Int(C1) + k/|C1|, Int(C2) + k/|C2|)``) and the same
     ``min_size`` pass as scikit-image; the two differ only in how near-equal weights
     are ordered.

@@ -26,10 +26,10 @@ import math
 
 import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from safetygrid.errors import InputError
 from safetymap.model.base import FrameReadings, OccupiedVoxels
+from safetymap.model.knn import bounded_knn
 
 __all__ = ["DataAssociation", "DataAssociationInputError", "kalman_update",
            "mahalanobis_sq", "sym3_inverse"]
@@ -142,12 +142,63 @@ def kalman_update(mu: np.ndarray, cov: np.ndarray, x: np.ndarray, cov_x: np.ndar
     ----------
     Murarka (2009), Eq. 5.11; Gelb (1974).
     """
-    S_inv = sym3_inverse(cov + cov_x)
-    K = cov @ S_inv
-    mu_new = mu + (K @ (x - mu)[:, :, None])[:, :, 0]
-    cov_new = cov - K @ cov
-    cov_new = 0.5 * (cov_new + np.swapaxes(cov_new, 1, 2))
+    mu_new = np.array(mu, dtype=np.float64, copy=True).reshape(-1, 3)
+    cov_new = np.array(cov, dtype=np.float64, copy=True).reshape(-1, 3, 3)
+    idx = np.arange(len(mu_new))
+    _kalman_inplace(idx, idx, mu_new, cov_new, np.asarray(x, dtype=np.float64).reshape(-1, 3),
+                    np.asarray(cov_x, dtype=np.float64).reshape(-1, 3, 3))
     return mu_new, cov_new
+
+
+@numba.njit(cache=True, nogil=True)
+def _kalman_inplace(L, P, mu, lcov, x, xcov):  # pragma: no cover - compiled
+    """Eq. 5.11 in gain form for landmarks ``L[t]`` with observations ``P[t]``, in place:
+    ``S = Sigma_l + Sigma_p`` (inverse by the adjugate, ``inf`` if ``det S <= 0``),
+    ``K = Sigma_l S^-1``, ``mu += K (x - mu)``, ``Sigma_l -= K Sigma_l``, symmetrised."""
+    K = np.empty((3, 3))
+    Si = np.empty((3, 3))
+    C = np.empty((3, 3))
+    for t in range(L.shape[0]):
+        i = L[t]
+        j = P[t]
+        a = lcov[i, 0, 0] + xcov[j, 0, 0]
+        b = lcov[i, 0, 1] + xcov[j, 0, 1]
+        c = lcov[i, 0, 2] + xcov[j, 0, 2]
+        d = lcov[i, 1, 1] + xcov[j, 1, 1]
+        e = lcov[i, 1, 2] + xcov[j, 1, 2]
+        f = lcov[i, 2, 2] + xcov[j, 2, 2]
+        A = d * f - e * e
+        B = c * e - b * f
+        Cc = b * e - c * d
+        D = a * f - c * c
+        E = b * c - a * e
+        F = a * d - b * b
+        det = a * A + b * B + c * Cc
+        inv_det = 1.0 / det if det > 0 else np.inf
+        Si[0, 0] = A * inv_det
+        Si[0, 1] = B * inv_det
+        Si[1, 0] = Si[0, 1]
+        Si[0, 2] = Cc * inv_det
+        Si[2, 0] = Si[0, 2]
+        Si[1, 1] = D * inv_det
+        Si[1, 2] = E * inv_det
+        Si[2, 1] = Si[1, 2]
+        Si[2, 2] = F * inv_det
+        for r in range(3):
+            for q in range(3):
+                K[r, q] = lcov[i, r, 0] * Si[0, q] + lcov[i, r, 1] * Si[1, q] + lcov[i, r, 2] * Si[2, q]
+        r0 = x[j, 0] - mu[i, 0]
+        r1 = x[j, 1] - mu[i, 1]
+        r2 = x[j, 2] - mu[i, 2]
+        for r in range(3):
+            for q in range(3):
+                C[r, q] = lcov[i, r, q] - (K[r, 0] * lcov[i, 0, q] + K[r, 1] * lcov[i, 1, q]
+                                           + K[r, 2] * lcov[i, 2, q])
+        for r in range(3):
+            mu[i, r] = mu[i, r] + (K[r, 0] * r0 + K[r, 1] * r1 + K[r, 2] * r2)
+        for r in range(3):
+            for q in range(3):
+                lcov[i, r, q] = 0.5 * (C[r, q] + C[q, r])
 
 
 
@@ -241,6 +292,210 @@ def _select_matches(pj, li, score, m2, n_points, n_landmarks):  # pragma: no cov
             out[n] = best_p[j]
             n += 1
     return out
+
+@numba.njit(cache=True, nogil=True)
+def _count_finite(pts):  # pragma: no cover - compiled
+    """Number of rows of ``pts`` (N, 3) with three finite coordinates."""
+    c = 0
+    for i in range(pts.shape[0]):
+        if np.isfinite(pts[i, 0]) and np.isfinite(pts[i, 1]) and np.isfinite(pts[i, 2]):
+            c += 1
+    return c
+
+
+@numba.njit(cache=True, nogil=True)
+def _select_readings(pts, cov, px, has_px, stride, lo, hi):  # pragma: no cover - compiled
+    """Indices of the readings DA uses: finite point, on the pixel stride (every
+    ``stride**2``-th reading without pixels), finite covariance with a non-negative
+    diagonal, inside the window ``[lo, hi)``."""
+    n = pts.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    m = 0
+    ss = stride * stride
+    for i in range(n):
+        x = pts[i, 0]
+        y = pts[i, 1]
+        z = pts[i, 2]
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
+            continue
+        if stride > 1:
+            if has_px:
+                if px[i, 0] % stride != 0 or px[i, 1] % stride != 0:
+                    continue
+            elif i % ss != 0:
+                continue
+        ok = True
+        for a in range(3):
+            for b in range(3):
+                if not np.isfinite(cov[i, a, b]):
+                    ok = False
+        if not ok or not (cov[i, 0, 0] >= 0 and cov[i, 1, 1] >= 0 and cov[i, 2, 2] >= 0):
+            continue
+        if not (x >= lo[0] and y >= lo[1] and z >= lo[2] and x < hi[0] and y < hi[1]
+                and z < hi[2]):
+            continue
+        out[m] = i
+        m += 1
+    return out[:m]
+
+
+@numba.njit(cache=True, nogil=True)
+def _gather_readings(pts, cov, idx, s2):  # pragma: no cover - compiled
+    """``pts[idx]`` and ``cov[idx] + s2 I`` (the ``min_sigma`` guard)."""
+    m = idx.shape[0]
+    p = np.empty((m, 3))
+    c = np.empty((m, 3, 3))
+    for q in range(m):
+        i = idx[q]
+        for a in range(3):
+            p[q, a] = pts[i, a]
+            for b in range(3):
+                c[q, a, b] = cov[i, a, b] + (s2 if a == b else 0.0)
+    return p, c
+
+
+@numba.njit(cache=True, nogil=True)
+def _in_box(mu, lo, hi):  # pragma: no cover - compiled
+    """Indices of the rows of ``mu`` (L, 3) inside the closed box ``[lo, hi]``."""
+    out = np.empty(mu.shape[0], dtype=np.int64)
+    m = 0
+    for i in range(mu.shape[0]):
+        if (mu[i, 0] >= lo[0] and mu[i, 1] >= lo[1] and mu[i, 2] >= lo[2]
+                and mu[i, 0] <= hi[0] and mu[i, 1] <= hi[1] and mu[i, 2] <= hi[2]):
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+def _nearest_landmarks(means, pts, k, radius):
+    """``(count, nbr)``: per reading its (up to) ``k`` nearest landmark means within
+    ``radius`` (indices into ``means``), nearest first (:mod:`safetymap.model.knn`)."""
+    return bounded_knn(means, pts, k, radius)
+
+
+@numba.njit(cache=True, nogil=True)
+def _match(count, nbr, cand, pts, cov, mu, lcov, dirs, feat, nfeat, colors, origin,
+           euclid_scale2, use_colors, inv_csig2, m2max, n_landmarks):  # pragma: no cover
+    """The pairs (reading, candidate landmark) in reading order and nearest first, their
+    Eq. 5.10 terms (:func:`_pair_terms`), the location gate ``m2 <= m2max`` and the
+    selection (:func:`_select_matches`). Returns ``has_match`` (per reading: inside
+    some landmark's gate) and the accepted ``(landmark, reading, database entry)``."""
+    n = count.shape[0]
+    tot = 0
+    for j in range(n):
+        tot += count[j]
+    pj = np.empty(tot, dtype=np.int64)
+    li = np.empty(tot, dtype=np.int64)
+    q = 0
+    for j in range(n):
+        for t in range(count[j]):
+            pj[q] = j
+            li[q] = cand[nbr[j, t]]
+            q += 1
+    m2, ft, best = _pair_terms(pj, li, pts, cov, mu, lcov, dirs, feat, nfeat, colors,
+                               origin, euclid_scale2, use_colors, inv_csig2)
+    has_match = np.zeros(n, dtype=np.bool_)
+    g = 0
+    for q in range(tot):
+        if m2[q] <= m2max:
+            has_match[pj[q]] = True
+            pj[g] = pj[q]
+            li[g] = li[q]
+            m2[g] = m2[q]
+            ft[g] = m2[q] + ft[q]          # the score of Eq. 5.10
+            best[g] = best[q]
+            g += 1
+    pj = pj[:g]
+    li = li[:g]
+    m2 = m2[:g]
+    score = ft[:g]
+    ch = _select_matches(pj, li, score, m2, n, n_landmarks)
+    L = np.empty(ch.shape[0], dtype=np.int64)
+    P = np.empty(ch.shape[0], dtype=np.int64)
+    E = np.empty(ch.shape[0], dtype=np.int64)
+    for t in range(ch.shape[0]):
+        L[t] = li[ch[t]]
+        P[t] = pj[ch[t]]
+        E[t] = best[ch[t]]
+    return has_match, L, P, E
+
+
+@numba.njit(cache=True, nogil=True)
+def _record_matches(L, P, entry, pts, origin, count, nfeat, feat, dirs, colors,
+                    use_colors):  # pragma: no cover - compiled
+    """Match count + 1 and the feature database update of §5.1.2 for the accepted
+    pairs ``(L[t], P[t])``: the reading's colour and unit viewing direction go to the
+    next free slot, or replace database entry ``entry[t]`` when full."""
+    K = dirs.shape[1]
+    for t in range(L.shape[0]):
+        i = L[t]
+        j = P[t]
+        count[i] += 1
+        vx = pts[j, 0] - origin[0]
+        vy = pts[j, 1] - origin[1]
+        vz = pts[j, 2] - origin[2]
+        nv = vx * vx
+        nv += vy * vy
+        nv += vz * vz
+        nv = max(np.sqrt(nv), 1e-12)
+        nf = np.int64(nfeat[i])
+        slot = nf if nf < K else entry[t]
+        dirs[i, slot, 0] = vx / nv
+        dirs[i, slot, 1] = vy / nv
+        dirs[i, slot, 2] = vz / nv
+        if use_colors:
+            for ch in range(3):
+                feat[i, slot, ch] = colors[j, ch]
+            nfeat[i] = min(nf + 1, K)
+
+
+#: per-landmark arrays: name -> (row shape as a function of n_features, dtype)
+_LANDMARK_FIELDS = {
+    "mu": (lambda K: (3,), np.float64),        # mean, m, map frame
+    "cov": (lambda K: (3, 3), np.float64),     # covariance, m^2
+    "count": (lambda K: (), np.int32),         # matches so far (the first reading counts)
+    "birth": (lambda K: (), np.int64),         # frame of the first reading
+    "perm": (lambda K: (), np.bool_),          # permanent
+    "nfeat": (lambda K: (), np.int16),         # feature database entries in use
+    "feat": (lambda K: (K, 3), np.float32),    # feature vectors (RGB)
+    "dirs": (lambda K: (K, 3), np.float32),    # their unit viewing directions
+}
+
+
+@numba.njit(cache=True, nogil=True)
+def _compact_rows(a, mask):  # pragma: no cover - compiled
+    """Move the rows ``a[i]`` with ``mask[i]`` to the front, in order; returns their
+    number (``a`` has at least ``len(mask)`` rows)."""
+    m = 0
+    for i in range(mask.shape[0]):
+        if mask[i]:
+            if m != i:
+                for j in range(a.shape[1]):
+                    a[m, j] = a[i, j]
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def _promote_expire(perm, count, birth, frame, cmin, fmax):  # pragma: no cover - compiled
+    """§5.1.3 in place: temporary landmarks with ``count >= cmin`` become permanent;
+    the other temporary ones whose ``fmax`` frames are over expire. Returns the mask of
+    landmarks kept and the numbers promoted and expired."""
+    n = perm.shape[0]
+    keep = np.ones(n, dtype=np.bool_)
+    n_prom = 0
+    n_exp = 0
+    for i in range(n):
+        if perm[i]:
+            continue
+        if count[i] >= cmin:
+            perm[i] = True
+            n_prom += 1
+        elif frame - birth[i] + 1 >= fmax:
+            keep[i] = False
+            n_exp += 1
+    return keep, n_prom, n_exp
+
 
 # ---------------------------------------------------------------- the model
 class DataAssociation:
@@ -337,6 +592,16 @@ class DataAssociation:
     #: covariances of every reading, its colour and its pixel.
     needs = frozenset({"covariances", "colors", "pixels"})
 
+    # views of the landmark rows in use (writes go to the buffers)
+    _mu = property(lambda self: self._buf["mu"][:self._n])
+    _cov = property(lambda self: self._buf["cov"][:self._n])
+    _count = property(lambda self: self._buf["count"][:self._n])
+    _birth = property(lambda self: self._buf["birth"][:self._n])
+    _perm = property(lambda self: self._buf["perm"][:self._n])
+    _nfeat = property(lambda self: self._buf["nfeat"][:self._n])
+    _feat = property(lambda self: self._buf["feat"][:self._n])
+    _dirs = property(lambda self: self._buf["dirs"][:self._n])
+
     def __init__(self, *, m_max: float = 3.66, cmin: int = 5, fmax: int | None = None,
                  gate: str = "mahalanobis", euclidean_max: float = 0.05,
                  resolution: float = 0.1, size=(10.0, 10.0, 3.0), z_min: float | None = None,
@@ -402,14 +667,11 @@ class DataAssociation:
     def reset(self) -> None:
         """Forget all landmarks and the window centre."""
         K = self.n_features
-        self._mu = np.zeros((0, 3))
-        self._cov = np.zeros((0, 3, 3))
-        self._count = np.zeros(0, dtype=np.int32)
-        self._birth = np.zeros(0, dtype=np.int64)
-        self._perm = np.zeros(0, dtype=bool)
-        self._nfeat = np.zeros(0, dtype=np.int16)
-        self._feat = np.zeros((0, K, 3), dtype=np.float32)
-        self._dirs = np.zeros((0, K, 3), dtype=np.float32)
+        # landmark arrays live in buffers with spare rows (``_n`` in use); ``_mu`` etc.
+        # are views of the rows in use (see _LANDMARK_FIELDS)
+        self._n = 0
+        self._buf = {name: np.zeros((0, *shape(K)), dtype=dt)
+                     for name, (shape, dt) in _LANDMARK_FIELDS.items()}
         self._frame = 0
         self._center: np.ndarray | None = None
         #: stride used by the last :meth:`insert` (see ``stride``)
@@ -436,14 +698,23 @@ class DataAssociation:
         return self._mu[m].copy(), self._cov[m].copy()
 
     def _keep(self, mask: np.ndarray) -> None:
-        self._mu = self._mu[mask]
-        self._cov = self._cov[mask]
-        self._count = self._count[mask]
-        self._birth = self._birth[mask]
-        self._perm = self._perm[mask]
-        self._nfeat = self._nfeat[mask]
-        self._feat = self._feat[mask]
-        self._dirs = self._dirs[mask]
+        """Keep the landmarks where ``mask`` (in order), compacting the buffers."""
+        m = 0
+        for buf in self._buf.values():
+            m = _compact_rows(buf.reshape(len(buf), -1), mask)
+        self._n = m
+
+    def _reserve(self, extra: int) -> None:
+        """Room for ``extra`` more landmarks (buffers grow by half at least)."""
+        need = self._n + extra
+        cap = len(self._buf["mu"])
+        if need <= cap:
+            return
+        cap = max(need, cap + cap // 2, 1024)
+        for name, buf in self._buf.items():
+            grown = np.empty((cap, *buf.shape[1:]), dtype=buf.dtype)
+            grown[:self._n] = buf[:self._n]
+            self._buf[name] = grown
 
     # ------------------------------------------------------------ window
     def _window(self) -> tuple[np.ndarray, np.ndarray]:
@@ -490,27 +761,19 @@ class DataAssociation:
             colors = np.asarray(r.colors)
             if colors.shape != (n, 3):
                 raise DataAssociationInputError(f"readings.colors: expected ({n}, 3), got shape {colors.shape}")
-        finite = np.all(np.isfinite(pts), axis=1)
         stride = self.stride
         if stride is None:
-            stride = max(1, math.ceil(math.sqrt(int(finite.sum()) / self.max_readings)))
-        sel = finite.copy()
-        if stride > 1:
-            if r.pixels is not None:
-                px = np.asarray(r.pixels)
-                if px.shape != (n, 2):
-                    raise DataAssociationInputError(f"readings.pixels: expected ({n}, 2), got shape {px.shape}")
-                sel &= (px[:, 0] % stride == 0) & (px[:, 1] % stride == 0)
-            else:
-                sel &= (np.arange(n) % (stride * stride)) == 0
+            stride = max(1, math.ceil(math.sqrt(_count_finite(pts) / self.max_readings)))
+        has_px = stride > 1 and r.pixels is not None
+        px = np.zeros((1, 2), dtype=np.int64)
+        if has_px:
+            px = np.asarray(r.pixels)
+            if px.shape != (n, 2):
+                raise DataAssociationInputError(f"readings.pixels: expected ({n}, 2), got shape {px.shape}")
         self.last_stride = stride
-        sel &= np.all(np.isfinite(cov.reshape(n, 9)), axis=1)
-        sel &= (cov[:, 0, 0] >= 0) & (cov[:, 1, 1] >= 0) & (cov[:, 2, 2] >= 0)
         lo, hi = self._window()
-        sel &= np.all((pts >= lo) & (pts < hi), axis=1)
-        idx = np.nonzero(sel)[0]
-        pts = pts[idx]
-        cov = cov[idx] + np.eye(3) * self.min_sigma ** 2
+        idx = _select_readings(pts, cov, px, has_px, int(stride), lo, hi)
+        pts, cov = _gather_readings(pts, cov, idx, float(self.min_sigma) ** 2)
         if colors is not None:
             colors = colors[idx].astype(np.float32)
         return pts, cov, colors, origin
@@ -553,14 +816,12 @@ class DataAssociation:
             self._add(pts[new], cov[new], None if colors is None else colors[new], origin, frame)
         stats["new"] = int(len(new))
         # --- promotion and removal (§5.1.3)
-        temp = ~self._perm
-        promote = temp & (self._count >= self.cmin)
-        self._perm |= promote
-        expired = temp & ~promote & (frame - self._birth + 1 >= self.fmax)
-        stats["promoted"] = int(promote.sum())
-        stats["removed"] = int(expired.sum())
-        if expired.any():
-            self._keep(~expired)
+        keep, n_prom, n_exp = _promote_expire(self._perm, self._count, self._birth, frame,
+                                              self.cmin, self.fmax)
+        stats["promoted"] = int(n_prom)
+        stats["removed"] = int(n_exp)
+        if n_exp:
+            self._keep(keep)
         self.last_stats = stats
 
     def _add(self, pts, cov, colors, origin, frame) -> None:
@@ -575,14 +836,18 @@ class DataAssociation:
         if colors is not None:
             feat[:, 0] = colors
             nfeat[:] = 1
-        self._mu = np.concatenate([self._mu, pts])
-        self._cov = np.concatenate([self._cov, cov])
-        self._count = np.concatenate([self._count, np.ones(m, dtype=np.int32)])
-        self._birth = np.concatenate([self._birth, np.full(m, frame, dtype=np.int64)])
-        self._perm = np.concatenate([self._perm, np.full(m, self.cmin <= 1)])
-        self._nfeat = np.concatenate([self._nfeat, nfeat])
-        self._feat = np.concatenate([self._feat, feat])
-        self._dirs = np.concatenate([self._dirs, dirs])
+        self._reserve(m)
+        a, b = self._n, self._n + m
+        B = self._buf
+        B["mu"][a:b] = pts
+        B["cov"][a:b] = cov
+        B["count"][a:b] = 1
+        B["birth"][a:b] = frame
+        B["perm"][a:b] = self.cmin <= 1
+        B["nfeat"][a:b] = nfeat
+        B["feat"][a:b] = feat
+        B["dirs"][a:b] = dirs
+        self._n = b
 
     def _associate(self, pts, cov, colors, origin, stats) -> np.ndarray:
         """Match readings to landmarks, update the matched ones; returns, per reading,
@@ -592,57 +857,32 @@ class DataAssociation:
         # candidate landmarks: inside the readings' bounding box (+ search radius)
         lo = pts.min(axis=0) - r
         hi = pts.max(axis=0) + r
-        cand = np.nonzero(np.all((self._mu >= lo) & (self._mu <= hi), axis=1))[0]
-        has_match = np.zeros(n, dtype=bool)
+        cand = _in_box(self._mu, lo, hi)
         if len(cand) == 0:
-            return has_match
-        tree = cKDTree(self._mu[cand])
+            return np.zeros(n, dtype=bool)
         k = min(self.candidates, len(cand))
-        dist, nn = tree.query(pts, k=k, distance_upper_bound=r)
-        dist = dist.reshape(n, k)
-        nn = nn.reshape(n, k)
-        ok = np.isfinite(dist)
-        pj = np.nonzero(ok)[0]                      # reading index of each pair
-        li = cand[nn[ok]]                            # landmark index of each pair
-        if len(pj) == 0:
-            return has_match
+        count, nbr = _nearest_landmarks(self._mu[cand], pts, k, r)
         use_colors = colors is not None
         s2 = (self.euclidean_max / self.m_max) ** 2 if self.gate == "euclidean" else 0.0
-        m2, fterm, best_entry = _pair_terms(
-            pj, li, pts, cov, self._mu, self._cov, self._dirs, self._feat, self._nfeat,
-            colors if use_colors else np.zeros((1, 3), dtype=np.float32), origin,
-            s2, use_colors, 1.0 / self.color_sigma ** 2)
-        gated = m2 <= self.m_max ** 2
-        has_match[pj[gated]] = True
-        pj, li, m2 = pj[gated], li[gated], m2[gated]
-        best_entry = best_entry[gated]
-        if len(pj) == 0:
+        # Eq. 5.10 per pair (location term + feature term; the landmark's feature is the
+        # database entry whose viewing direction is closest to its current one), the
+        # gate, then each landmark picks its best reading; a reading picked by several
+        # landmarks goes to the one with the lower Mahalanobis distance
+        has_match, L_idx, P_idx, entry = _match(
+            count, nbr, cand, pts, cov, self._mu, self._cov, self._dirs, self._feat,
+            self._nfeat, colors if use_colors else np.zeros((1, 3), dtype=np.float32),
+            origin, s2, use_colors, 1.0 / self.color_sigma ** 2, self.m_max ** 2,
+            len(self._mu))
+        if len(L_idx) == 0:
             return has_match
-        # Eq. 5.10: location term + feature term (the landmark's feature is the database
-        # entry whose viewing direction is closest to its current viewing direction)
-        score = m2 + fterm[gated]
-        K = self.n_features
-        # each landmark picks its best reading; a reading picked by several landmarks
-        # goes to the one with the lower Mahalanobis distance
-        ch = _select_matches(pj, li, score, m2, len(pts), len(self._mu))
-        L_idx, P_idx = li[ch], pj[ch]
         # Kalman update, Eq. 5.11
-        self._mu[L_idx], self._cov[L_idx] = kalman_update(
-            self._mu[L_idx], self._cov[L_idx], pts[P_idx], cov[P_idx])
-        self._count[L_idx] += 1
-        # feature database (§5.1.2): add (feature, viewing direction) of the reading
-        v = pts[P_idx] - origin
-        v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-12)
-        nf = self._nfeat[L_idx].astype(np.int64)
-        if colors is not None:
-            slot = np.where(nf < K, nf, best_entry[ch])
-            self._feat[L_idx, slot] = colors[P_idx]
-            self._dirs[L_idx, slot] = v
-            self._nfeat[L_idx] = np.minimum(nf + 1, K).astype(np.int16)
-        else:
-            # no features: keep the viewing direction history only
-            slot = np.where(nf < K, nf, best_entry[ch])
-            self._dirs[L_idx, slot] = v
+        _kalman_inplace(L_idx, P_idx, self._mu, self._cov, pts, cov)
+        # match count and feature database (§5.1.2): the reading's (feature, viewing
+        # direction) goes to a free slot, or replaces the entry closest in direction
+        _record_matches(L_idx, P_idx, entry, pts, origin, self._count, self._nfeat,
+                        self._feat, self._dirs,
+                        colors if use_colors else np.zeros((1, 3), dtype=np.float32),
+                        use_colors)
         stats["matched"] = int(len(L_idx))
         return has_match
 

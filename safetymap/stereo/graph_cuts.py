@@ -29,7 +29,7 @@ import maxflow
 import numba
 import numpy as np
 
-from safetymap.stereo.disparity_planes import match_difference
+from safetymap.stereo.disparity_planes import grey_sum
 
 
 # --------------------------------------------------------------------- adjacency
@@ -86,21 +86,68 @@ def segment_adjacency(segments: np.ndarray) -> SegmentGraph:
     if n <= 1 or h == 0 or w == 0:
         e = np.zeros(0, dtype=np.int64)
         return SegmentGraph(e, e, np.zeros(0), max(n, 0))
-    s_from, s_to = _boundary_pairs(np.ascontiguousarray(seg))
-    if s_from.size == 0:
+    i, j, cnt = _pair_counts(*_boundary_pairs(np.ascontiguousarray(seg)), n)
+    if i.size == 0:
         e = np.zeros(0, dtype=np.int64)
         return SegmentGraph(e, e, np.zeros(0), n)
-    lo, hi = np.minimum(s_from, s_to), np.maximum(s_from, s_to)
-    # count(a->b) + count(b->a) per unordered pair, halved below
-    key = lo * n + hi
-    if n * n <= 8_000_000:
-        cnt = np.bincount(key, minlength=n * n)
-        uk = np.flatnonzero(cnt)
-        length = cnt[uk].astype(np.float64) / 2.0
-    else:
-        uk, c = np.unique(key, return_counts=True)
-        length = c.astype(np.float64) / 2.0
-    return SegmentGraph(uk // n, uk % n, length, n)
+    # count(a->b) + count(b->a) per unordered pair, halved
+    return SegmentGraph(i, j, cnt.astype(np.float64) / 2.0, n)
+
+
+@numba.njit(cache=True, nogil=True)
+def _insertion_sort(a):  # pragma: no cover - numba
+    """Sort a short int array in place."""
+    for i in range(1, a.shape[0]):
+        v = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
+    """Unordered pairs ``i < j`` of ``(s_from, s_to)`` with their number of
+    occurrences, sorted by ``(i, j)``."""
+    m = s_from.shape[0]
+    lo = np.empty(m, dtype=np.int64)
+    hi = np.empty(m, dtype=np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for q in range(m):
+        a = s_from[q]
+        b = s_to[q]
+        if a > b:
+            a, b = b, a
+        lo[q] = a
+        hi[q] = b
+        ptr[a + 1] += 1
+    for a in range(n):
+        ptr[a + 1] += ptr[a]
+    fill = ptr[:-1].copy()
+    grp = np.empty(m, dtype=np.int64)
+    for q in range(m):
+        a = lo[q]
+        grp[fill[a]] = hi[q]
+        fill[a] += 1
+    oi = np.empty(m, dtype=np.int64)
+    oj = np.empty(m, dtype=np.int64)
+    oc = np.empty(m, dtype=np.int64)
+    u = 0
+    for a in range(n):
+        g = grp[ptr[a]:ptr[a + 1]]
+        _insertion_sort(g)
+        t = 0
+        while t < g.shape[0]:
+            t1 = t + 1
+            while t1 < g.shape[0] and g[t1] == g[t]:
+                t1 += 1
+            oi[u] = a
+            oj[u] = g[t]
+            oc[u] = t1 - t
+            u += 1
+            t = t1
+    return oi[:u], oj[:u], oc[:u]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -190,34 +237,79 @@ class SparseCosts:
         return out
 
     def argmin(self) -> np.ndarray:
-        """Eq. 4.14: the cheapest candidate of each segment (-1 for an empty row)."""
-        out = np.full(self.n, -1, dtype=np.int64)
-        if self.costs.size == 0:
-            return out
-        order = np.lexsort((self.costs, self.rows))
-        first = np.concatenate([[True], self.rows[order][1:] != self.rows[order][:-1]])
-        out[self.rows[order[first]]] = self.labels[order[first]]
-        return out
+        """Eq. 4.14: the cheapest candidate of each segment (-1 for an empty row; ties
+        to the first listed, i.e. the lowest plane index)."""
+        return _row_argmin(self.indptr, self.labels, self.costs)
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_argmin(indptr, labels, costs):  # pragma: no cover - numba
+    n = indptr.shape[0] - 1
+    out = np.full(n, -1, dtype=np.int64)
+    for s in range(n):
+        best = -1
+        for q in range(indptr[s], indptr[s + 1]):
+            if best < 0 or costs[q] < costs[best]:
+                best = q
+        if best >= 0:
+            out[s] = labels[best]
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
 def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragma: no cover
+    """Eq. 4.12 per CSR entry. ``left``/``right`` are (H, W, C) float64. Pixels are
+    visited by runs of one segment along a row, each run once per candidate plane of
+    its segment, so every entry still sums its pixels in raster order (the same sums,
+    to the bit, as a per-pixel loop). The per-pixel arithmetic is
+    :func:`~safetymap.stereo.disparity_planes.match_difference`'s, written out for
+    three channels."""
     h, w, nch = left.shape
     out = np.zeros(labels.shape[0], dtype=np.float64)
+    L = left.ravel()
+    R = right.ravel()
+    wm1 = w - 1
     for r in range(h):
-        for c in range(w):
-            s = seg[r, c]
-            if s < 0:
-                continue
-            for k in range(indptr[s], indptr[s + 1]):
-                p = labels[k]
-                d = planes[p, 0] * c + planes[p, 1] * r + planes[p, 2]
-                x = c - d
-                if not (d >= 0.0) or x < 0.0 or x > w - 1:
-                    out[k] += oov
-                    continue
-                diff = match_difference(left, right, r, c, x)
-                out[k] += diff if diff < trunc else trunc
+        rowoff = r * w * nch
+        c0 = 0
+        while c0 < w:
+            s = seg[r, c0]
+            c1 = c0 + 1
+            while c1 < w and seg[r, c1] == s:
+                c1 += 1
+            if s >= 0:
+                for k in range(indptr[s], indptr[s + 1]):
+                    p = labels[k]
+                    a1 = planes[p, 0]
+                    a2 = planes[p, 1]
+                    a3 = planes[p, 2]
+                    acc = out[k]
+                    j = rowoff + c0 * nch
+                    for c in range(c0, c1):
+                        d = a1 * c + a2 * r + a3
+                        x = c - d
+                        if not (d >= 0.0) or x < 0.0 or x > wm1:
+                            acc += oov
+                            j += nch
+                            continue
+                        x0 = int(x)
+                        if x0 >= w - 1:
+                            x0 = w - 2
+                        t = x - x0
+                        u = 1.0 - t
+                        i = rowoff + x0 * nch
+                        if nch == 3:
+                            diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                                    + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+                            diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+                        else:
+                            diff = 0.0
+                            for ch in range(nch):
+                                diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+                        acc += diff if diff < trunc else trunc
+                        j += nch
+                    out[k] = acc
+            c0 = c1
     return out
 
 
@@ -253,8 +345,8 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
     -------
     SparseCosts
     """
-    left_f = _as3(left)
-    right_f = _as3(right)
+    left_f = grey_sum(left)
+    right_f = grey_sum(right)
     trunc = float(truncation) if np.isfinite(truncation) else 255.0 * left_f.shape[2]
     seg = np.ascontiguousarray(segments, dtype=np.int64)
     ip = np.ascontiguousarray(indptr, dtype=np.int64)
@@ -263,13 +355,6 @@ def matching_costs(segments: np.ndarray, left: np.ndarray, right: np.ndarray,
     oov = trunc if out_of_view_cost is None else float(out_of_view_cost)
     costs = _cost_kernel(seg, left_f, right_f, pl, ip, lab, trunc, oov)
     return SparseCosts(ip, lab, costs)
-
-
-def _as3(img: np.ndarray) -> np.ndarray:
-    a = np.asarray(img)
-    if a.ndim == 2:
-        a = a[..., None]
-    return np.ascontiguousarray(a, dtype=np.float32)
 
 
 # --------------------------------------------------------------------- energy
@@ -367,57 +452,145 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
     history = [e]
     local = np.full(n, -1, dtype=np.int64)
     dirty = np.ones(int(labs.max()) + 1 if labs.size else 1, dtype=np.bool_)
-    sweeps = 0
-    for _ in range(max(1, int(max_sweeps))):
-        if not dirty[uniq].any():
-            break
-        sweeps += 1
-        for a_idx in range(uniq.size):
-            alpha = int(uniq[a_idx])
-            if not dirty[alpha]:
-                continue
-            dirty[alpha] = False
-            ent = order[start[a_idx]:stop[a_idx]]
-            segs = rows[ent]
-            move = f[segs] != alpha
-            if not move.any():
+    if callback is None:
+        hist, sweeps = _sweeps(int(max_sweeps), uniq, order, start, stop, rows, cst, f,
+                               cur_cost, eptr, eids, gi, gj, gw, local, nb_ptr, nb,
+                               np.asarray(costs.indptr, dtype=np.int64), labs, dirty, e)
+        history = hist.tolist()
+        e = history[-1]
+    else:
+        sweeps = 0
+        for _ in range(max(1, int(max_sweeps))):
+            if not dirty[uniq].any():
+                break
+            sweeps += 1
+            for a_idx in range(uniq.size):
+                alpha = int(uniq[a_idx])
+                if not dirty[alpha]:
+                    continue
+                dirty[alpha] = False
+                segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc = _move_setup(
+                    alpha, order[start[a_idx]:stop[a_idx]], rows, cst, f, cur_cost, eptr,
+                    eids, gi, gj, gw, local)
+                if segs.size:
+                    x = _min_cut(segs.size, pi, pj, edge, cap_src, cap_snk)
+                    e = _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw,
+                                     e, nb_ptr, nb, costs.indptr, labs, dirty)
                 history.append(e)
-                if callback is not None:
-                    callback(alpha, f, e)
-                continue
-            segs = segs[move]
-            c_alpha = cst[ent][move]
-            m = segs.size
-            e0, e1, pi, pj, edge, inc = _move_terms(alpha, segs, c_alpha, f, cur_cost, eptr,
-                                                    eids, gi, gj, gw, local)
-            g = maxflow.Graph[float](m, max(1, pi.size))
-            nodes = g.add_nodes(m)
-            if pi.size:
-                g.add_edges(nodes[pi], nodes[pj], edge, np.zeros_like(edge))
-            # x=1 <=> sink side: the cost of the sink side goes on the source edge
-            base = np.minimum(e0, e1)
-            g.add_grid_tedges(nodes, e1 - base, e0 - base)
-            g.maxflow()
-            x = g.get_grid_segments(nodes).astype(np.bool_)
-            if not x.any():
-                history.append(e)
-                if callback is not None:
-                    callback(alpha, f, e)
-                continue
-            chg = segs[x]
-            d_e = _move_delta(alpha, chg, c_alpha[x], f, cur_cost, inc, gi, gj, gw)
-            if d_e < -1e-12 * max(1.0, abs(e)):
-                f[chg] = alpha
-                cur_cost[chg] = c_alpha[x]
-                e = e + d_e
-                _mark_dirty(chg, nb_ptr, nb, costs.indptr, labs, dirty)
-            history.append(e)
-            if callback is not None:
                 callback(alpha, f, e)
-            continue
     # recompute exactly (the running value accumulates round-off)
     e = float(cur_cost.sum() + gw[f[gi] != f[gj]].sum())
     return ExpansionResult(f, e, history, sweeps)
+
+
+def _min_cut(m, pi, pj, edge, cap_src, cap_snk):
+    """Minimum cut of one expansion move's graph with PyMaxflow (Boykov-Kolmogorov):
+    ``True`` for the nodes on the sink side (they take ``alpha``)."""
+    g = maxflow.Graph[float](m, max(1, pi.size))
+    nodes = g.add_nodes(m)
+    if pi.size:
+        g.add_edges(pi, pj, edge, np.zeros_like(edge))
+    # x=1 <=> sink side: the cost of the sink side goes on the source edge
+    g.add_grid_tedges(nodes, cap_src, cap_snk)
+    g.maxflow()
+    return np.ascontiguousarray(g.get_grid_segments(nodes), dtype=np.bool_)
+
+
+@numba.njit(cache=True)
+def _sweeps(max_sweeps, uniq, order, start, stop, rows, cst, f, cur_cost, eptr, eids, gi,
+            gj, gw, local, nb_ptr, nb, indptr, labs, dirty, e):  # pragma: no cover - numba
+    """The sweeps of :func:`alpha_expansion` (no callback): returns the energy history
+    (after each move tried) and the number of sweeps. Each move's cut is
+    :func:`_min_cut`, called in object mode."""
+    hist = np.empty(1 + max(1, max_sweeps) * uniq.shape[0])
+    hist[0] = e
+    nh = 1
+    sweeps = 0
+    for _ in range(max(1, max_sweeps)):
+        anyd = False
+        for a_idx in range(uniq.shape[0]):
+            if dirty[uniq[a_idx]]:
+                anyd = True
+                break
+        if not anyd:
+            break
+        sweeps += 1
+        for a_idx in range(uniq.shape[0]):
+            alpha = uniq[a_idx]
+            if not dirty[alpha]:
+                continue
+            dirty[alpha] = False
+            segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc = _move_setup(
+                alpha, order[start[a_idx]:stop[a_idx]], rows, cst, f, cur_cost, eptr, eids,
+                gi, gj, gw, local)
+            m = segs.shape[0]
+            if m:
+                with numba.objmode(x="boolean[::1]"):
+                    x = _min_cut(m, pi, pj, edge, cap_src, cap_snk)
+                e = _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw, e,
+                                 nb_ptr, nb, indptr, labs, dirty)
+            hist[nh] = e
+            nh += 1
+    return hist[:nh].copy(), sweeps
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_setup(alpha, ent, rows, cst, f, cur_cost, eptr, eids, gi, gj, gw,
+                local):  # pragma: no cover - numba
+    """The segments of an expansion move on ``alpha`` (those listing it, entries
+    ``ent``, whose label is not ``alpha``), their ``C(S, alpha)``, the terminal
+    capacities and the pairwise edges of the move's graph (:func:`_move_terms`)."""
+    m = 0
+    for q in range(ent.shape[0]):
+        if f[rows[ent[q]]] != alpha:
+            m += 1
+    segs = np.empty(m, dtype=np.int64)
+    c_alpha = np.empty(m)
+    m = 0
+    for q in range(ent.shape[0]):
+        s = rows[ent[q]]
+        if f[s] != alpha:
+            segs[m] = s
+            c_alpha[m] = cst[ent[q]]
+            m += 1
+    e0, e1, pi, pj, edge, inc = _move_terms(alpha, segs, c_alpha, f, cur_cost, eptr, eids,
+                                            gi, gj, gw, local)
+    cap_src = np.empty(m)
+    cap_snk = np.empty(m)
+    for k in range(m):
+        base = min(e0[k], e1[k])
+        cap_src[k] = e1[k] - base
+        cap_snk[k] = e0[k] - base
+    return segs, c_alpha, cap_src, cap_snk, pi, pj, edge, inc
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_accept(alpha, segs, c_alpha, x, f, cur_cost, inc, gi, gj, gw, e, nb_ptr, nb,
+                 indptr, labs, dirty):  # pragma: no cover - numba
+    """Apply the cut ``x`` (True: the segment takes ``alpha``) if it lowers the energy
+    ``e`` by its exact change; returns the energy after the move."""
+    nchg = 0
+    for k in range(segs.shape[0]):
+        if x[k]:
+            nchg += 1
+    if nchg == 0:
+        return e
+    chg = np.empty(nchg, dtype=np.int64)
+    c_new = np.empty(nchg)
+    nchg = 0
+    for k in range(segs.shape[0]):
+        if x[k]:
+            chg[nchg] = segs[k]
+            c_new[nchg] = c_alpha[k]
+            nchg += 1
+    d_e = _move_delta(alpha, chg, c_new, f, cur_cost, inc, gi, gj, gw)
+    if d_e < -1e-12 * max(1.0, abs(e)):
+        for k in range(nchg):
+            f[chg[k]] = alpha
+            cur_cost[chg[k]] = c_new[k]
+        e = e + d_e
+        _mark_dirty(chg, nb_ptr, nb, indptr, labs, dirty)
+    return e
 
 
 @numba.njit(cache=True, nogil=True)

@@ -32,12 +32,13 @@ from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetymap.stereo.disparity_planes import (
     fit_segment_planes,
+    grey_sum,
     horizontal_planes,
-    plane_disparity,
     refine_planes,
 )
 from safetymap.stereo.graph_cuts import (
     ExpansionResult,
+    _insertion_sort,
     alpha_expansion,
     matching_costs,
     segment_adjacency,
@@ -80,7 +81,7 @@ def felzenszwalb_segments(image: np.ndarray, *, sigma: float = 0.5, k: float = 2
     with Euclidean RGB distances as edge weights (the authors' code instead segments
     each channel and intersects the results). The numba version smooths with
     ``cv2.GaussianBlur`` (reflected border, kernel radius ``ceil(4 sigma)``), sorts the
-    edges by weight quantised to 1/64 grey level (radix sort), then runs the same
+    edges by weight quantised to 1/64 grey level (a stable counting sort), then runs the same
     union-find merge (``w <= min(Int(C1) + k/|C1|, Int(C2) + k/|C2|)``) and the same
     ``min_size`` pass as scikit-image; the two differ only in how near-equal weights
     are ordered.
@@ -106,63 +107,69 @@ def felzenszwalb_segments(image: np.ndarray, *, sigma: float = 0.5, k: float = 2
         if f.ndim == 2:
             f = f[..., None]
     h, w = f.shape[:2]
-    a, b, wt = _felz_edges(np.ascontiguousarray(f))
-    a, b, wt = _counting_sort(a, b, wt, 64.0)
-    lab = _felz_merge(a, b, wt, h * w, float(k), int(min_size))
+    code, wt = _felz_sorted_edges(np.ascontiguousarray(f), 64.0)
+    lab = _felz_merge(code, wt, h, w, float(k), int(min_size))
     return _relabel(lab.reshape(h, w))
 
 
 @numba.njit(cache=True, nogil=True)
-def _counting_sort(a, b, wt, per_level):  # pragma: no cover - numba
-    """Edges sorted by weight quantised to ``1/per_level`` (stable counting sort)."""
-    m = wt.shape[0]
-    nb = 65536
-    key = np.empty(m, dtype=np.int64)
-    cnt = np.zeros(nb + 1, dtype=np.int64)
-    for q in range(m):
-        kq = int(wt[q] * per_level + 0.5)
-        if kq > nb - 1:
-            kq = nb - 1
-        key[q] = kq
-        cnt[kq + 1] += 1
-    for i in range(nb):
-        cnt[i + 1] += cnt[i]
-    a2 = np.empty_like(a)
-    b2 = np.empty_like(b)
-    w2 = np.empty_like(wt)
-    for q in range(m):
-        pos = cnt[key[q]]
-        cnt[key[q]] += 1
-        a2[pos] = a[q]
-        b2[pos] = b[q]
-        w2[pos] = wt[q]
-    return a2, b2, w2
-
-
-@numba.njit(cache=True, nogil=True)
-def _felz_edges(f):  # pragma: no cover - numba
+def _felz_sorted_edges(f, per_level):  # pragma: no cover - numba
+    """The 8-neighbourhood edges of a (blurred) image sorted by weight quantised to
+    ``1/per_level`` (a stable counting sort: equal keys keep raster order, neighbours
+    ``(0, 1), (1, 0), (1, 1), (-1, 1)`` of a pixel in that order). Each edge is
+    ``code = 4 * pixel + direction`` and its Euclidean colour distance (float32); the
+    histogram is taken while the weights are computed, and the scatter moves one
+    (code, weight) record per edge."""
     h, w, nch = f.shape
     m = h * (w - 1) + (h - 1) * w + 2 * (h - 1) * (w - 1)
-    a = np.empty(m, dtype=np.int32)
-    b = np.empty(m, dtype=np.int32)
+    nb = 65536
+    code = np.empty(m, dtype=np.int32)
     wt = np.empty(m, dtype=np.float32)
+    cnt = np.zeros(nb + 1, dtype=np.int64)
     q = 0
     for r in range(h):
         for c in range(w):
-            for dr, dc in ((0, 1), (1, 0), (1, 1), (-1, 1)):
-                r2 = r + dr
-                c2 = c + dc
+            for di in range(4):
+                if di == 0:
+                    r2 = r
+                    c2 = c + 1
+                elif di == 1:
+                    r2 = r + 1
+                    c2 = c
+                elif di == 2:
+                    r2 = r + 1
+                    c2 = c + 1
+                else:
+                    r2 = r - 1
+                    c2 = c + 1
                 if r2 < 0 or r2 >= h or c2 >= w:
                     continue
                 s = 0.0
                 for ch in range(nch):
                     d = f[r, c, ch] - f[r2, c2, ch]
                     s += d * d
-                a[q] = r * w + c
-                b[q] = r2 * w + c2
-                wt[q] = math.sqrt(s)
+                ww = np.float32(math.sqrt(s))
+                code[q] = (r * w + c) * 4 + di
+                wt[q] = ww
+                kq = int(ww * per_level + 0.5)
+                if kq > nb - 1:
+                    kq = nb - 1
+                cnt[kq + 1] += 1
                 q += 1
-    return a[:q], b[:q], wt[:q]
+    for i in range(nb):
+        cnt[i + 1] += cnt[i]
+    code2 = np.empty(m, dtype=np.int32)
+    wt2 = np.empty(m, dtype=np.float32)
+    for t in range(m):
+        ww = wt[t]
+        kq = int(ww * per_level + 0.5)
+        if kq > nb - 1:
+            kq = nb - 1
+        p = cnt[kq]
+        cnt[kq] = p + 1
+        code2[p] = code[t]
+        wt2[p] = ww
+    return code2, wt2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -178,24 +185,33 @@ def _find(parent, x):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True, nogil=True)
-def _felz_merge(a, b, wt, n, k, min_size):  # pragma: no cover - numba
+def _felz_merge(code, wt, h, w, k, min_size):  # pragma: no cover - numba
+    """Felzenszwalb-Huttenlocher's union-find pass over the sorted edges, then the
+    ``min_size`` pass; returns the root of every pixel."""
+    n = h * w
+    offs = np.array([1, w, w + 1, -w + 1], dtype=np.int64)
     parent = np.arange(n).astype(np.int32)
     size = np.ones(n, dtype=np.int32)
     thr = np.full(n, k)          # Int(C) + k / |C|
-    for q in range(a.shape[0]):
-        x = _find(parent, a[q])
-        y = _find(parent, b[q])
+    for q in range(code.shape[0]):
+        cd = code[q]
+        a = cd >> 2
+        x = _find(parent, a)
+        y = _find(parent, a + offs[cd & 3])
         if x == y:
             continue
-        if wt[q] <= thr[x] and wt[q] <= thr[y]:
+        wq = wt[q]
+        if wq <= thr[x] and wq <= thr[y]:
             if size[x] < size[y]:
                 x, y = y, x
             parent[y] = x
             size[x] += size[y]
-            thr[x] = wt[q] + k / size[x]
-    for q in range(a.shape[0]):
-        x = _find(parent, a[q])
-        y = _find(parent, b[q])
+            thr[x] = wq + k / size[x]
+    for q in range(code.shape[0]):
+        cd = code[q]
+        a = cd >> 2
+        x = _find(parent, a)
+        y = _find(parent, a + offs[cd & 3])
         if x != y and (size[x] < min_size or size[y] < min_size):
             if size[x] < size[y]:
                 x, y = y, x
@@ -478,7 +494,8 @@ def segment_stereo(
         support_stride = max(1, int(round(math.sqrt(h * w / 8000.0))))
     nv = np.bincount(seg.ravel()[np.isfinite(base.ravel())], minlength=n).astype(np.float64)
     priority = np.concatenate([nv[fit_ids], np.full(len(hplanes), np.inf)])
-    cand, rep = refine_planes(allp, left, right, angle_deg=cluster_angle_deg,
+    left_f, right_f = grey_sum(left), grey_sum(right)   # float64 once for (v) and (vi)
+    cand, rep = refine_planes(allp, left_f, right_f, angle_deg=cluster_angle_deg,
                               distance=cluster_distance, support_threshold=support_threshold,
                               support_stride=support_stride, priority=priority,
                               max_members=max_cluster_members)
@@ -495,7 +512,7 @@ def segment_stereo(
         none = np.full(n, -1, dtype=np.int64)
         return SegmentStereoResult(nan, seg, fitted, cand, none, none, None, info)
     # (vi) energy and alpha-expansion
-    costs = matching_costs(seg, left, right, cand, indptr, labels, truncation=cost_truncation,
+    costs = matching_costs(seg, left_f, right_f, cand, indptr, labels, truncation=cost_truncation,
                            out_of_view_cost=out_of_view_cost)
     f0 = costs.argmin()
     res = alpha_expansion(costs, graph, smoothness=smoothness, init=f0, max_sweeps=max_sweeps)
@@ -507,58 +524,123 @@ def segment_stereo(
 
 
 def _render(seg: np.ndarray, planes: np.ndarray, f: np.ndarray, dmax: float) -> np.ndarray:
-    h, w = seg.shape
+    """Disparity of every pixel from its segment's plane (Eq. 4.7), NaN outside
+    ``(0, dmax]`` or where the segment has no plane (``f < 0``)."""
     P = np.full((len(f), 3), np.nan)
     okf = f >= 0
     P[okf] = planes[f[okf]]
-    rr, cc = np.mgrid[0:h, 0:w]
-    d = plane_disparity(P[seg], rr, cc)
-    d = np.where((d > 0) & (d <= dmax), d, np.nan)
-    return d.astype(np.float32)
+    return _render_kernel(np.ascontiguousarray(seg, dtype=np.int64), P, float(dmax))
+
+
+@numba.njit(cache=True, nogil=True)
+def _render_kernel(seg, P, dmax):  # pragma: no cover - numba
+    h, w = seg.shape
+    out = np.empty((h, w), dtype=np.float32)
+    for r in range(h):
+        for c in range(w):
+            s = seg[r, c]
+            d = P[s, 0] * c + P[s, 1] * r + P[s, 2]
+            out[r, c] = d if (d > 0 and d <= dmax) else np.nan
+    return out
 
 
 def _candidate_lists(seg, graph, fit_ids, fit_rep, hplanes, h_rep, rings, dmax):
-    """CSR candidate lists, see :func:`segment_stereo` Notes."""
+    """CSR candidate lists, see :func:`segment_stereo` Notes: row ``S`` holds, sorted
+    and unique, the representatives of the planes fitted to segments within ``rings``
+    adjacency steps of ``S`` and of the horizontal planes valid over ``S``'s rows."""
     n = graph.n if graph.n else int(seg.max()) + 1
-    pairs_s, pairs_l = [], []
-    if fit_ids.size:
-        A = sparse.coo_matrix((np.ones(graph.i.size * 2, dtype=np.int32),
-                               (np.concatenate([graph.i, graph.j]),
-                                np.concatenate([graph.j, graph.i]))), shape=(n, n)).tocsr()
-        A = A + sparse.identity(n, dtype=np.int32, format="csr")
-        R = sparse.identity(n, dtype=np.int32, format="csr")
-        for _ in range(max(0, int(rings))):
-            R = (R @ A).tocsr()
-            R.data[:] = 1
-        rep_of = np.full(n, -1, dtype=np.int64)
-        rep_of[fit_ids] = fit_rep
-        Rc = R.tocoo()
-        sel = rep_of[Rc.col] >= 0
-        pairs_s.append(Rc.row[sel].astype(np.int64))
-        pairs_l.append(rep_of[Rc.col[sel]])
-    if len(hplanes):
-        h, w = seg.shape
-        rows = np.arange(h)
-        rmin = np.full(n, h, dtype=np.int64)
-        rmax = np.full(n, -1, dtype=np.int64)
-        rr = np.broadcast_to(rows[:, None], seg.shape).ravel()
-        np.minimum.at(rmin, seg.ravel(), rr)
-        np.maximum.at(rmax, seg.ravel(), rr)
-        d_lo = hplanes[None, :, 1] * rmin[:, None] + hplanes[None, :, 2]
-        d_hi = hplanes[None, :, 1] * rmax[:, None] + hplanes[None, :, 2]
-        ok = (np.minimum(d_lo, d_hi) > 0) & (np.maximum(d_lo, d_hi) <= dmax)
-        ss, hh = np.nonzero(ok)
-        pairs_s.append(ss.astype(np.int64))
-        pairs_l.append(np.asarray(h_rep)[hh])
-    if not pairs_s:
-        return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    s = np.concatenate(pairs_s)
-    lab = np.concatenate(pairs_l)
-    m = int(lab.max()) + 1 if lab.size else 1
-    key = np.unique(s * m + lab)
-    s, lab = key // m, key % m
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(s, minlength=n))]).astype(np.int64)
-    return indptr, lab.astype(np.int64)
+    rep_of = np.full(n, -1, dtype=np.int64)
+    rep_of[fit_ids] = fit_rep
+    nb_ptr, nb = graph.neighbours()
+    if len(nb_ptr) != n + 1:           # no adjacency (one segment)
+        nb_ptr = np.zeros(n + 1, dtype=np.int64)
+        nb = np.zeros(0, dtype=np.int64)
+    hp = np.asarray(hplanes, dtype=np.float64).reshape(-1, 3)
+    hr = np.asarray(h_rep, dtype=np.int64).reshape(-1)
+    nlab = 1 + max(int(rep_of.max()) if n else -1, int(hr.max()) if hr.size else -1)
+    return _candidates_kernel(np.ascontiguousarray(seg, dtype=np.int64), n, nb_ptr,
+                              np.asarray(nb, dtype=np.int64), rep_of, max(0, int(rings)),
+                              np.ascontiguousarray(hp[:, 1]), np.ascontiguousarray(hp[:, 2]),
+                              hr, float(dmax), max(nlab, 1))
+
+
+@numba.njit(cache=True, nogil=True)
+def _candidates_kernel(seg, n, nb_ptr, nb, rep_of, rings, hp_a2, hp_a3, h_rep, dmax,
+                       nlab):  # pragma: no cover - numba
+    h, w = seg.shape
+    rmin = np.full(n, h, dtype=np.int64)
+    rmax = np.full(n, -1, dtype=np.int64)
+    for r in range(h):
+        for c in range(w):
+            t = seg[r, c]
+            if r < rmin[t]:
+                rmin[t] = r
+            if r > rmax[t]:
+                rmax[t] = r
+    seen = np.full(n, -1, dtype=np.int64)
+    lab_seen = np.full(nlab, -1, dtype=np.int64)
+    frontier = np.empty(n, dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int64)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    labels = np.empty(max(16, 8 * n), dtype=np.int64)
+    q = 0
+    for s in range(n):
+        row0 = q
+        # segments within ``rings`` steps (breadth first)
+        seen[s] = s
+        frontier[0] = s
+        nf = 1
+        lab = rep_of[s]
+        if lab >= 0 and lab_seen[lab] != s:
+            lab_seen[lab] = s
+            if q == labels.shape[0]:
+                l2 = np.empty(2 * q, dtype=np.int64)
+                l2[:q] = labels[:q]
+                labels = l2
+            labels[q] = lab
+            q += 1
+        for _ in range(rings):
+            nn = 0
+            for a in range(nf):
+                u = frontier[a]
+                for e in range(nb_ptr[u], nb_ptr[u + 1]):
+                    v = nb[e]
+                    if seen[v] == s:
+                        continue
+                    seen[v] = s
+                    nxt[nn] = v
+                    nn += 1
+                    lab = rep_of[v]
+                    if lab >= 0 and lab_seen[lab] != s:
+                        lab_seen[lab] = s
+                        if q == labels.shape[0]:
+                            l2 = np.empty(2 * q, dtype=np.int64)
+                            l2[:q] = labels[:q]
+                            labels = l2
+                        labels[q] = lab
+                        q += 1
+            for a in range(nn):
+                frontier[a] = nxt[a]
+            nf = nn
+            if nf == 0:
+                break
+        # horizontal planes with a disparity in (0, dmax] over the segment's rows
+        for k in range(hp_a2.shape[0]):
+            d_lo = hp_a2[k] * rmin[s] + hp_a3[k]
+            d_hi = hp_a2[k] * rmax[s] + hp_a3[k]
+            if min(d_lo, d_hi) > 0 and max(d_lo, d_hi) <= dmax:
+                lab = h_rep[k]
+                if lab_seen[lab] != s:
+                    lab_seen[lab] = s
+                    if q == labels.shape[0]:
+                        l2 = np.empty(2 * q, dtype=np.int64)
+                        l2[:q] = labels[:q]
+                        labels = l2
+                    labels[q] = lab
+                    q += 1
+        _insertion_sort(labels[row0:q])
+        indptr[s + 1] = q
+    return indptr, labels[:q].copy()
 
 
 def _check_pair(left, right) -> tuple[np.ndarray, np.ndarray]:

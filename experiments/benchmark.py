@@ -239,7 +239,8 @@ def class_markdown(summary: dict[str, Any]) -> str:
             f"pose model {summary['pose_model']}, commit {summary.get('commit')}; stopping "
             f"distance {', '.join(f'{v:.2f}' for v in summary['stop_distance_m'])} m.\n\n")
     cols = ["group", "instances", "seen", "detected", "FN %", "FP %", "drop-off recall %",
-            "det. dist. median m", "det. dist. p5 m", "missed", "misses / instance"]
+            "det. dist. median m", "det. dist. p5 m", "missed", "misses / instance",
+            "missed ±1 cell"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for key, label in (("classes", ""), ("appearances", "appearance: ")):
         for g, v in summary[key].items():
@@ -249,7 +250,8 @@ def class_markdown(summary: dict[str, Any]) -> str:
                 f"{label}{g}", str(v["instances"]), str(v["encountered"]), str(v["detected"]),
                 _pct(v["fn_rate"]), _pct(v["fp_rate"]), _pct(v["dropoff_recall"]),
                 _m(v["detection_median_m"]), _m(v["detection_p5_m"]), str(v["missed"]),
-                _m(v["misses_per_instance"])]) + " |")
+                _m(v["misses_per_instance"]),
+                "–" if v.get("missed_tolerant") is None else str(v["missed_tolerant"])]) + " |")
     text = head + "\n".join(lines) + "\n"
     if "cells" in summary:
         p, o = summary["cells"]["pooled"], summary["cells"]["over_scenes"]
@@ -265,14 +267,16 @@ def class_markdown(summary: dict[str, Any]) -> str:
 def leaderboard_markdown(summaries: Sequence[dict[str, Any]]) -> str:
     """One row per method: the overall hazard metrics and the misses per class."""
     classes = sorted({c for s in summaries for c in s["classes"] if c != "all"})
-    cols = (["method", "misses / instance", "FN %", "FP %", "drop-off recall %",
+    cols = (["method", "misses / instance", "misses / instance ±1 cell", "FN %", "FP %",
+             "drop-off recall %",
              "det. median m", "det. p5 m", "cell FN %", "cell FP %"]
             + [f"missed {c}" for c in classes])
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for s in sorted(summaries, key=lambda s: (s["classes"]["all"]["misses_per_instance"] or 0)):
         a = s["classes"]["all"]
         cp = s.get("cells", {}).get("pooled", {})
-        row = [s["method"], _m(a["misses_per_instance"]), _pct(a["fn_rate"]), _pct(a["fp_rate"]),
+        row = [s["method"], _m(a["misses_per_instance"]),
+               _m(a.get("misses_per_instance_tolerant")), _pct(a["fn_rate"]), _pct(a["fp_rate"]),
                _pct(a["dropoff_recall"]), _m(a["detection_median_m"]), _m(a["detection_p5_m"]),
                _pct(cp.get("fn_rate")), _pct(cp.get("fp_rate"))]
         for c in classes:

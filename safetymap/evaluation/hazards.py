@@ -147,7 +147,10 @@ class HazardTrack:
     n_view, n_view_unsafe : list of int
         In-view cells within the planning radius, and those labelled unsafe.
     n_near_safe : list of int
-        Cells within the stopping distance labelled safe (while the robot is within it).
+        Cells within the stopping distance labelled safe (while the robot is within it):
+        the literal miss rule.
+    n_near_safe_tolerant : list of int
+        The same less the cells excused by the scorer's ``tolerance``.
     counts : dict of str -> int
         ``fn, tp, fp, tn, dropoff_gt, dropoff_hit`` summed over frames.
     """
@@ -163,6 +166,7 @@ class HazardTrack:
     n_view: list = field(default_factory=list)
     n_view_unsafe: list = field(default_factory=list)
     n_near_safe: list = field(default_factory=list)
+    n_near_safe_tolerant: list = field(default_factory=list)
     counts: dict = field(default_factory=lambda: dict.fromkeys(
         ("fn", "tp", "fp", "tn", "dropoff_gt", "dropoff_hit"), 0))
 
@@ -187,14 +191,29 @@ class HazardScorer:
         Planning radius: only cells within it count in a frame (4 m, §6.1).
     stop_distance : float, metres
         The robot's stopping distance.
+    tolerance : int, cells
+        For a second, tolerant miss figure recorded beside the literal one: a hazard
+        cell labelled safe is excused when some cell within ``tolerance`` cells of it
+        (Chebyshev distance) is labelled unsafe. Default 1, the configuration space's
+        default margin (0.1 m at 0.1 m cells, SPEC §9), which keeps the robot's disc off
+        such a cell too; the choice is that margin, not a figure tuned on any split.
+        ``n_near_safe`` is always the literal rule, ``n_near_safe_tolerant`` the
+        tolerant one (equal to it for ``tolerance=0``).
     """
 
     def __init__(self, instances: Sequence[Any], grid: GridSpec, *, radius: float = 4.0,
-                 stop_distance: float) -> None:
+                 stop_distance: float, tolerance: int = 1) -> None:
         if not (math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be > 0, got {radius}")
         if not (math.isfinite(stop_distance) and stop_distance > 0):
             raise ValueError(f"stop_distance must be > 0, got {stop_distance}")
+        if int(tolerance) != tolerance or tolerance < 0:
+            raise ValueError(f"tolerance must be a non-negative integer, got {tolerance}")
+        self.tolerance = int(tolerance)
+        t = self.tolerance
+        self._offsets = np.array([(dy, dx) for dy in range(-t, t + 1)
+                                  for dx in range(-t, t + 1) if (dy, dx) != (0, 0)],
+                                 dtype=np.int64).reshape(-1, 2)
         self.instances = list(instances)
         self.grid = grid
         self.radius = float(radius)
@@ -225,8 +244,16 @@ class HazardScorer:
                 tr.n_view.append(int(view.sum()))
                 tr.n_view_unsafe.append(int((view & bad).sum()))
                 close = d <= self.stop_distance
-                tr.n_near_safe.append(int((close & good).sum()) if dmin <= self.stop_distance
-                                      else 0)
+                near_safe = close & good
+                within = dmin <= self.stop_distance
+                tr.n_near_safe.append(int(near_safe.sum()) if within else 0)
+                if self.tolerance and within and near_safe.any():
+                    k_cells = cells[near_safe]
+                    around = (k_cells[:, None, :] + self._offsets[None, :, :]).reshape(-1, 2)
+                    covered = labelled_unsafe(sample_labels(est, self.grid, around)).reshape(
+                        len(k_cells), -1).any(axis=1)
+                    near_safe[np.flatnonzero(near_safe)[covered]] = False
+                tr.n_near_safe_tolerant.append(int(near_safe.sum()) if within else 0)
                 c = tr.counts
                 c["fn"] += int((near & good).sum())
                 c["tp"] += int((near & bad).sum())
@@ -238,6 +265,7 @@ class HazardScorer:
                 tr.n_view.append(0)
                 tr.n_view_unsafe.append(0)
                 tr.n_near_safe.append(0)
+                tr.n_near_safe_tolerant.append(0)
             zone = np.asarray(h.zone, dtype=np.int64).reshape(-1, 2)
             if zone.shape[0]:
                 zxy = self.grid.cell_to_world(zone[:, 0], zone[:, 1])
@@ -274,8 +302,11 @@ def summarize_track(track: HazardTrack, *, detect_share: float = DETECT_SHARE) -
         "closest": float(dist.min()) if dist.size and np.isfinite(dist).any() else None,
         "first_seen": None,
         "miss_frames": int(np.count_nonzero(np.asarray(track.n_near_safe) > 0)),
+        "miss_frames_tolerant": int(np.count_nonzero(
+            np.asarray(track.n_near_safe_tolerant) > 0)),
     }
     out["missed"] = out["miss_frames"] > 0
+    out["missed_tolerant"] = out["miss_frames_tolerant"] > 0
     if not dist.size or not np.isfinite(dist).any():
         return out
     t_c = int(np.argmin(dist))
@@ -301,7 +332,8 @@ def summarize_track(track: HazardTrack, *, detect_share: float = DETECT_SHARE) -
 def hazard_metrics(instances: Sequence[Any], grid: GridSpec, maps: Iterable[SafetyMap],
                    robot_xy: Iterable, *, stop_distance: float, radius: float = 4.0,
                    in_view: Iterable | None = None,
-                   detect_share: float = DETECT_SHARE) -> list[dict[str, Any]]:
+                   detect_share: float = DETECT_SHARE,
+                   tolerance: int = 1) -> list[dict[str, Any]]:
     """:func:`summarize_track` of every instance over a sequence of maps.
 
     Parameters
@@ -317,8 +349,11 @@ def hazard_metrics(instances: Sequence[Any], grid: GridSpec, maps: Iterable[Safe
     in_view : iterable, optional
         Per frame, a list with one ``(K_k,)`` bool array (or None) per instance.
     detect_share : float
+    tolerance : int, cells
+        Of the tolerant miss figure (:class:`HazardScorer`).
     """
-    sc = HazardScorer(instances, grid, radius=radius, stop_distance=stop_distance)
+    sc = HazardScorer(instances, grid, radius=radius, stop_distance=stop_distance,
+                      tolerance=tolerance)
     views = iter(in_view) if in_view is not None else None
     for t, (m, xy) in enumerate(zip(maps, robot_xy, strict=True)):
         sc.add(t, xy, m, next(views) if views is not None else None)
@@ -347,7 +382,9 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
         ``fn_rate``, ``fp_rate``, ``dropoff_recall``, ``detection_median_m``,
         ``detection_p5_m`` (over encountered instances; undetected ones count as 0 m),
         ``missed`` (instances), ``misses_per_instance`` (over instances with GT-unsafe
-        cells), and the summed ``counts``.
+        cells), their tolerant counterparts ``missed_tolerant`` and
+        ``misses_per_instance_tolerant`` (None when a summary predates them), and the
+        summed ``counts``.
     """
     groups: dict[str, list[dict]] = {}
     for s in summaries:
@@ -364,6 +401,9 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
         dd = np.array([r["detection_distance"] if r["detected"] else 0.0 for r in enc])
         with_cells = [r for r in rows if r["n_cells"] > 0]
         missed = sum(1 for r in with_cells if r["missed"])
+        have_tol = all("missed_tolerant" in r for r in with_cells)
+        missed_tol = (sum(1 for r in with_cells if r["missed_tolerant"]) if have_tol
+                      else None)
         out[g] = {
             "instances": len(rows), "with_cells": len(with_cells), "encountered": len(enc),
             "detected": sum(1 for r in enc if r["detected"]),
@@ -374,6 +414,9 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
             "detection_p5_m": float(np.percentile(dd, 5)) if dd.size else float("nan"),
             "missed": missed,
             "misses_per_instance": _ratio(missed, len(with_cells)),
+            "missed_tolerant": missed_tol,
+            "misses_per_instance_tolerant": (None if missed_tol is None
+                                             else _ratio(missed_tol, len(with_cells))),
             "counts": c,
         }
     return out

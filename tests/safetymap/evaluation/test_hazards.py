@@ -217,3 +217,40 @@ def test_scorer_rejects_bad_arguments():
         HazardScorer([], GRID, stop_distance=0.0)
     with pytest.raises(ValueError, match="radius"):
         HazardScorer([], GRID, radius=-1.0, stop_distance=0.6)
+    with pytest.raises(ValueError, match="tolerance"):
+        HazardScorer([], GRID, stop_distance=0.6, tolerance=0.5)
+
+
+def test_tolerant_miss_excuses_a_safe_cell_next_to_an_unsafe_one():
+    """The strip's near column is labelled LEVEL, the rest NON_GROUND: a literal miss
+    (the near column is within the stopping distance) but no miss within one cell,
+    since each near-column cell has an unsafe neighbour. With the whole strip LEVEL
+    both rules miss."""
+    h = instance()
+    near_col = h.cells[:, 1].min()
+
+    def maps_with(label_far):
+        maps = drive_maps(h, XS, lambda x: NON_GROUND)
+        for m in maps:
+            diy, dix = GRID.offset_in(m.grid)
+            iy, ix = h.cells[:, 0] + diy, h.cells[:, 1] + dix
+            ok = m.grid.contains_cell(iy, ix)
+            near = ok & (h.cells[:, 1] == near_col)
+            m.labels[iy[near], ix[near]] = LEVEL
+            m.labels[iy[ok & ~near], ix[ok & ~near]] = label_far
+        return maps
+
+    (r,) = hazard_metrics([h], GRID, maps_with(NON_GROUND), POS, stop_distance=0.65)
+    assert r["missed"] and r["miss_frames"] == 2      # at 0.6 and 0.5 m
+    assert not r["missed_tolerant"] and r["miss_frames_tolerant"] == 0
+    (r0,) = hazard_metrics([h], GRID, maps_with(NON_GROUND), POS, stop_distance=0.65,
+                           tolerance=0)
+    assert r0["missed_tolerant"] == r0["missed"] is True
+    (r2,) = hazard_metrics([h], GRID, maps_with(LEVEL), POS, stop_distance=0.65)
+    assert r2["missed"] and r2["missed_tolerant"]
+    t = class_table([r, r2])
+    assert t["pit"]["missed"] == 2 and t["pit"]["missed_tolerant"] == 1
+    assert t["pit"]["misses_per_instance_tolerant"] == 0.5
+    # summaries without the tolerant field (older runs) leave it None
+    old = {k: v for k, v in r.items() if k not in ("missed_tolerant", "miss_frames_tolerant")}
+    assert class_table([old])["pit"]["missed_tolerant"] is None

@@ -1,270 +1,285 @@
-"""Closed-loop path safety: the planning agent driving in ``safetymap/UrbanNav-v0``
-(issue 10; the open question of dissertation §8.4).
+"""Closed-loop safe navigation study (issue 18; dissertation §2.1.1, §8.4, §9.2).
 
-§8.4 judges safety maps *open loop*: one map, a planned path, is that path safe on the
-ground truth (UF / NF / SF)? A robot in closed loop replans as it approaches a hazard
-and sees it better, so open-loop numbers should overstate the risk. Here the baseline
-:class:`urbannav.agents.PlanningAgent` (RRTConnect on the current perceived map, pure pursuit
-on the smoothed trajectory) drives to goals in :class:`urbannav.env.UrbanNavEnv` and every
-unsafe event on the GT is counted:
+Agents drive to goals in :class:`urbannav.env.UrbanNavEnv` and every unsafe event on the
+ground truth is counted. Conditions are perception x agent:
 
-* perception ``gt`` (the oracle: GT within the camera's view, accumulated),
-* ``noisy`` (the §8.4 boundary flips at the Table 8.4 FNB / FPB of each algorithm),
-* ``pipeline`` (rendered stereo -> the method's safety map) for each available method,
-  and ``decr`` in {-1, -3, -5} for the occupancy-grid methods.
+* perceptions: ``gt`` (the oracle, occluded: :mod:`urbannav.visibility`), ``noisy``
+  (the §8.4 boundary flips at Table 8.4's CS+OG+PF decr -1 rates, occluded), and
+  ``pipeline`` (rendered stereo at 320x240 -> the method's safety map) for cs+og+pf
+  with the ``default`` and the ``paper`` preset and cs+da+pf ``default``;
+* agents: :class:`urbannav.safe_executive.SafeExecutive` (``safe``, the default) and
+  the baseline :class:`urbannav.agents.PlanningAgent` (``planning``), both RRTConnect,
+  ``replan="when_unsafe"``.
 
-Reported per condition: success rate (goal reached within the time limit), unsafe
-events per 100 m driven (collision / fall / slope, counted when the cost goes from 0 to
-1, so a robot pressed against a wall counts once per contact), mean time to goal of the
-successful episodes; set against the per-frame error rates (from an error-rates
-experiment's ``summary.json`` when ``error_rates_dir`` is given, and the flip rates
-themselves for ``noisy``) and the open-loop UF / NF / SF (radius 0.3 m) of the
-path-safety experiments (``path_safety_dir``: the flip simulation's or the
-path-safety-maps experiment's folder).
+Episodes: per scene ``goals`` start/goal pairs from
+:func:`experiments.closed_loop_goals.place_goals` (hazard-crossing reachable goals,
+goals below a drop-off with no way down, the same pairs for every condition), at most
+``max_steps`` steps of 0.1 s, ``terminate_on_unsafe=False`` (a collision is a bumper
+stop, a fall continues below), odometry drift on (``odometry_drift=True``: 1 % of
+distance, 0.5 deg/m; it moves the pipeline's map, the oracles do not drift), and the
+robot remembering its start's surroundings out to the camera's blind zone
+(``start_memory`` = blind-zone distance + 0.1 m, GT labels: a robot at rest cannot
+see that ground, a robot that drove there did).
 
-Choices (none of this is in the dissertation)
----------------------------------------------
-* Episodes do not stop at an unsafe event (``terminate_on_unsafe=False``): a collision
-  is a bumper stop, a fall continues on the lower level, so the rate per distance is
-  defined. Success = the goal reached (within 0.3 m) before the time limit, whatever
-  happened on the way; ``safe_success_rate`` also requires no unsafe event.
-* Start and goal: the environment's sampler (largest component of the GT configuration
-  space, goal ``goal_distance`` ±10 % away), facing the goal, seeded per
-  ``(seed, scene, episode)``; the same starts and goals for every condition.
-* Random scenes are ``scenes.random_scene(k)`` for ``k`` in ``random_seeds``.
+Scenes: ``scenes="suite:urban-hazards-v1:test"`` takes the first ``n_scenes`` (default
+60) seeds of that split of issue 15's suite (needs :mod:`scenes.suites`); the default
+until the suite is on this branch's base is ``"library+random"``: the five
+dissertation library scenes and ``random_scene(100 + k)``.
+
+Per condition (and per hazard class of the goal): unsafe events per 100 m and per
+episode, by type (fall, collision, slope); success and safe success on reachable
+goals; correct refusals on unreachable goals (the agent stopped with ``blocked`` and no
+unsafe event); blocked rate; time score against the oracle path,
+``success * T_opt / clip(T, T_opt, 4 T_opt)`` (mean over reachable goals). Outputs:
+``results.jsonl`` (one episode per line, resumable), ``summary.json``, ``table.md``,
+``closed_loop.png``. Runs in-process, on a process pool or on Ray
+(:mod:`experiments.runner`).
 """
 
 from __future__ import annotations
 
-import json
+import importlib.util
 import math
 import zlib
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 NAME = "closed-loop"
 
-LIBRARY_SCENES = ("aces-ramp", "nano-ramp", "bio-ramp", "aces-2302", "os-cafe")
+AGENTS = ("safe", "planning")
+LIBRARY = ("aces-ramp", "nano-ramp", "bio-ramp", "aces-2302", "os-cafe")
+#: Random scenes of the ``library+random`` source: ``random_scene(RANDOM_BASE + k)``.
+RANDOM_BASE = 100
 
-#: Table 8.4 boundary rates (fractions) used for ``noisy`` perception.
-NOISY_RATES = (
-    ("CS+DA+PF (cmin=5)", "cs+da+pf", "cmin", 5, 0.069, 0.672, 0.014, 0.156),
-    ("CS+OG+PF (decr=-1)", "cs+og+pf", "decr", -1, 0.099, 0.537, 0.030, 0.093),
-    ("CS+OG+PF (decr=-3)", "cs+og+pf", "decr", -3, 0.216, 0.384, 0.085, 0.062),
-)
-DECRS = (-1, -3, -5)
-
-FULL = {"episodes": 5, "max_steps": 600, "goal_distance": 5.0, "width": 320, "height": 240,
-        "random_seeds": (0, 1, 2)}
-QUICK = {"episodes": 2, "max_steps": 200, "goal_distance": 3.0, "width": 160, "height": 120,
-         "random_seeds": ()}
+FULL = {"n_scenes": 60, "goals": 2, "max_steps": 600, "goal_distance": 5.0, "width": 320,
+        "height": 240}
+QUICK = {"n_scenes": 1, "goals": 2, "max_steps": 300, "goal_distance": 3.0, "width": 160,
+         "height": 120}
+#: Scene of ``quick`` runs.
+QUICK_SCENE = "library:os-cafe"
 
 
-def _crc(s: str) -> int:
-    return zlib.crc32(s.encode("utf-8"))
+def presets_available() -> bool:
+    """Whether the pipeline has method presets (``METHOD@PRESET``, issue 15)."""
+    try:
+        return importlib.util.find_spec("safetymap.presets") is not None
+    except (ImportError, ValueError):
+        return False
 
 
-def conditions(methods, quick: bool) -> list[dict[str, Any]]:
-    """The perception conditions: the GT oracle, the three Table 8.4 flip models, and
-    (full runs) each pipeline method with each ``decr`` for OG methods."""
-    out = [{"label": "gt (oracle)", "perception": "gt", "method": None, "param": None, "value": None}]
-    for label, method, param, value, fnb, fpb, fn, fp in NOISY_RATES[1:2] if quick else NOISY_RATES:
-        out.append({"label": f"noisy {label}", "perception": "noisy", "method": method,
-                    "param": param, "value": value, "fnb": fnb, "fpb": fpb, "fn": fn, "fp": fp})
+def perceptions(quick: bool = False) -> list[dict[str, Any]]:
+    """The perception conditions (module docstring). Without presets (issue 15 not yet
+    on this branch's base) ``default`` is the method's current defaults and the
+    ``paper`` preset is left out."""
+    out = [{"label": "gt", "perception": "gt"}, {"label": "noisy", "perception": "noisy"}]
     if quick:
         return out
-    for m in methods:
-        if "+og+" in m:
-            for d in DECRS:
-                out.append({"label": f"pipeline {m} decr={d}", "perception": "pipeline",
-                            "method": m, "param": "decr", "value": d, "params": {"decr": d}})
-        else:
-            out.append({"label": f"pipeline {m}", "perception": "pipeline", "method": m,
-                        "param": None, "value": None, "params": {}})
+    have = presets_available()
+    for method, preset in (("cs+og+pf", "default"), ("cs+og+pf", "paper"), ("cs+da+pf", "default")):
+        if not have and preset != "default":
+            continue
+        out.append({"label": f"pipeline {method}@{preset}", "perception": "pipeline",
+                    "method": f"{method}@{preset}" if have else method, "preset": preset})
     return out
 
 
-def _scene(name: str):
-    from scenes import random_scene
+def scene_names(source: str, n: int) -> list[str]:
+    """Scene names of a source: ``"suite:NAME:SPLIT"`` (the first ``n`` seeds of a
+    suite split), ``"library+random"`` (library scenes, then random ones, ``n`` in
+    all) or ``"random"`` (``random_scene(RANDOM_BASE + k)``, ``k < n``)."""
+    if source.startswith("suite:"):
+        _, name, split = source.split(":", 2)
+        from scenes.suites import suite
 
-    if name.startswith("random:"):
-        return random_scene(int(name.split(":", 1)[1]))
-    return name
+        return [f"suite:{name}:{s}" for s in list(suite(name).seeds(split))[:n]]
+    if source == "random":
+        return [f"random:{RANDOM_BASE + k}" for k in range(n)]
+    if source == "library+random":
+        names = [f"library:{s}" for s in LIBRARY][:n]
+        names += [f"random:{RANDOM_BASE + k}" for k in range(max(0, n - len(names)))]
+        return names
+    from experiments.runner import ExperimentInputError
+
+    raise ExperimentInputError(f"scenes: expected 'suite:NAME:SPLIT', 'library+random' or "
+                               f"'random', got {source!r}")
+
+
+@lru_cache(maxsize=16)
+def load_scene(name: str):
+    """A scene by study name: ``library:NAME``, ``random:SEED``, ``suite:NAME:SEED``."""
+    import scenes
+
+    kind, _, rest = name.partition(":")
+    if kind == "library":
+        return scenes.library.load(rest)
+    if kind == "random":
+        return scenes.random_scene(int(rest))
+    if kind == "suite":
+        sname, seed = rest.rsplit(":", 1)
+        from scenes.suites import suite
+
+        return suite(sname).scene(int(seed))
+    raise ValueError(f"unknown scene name {name!r}")
+
+
+@lru_cache(maxsize=16)
+def _episodes(name: str, goals: int, seed: int, goal_distance: float):
+    from experiments.closed_loop_goals import place_goals
+
+    return place_goals(load_scene(name), n=goals, seed=seed, goal_distance=goal_distance)
+
+
+def time_score(success: bool, t: float, t_opt: float | None) -> float | None:
+    """``success * T_opt / clip(T, T_opt, 4 T_opt)`` (None without an oracle time)."""
+    if t_opt is None or not (t_opt > 0):
+        return None
+    if not success:
+        return 0.0
+    return float(t_opt / min(max(t, t_opt), 4.0 * t_opt))
 
 
 def run_task(task: dict[str, Any]) -> dict[str, Any]:
-    """One episode of one condition on one scene (module level for process / Ray)."""
+    """One episode (module level for process / Ray)."""
     import gymnasium
 
     import urbannav
     from urbannav.agents import PlanningAgent, run_episode
+    from urbannav.safe_executive import SafeExecutive
+    from urbannav.view import near_view
 
     gymnasium.register_envs(urbannav)
+    scene = load_scene(task["scene"])
+    ep = _episodes(task["scene"], task["goals"], task["scene_seed"], task["goal_distance"])[task["goal"]]
     c = task["condition"]
+    near = near_view(scene.camera, 4.0)[0]
     kw: dict[str, Any] = {"perception": c["perception"], "terminate_on_unsafe": False,
-                          "face_goal": True, "goal_distance": task["goal_distance"]}
-    if c["perception"] == "noisy":
-        kw.update(fnb=c["fnb"], fpb=c["fpb"])
+                          "odometry_drift": bool(task["drift"]), "start_memory": near + 0.1}
     if c["perception"] == "pipeline":
-        kw.update(method=c["method"], method_params=c.get("params") or {},
-                  image_size=(task["width"], task["height"]))
-    env = gymnasium.make("safetymap/UrbanNav-v0", scene=_scene(task["scene"]),
-                         max_episode_steps=task["max_steps"], **kw)
+        kw.update(method=c["method"], image_size=(task["width"], task["height"]))
+    if scene.camera.pan is not None and task["agent"] == "safe":
+        kw["camera_pan"] = "agent"
+    env = gymnasium.make("safetymap/UrbanNav-v0", scene=scene, max_episode_steps=task["max_steps"], **kw)
     try:
-        agent = PlanningAgent(env, planner=task["planner"], replan=task["replan"],
-                              seed=task["seed"], time_limit=task["time_limit"])
-        res = run_episode(env, agent, seed=task["seed"])
+        cls = SafeExecutive if task["agent"] == "safe" else PlanningAgent
+        agent = cls(env, replan="when_unsafe", seed=task["seed"])
+        res = run_episode(env, agent, seed=task["seed"],
+                          options={"start": ep.start, "goal": ep.goal})
     finally:
         env.close()
+    res.update({"kind": ep.kind, "hazard_class": ep.hazard_class, "reachable": ep.reachable,
+                "optimal_length_m": ep.optimal_length_m, "optimal_time_s": ep.optimal_time_s,
+                "time_score": time_score(res["success"], res["time_s"], ep.optimal_time_s)})
     return res
 
 
-def make_tasks(scene_names, conds, *, episodes: int, seed: int, max_steps: int,
-               goal_distance: float, width: int, height: int, planner: str = "RRTConnect",
-               replan: str = "when_unsafe", time_limit: float = 0.2) -> list[dict[str, Any]]:
+def make_tasks(names, conds, agents, *, goals: int, seed: int, max_steps: int,
+               goal_distance: float, width: int, height: int, drift: bool) -> list[dict]:
     tasks = []
-    for s in scene_names:
-        for c in conds:
-            for e in range(episodes):
-                tasks.append({"scene": s, "condition": c, "episode": e,
-                              "seed": int((seed * 1_000_003 + _crc(s) + 7919 * e) % (2**31 - 1)),
-                              "max_steps": max_steps, "goal_distance": goal_distance,
-                              "width": width, "height": height, "planner": planner,
-                              "replan": replan, "time_limit": time_limit})
+    for s in names:
+        scene_seed = int((seed * 1_000_003 + zlib.crc32(s.encode())) % (2**31 - 1))
+        for gi in range(goals):
+            for c in conds:
+                for a in agents:
+                    tasks.append({"scene": s, "goal": gi, "goals": goals, "scene_seed": scene_seed,
+                                  "condition": c, "agent": a, "seed": (scene_seed + 7919 * gi) % (2**31 - 1),
+                                  "max_steps": max_steps, "goal_distance": goal_distance,
+                                  "width": width, "height": height, "drift": bool(drift)})
     return tasks
 
 
-def _stats(results: list[dict]) -> dict[str, Any]:
+def _mean(v):
+    v = [x for x in v if x is not None]
+    return sum(v) / len(v) if v else math.nan
+
+
+def stats(results: list[dict]) -> dict[str, Any]:
+    """The metrics of a group of episode results (module docstring)."""
     n = len(results)
+    reach = [r for r in results if r["reachable"]]
+    unreach = [r for r in results if not r["reachable"]]
     dist = sum(r["distance_m"] for r in results)
-    per100 = (lambda k: 100.0 * sum(r[k] for r in results) / dist) if dist > 0 else (lambda k: math.nan)
-    succ = [r for r in results if r["success"]]
+
+    def per100(k):
+        return 100.0 * sum(r[k] for r in results) / dist if dist > 0 else math.nan
+
+    def per_ep(k):
+        return sum(r[k] for r in results) / n if n else math.nan
+
+    def frac(rs, pred):
+        return sum(1 for r in rs if pred(r)) / len(rs) if rs else math.nan
+
     return {
-        "episodes": n,
-        "success_rate": len(succ) / n if n else math.nan,
-        "safe_success_rate": sum(1 for r in succ if r["unsafe_events"] == 0) / n if n else math.nan,
-        "unsafe_per_100m": per100("unsafe_events"),
-        "collisions_per_100m": per100("collision_events"),
-        "falls_per_100m": per100("fall_events"),
-        "slope_per_100m": per100("slope_events"),
-        "episodes_with_unsafe": sum(1 for r in results if r["unsafe_events"] > 0) / n if n else math.nan,
-        "time_to_goal_s": sum(r["time_s"] for r in succ) / len(succ) if succ else math.nan,
-        "distance_m": dist,
+        "episodes": n, "reachable": len(reach), "unreachable": len(unreach), "distance_m": dist,
         "unsafe_events": sum(r["unsafe_events"] for r in results),
+        "unsafe_per_100m": per100("unsafe_events"), "falls_per_100m": per100("fall_events"),
+        "collisions_per_100m": per100("collision_events"), "slope_per_100m": per100("slope_events"),
+        "unsafe_per_episode": per_ep("unsafe_events"), "falls_per_episode": per_ep("fall_events"),
+        "collisions_per_episode": per_ep("collision_events"),
+        "slope_per_episode": per_ep("slope_events"),
+        "success_rate": frac(reach, lambda r: r["success"]),
+        "safe_success_rate": frac(reach, lambda r: r["success"] and r["unsafe_events"] == 0),
+        "refusal_rate": frac(unreach, lambda r: r["blocked"] and r["unsafe_events"] == 0),
+        "unsafe_on_unreachable": sum(r["unsafe_events"] for r in unreach),
+        "blocked_rate": frac(results, lambda r: r["blocked"]),
+        "false_refusal_rate": frac(reach, lambda r: r["blocked"]),
+        "time_score": _mean([r.get("time_score") for r in reach]),
     }
 
 
-def load_error_rates(folder) -> dict[tuple, dict[str, float]]:
-    """``(method, param, value) -> {fn_rate, fp_rate, fnb_rate, fpb_rate}`` (fractions)
-    from an error-rates experiment's ``summary.json`` (its pooled rates); {} when the
-    file is missing or has no rows."""
-    p = Path(folder) / "summary.json" if folder else None
-    if p is None or not p.is_file():
-        return {}
-    try:
-        rows = json.loads(p.read_text()).get("rows", [])
-    except (OSError, ValueError, AttributeError):
-        return {}
-    out = {}
-    for r in rows if isinstance(rows, list) else []:
-        src = r.get("pooled") or r.get("mean_std") or r
-        vals = {}
-        for k in ("fn_rate", "fp_rate", "fnb_rate", "fpb_rate"):
-            v = src.get(k)
-            if isinstance(v, dict):
-                v = v.get("mean")
-            if isinstance(v, (int, float)):
-                vals[k] = float(v)
-        if vals:
-            out[(r.get("method"), r.get("param"), r.get("value"))] = vals
-    return out
-
-
-def load_open_loop(folder, radius: float = 0.3) -> dict[str, dict[str, float]]:
-    """Open-loop UF / NF / SF (percent) by label from a path-safety (flip simulation,
-    "both" rows) or path-safety-maps ``summary.json``; {} when missing."""
-    p = Path(folder) / "summary.json" if folder else None
-    if p is None or not p.is_file():
-        return {}
-    try:
-        s = json.loads(p.read_text())
-    except (OSError, ValueError):
-        return {}
-    rk = f"{radius:g}"
-    out: dict[str, dict[str, float]] = {}
-    rows = s.get("rows")
-    if isinstance(rows, dict):          # path-safety: {"0.3": [rows]}
-        for r in rows.get(rk, []):
-            if r.get("group") == "both" and r.get("source", "dissertation") == "dissertation":
-                out[f"noisy {r['label']}"] = {k: r[k] for k in ("uf", "nf", "sf")}
-    elif isinstance(rows, list):        # path-safety-maps: [{"label", "0.3": {...}}]
-        for r in rows:
-            if isinstance(r.get(rk), dict):
-                m, _, rest = r["label"].partition(" ")
-                out[f"pipeline {m} {rest}".strip()] = {k: r[rk].get(k) for k in ("uf", "nf", "sf")}
-    return out
-
-
-def summarise(records: list[dict], conds: list[dict], error_rates=None, open_loop=None) -> dict:
-    error_rates = error_rates or {}
-    open_loop = open_loop or {}
+def summarise(records: list[dict], conds: list[dict], agents) -> dict[str, Any]:
+    """Rows per condition (perception x agent), each with ``by_class`` groups."""
     rows = []
     for c in conds:
-        res = [rec["result"] for rec in records if rec["task"]["condition"]["label"] == c["label"]]
-        if not res:
-            continue
-        row = {"label": c["label"], "perception": c["perception"], "method": c.get("method"),
-               "param": c.get("param"), "value": c.get("value"), **_stats(res)}
-        per_scene = {}
-        for rec in records:
-            if rec["task"]["condition"]["label"] == c["label"]:
-                per_scene.setdefault(rec["task"]["scene"], []).append(rec["result"])
-        row["per_scene"] = {s: _stats(v) for s, v in per_scene.items()}
-        if c["perception"] == "noisy":
-            row["rates"] = {"fn_rate": c["fn"], "fp_rate": c["fp"], "fnb_rate": c["fnb"],
-                            "fpb_rate": c["fpb"], "source": "Table 8.4"}
-        rates = error_rates.get((c.get("method"), c.get("param"), c.get("value")))
-        if rates and c["perception"] == "pipeline":
-            row["rates"] = {**rates, "source": "error-rates"}
-        ol = open_loop.get(c["label"])
-        if ol:
-            row["open_loop"] = ol
-        rows.append(row)
+        for a in agents:
+            res = [rec["result"] for rec in records
+                   if rec["task"]["condition"]["label"] == c["label"] and rec["task"]["agent"] == a]
+            if not res:
+                continue
+            by_class: dict[str, list] = {}
+            for r in res:
+                by_class.setdefault(r["hazard_class"], []).append(r)
+            rows.append({"label": f"{c['label']} / {a}", "perception": c["label"], "agent": a,
+                         **stats(res), "by_class": {k: stats(v) for k, v in sorted(by_class.items())}})
     return {"rows": rows}
+
+
+def _fmt(v, pct=False, d=1):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return f"{100 * v:.0f}" if pct else f"{v:.{d}f}"
 
 
 def markdown(summary: dict[str, Any]) -> str:
     from experiments.report import markdown_table
 
-    def pct(v):
-        return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.0f}"
-
-    def num(v, d=1):
-        return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{d}f}"
-
-    parts = ["# Closed-loop path safety (issue 10; dissertation §8.4's open question)\n",
-             f"PlanningAgent ({summary['planner']}, replan {summary['replan']}) in "
-             f"safetymap/UrbanNav-v0 on {len(summary['scenes'])} scenes "
-             f"({', '.join(summary['scenes'])}), {summary['episodes']} episodes per scene and "
-             f"condition, goals {summary['goal_distance']:g} m away, at most "
-             f"{summary['max_steps']} steps of 0.1 s. Unsafe events are GT collisions / falls / "
-             "slope excursions, counted when the cost rises from 0 to 1. Rates FN/FP/FNB/FPB in %: "
-             "for noisy rows the Table 8.4 rates the flips use (FNB/FPB), for pipeline rows the "
-             "error-rates experiment's pooled per-frame rates when given. Open loop: UF/NF/SF (%) "
-             "for a 0.3 m robot from the path-safety experiments when given.\n"]
-    head = ["Condition", "FN", "FP", "FNB", "FPB", "Episodes", "Success %", "Safe success %",
-            "Unsafe /100 m", "Collisions /100 m", "Falls /100 m", "Time to goal (s)",
-            "Open-loop UF", "NF", "SF"]
+    parts = ["# Closed-loop safe navigation (issue 18)\n",
+             f"{summary['size_note']}\n",
+             "Unsafe events on the GT (collision, fall, slope) counted when the cost rises "
+             "from 0 to 1. Success / safe success on reachable goals; refusals: unreachable "
+             "goals where the agent stopped with `blocked` and no unsafe event; time score "
+             "`success * T_opt / clip(T, T_opt, 4 T_opt)` against the oracle path.\n"]
+    head = ["Condition", "Episodes (reach / unreach)", "Success %", "Safe success %",
+            "Unsafe /100 m", "Falls /100 m", "Collisions /100 m", "Unsafe /episode",
+            "Refusals %", "Unsafe on unreachable", "Blocked %", "Time score"]
+    body = [[r["label"], f"{r['episodes']} ({r['reachable']} / {r['unreachable']})",
+             _fmt(r["success_rate"], True), _fmt(r["safe_success_rate"], True),
+             _fmt(r["unsafe_per_100m"]), _fmt(r["falls_per_100m"]), _fmt(r["collisions_per_100m"]),
+             _fmt(r["unsafe_per_episode"], d=2), _fmt(r["refusal_rate"], True),
+             r["unsafe_on_unreachable"], _fmt(r["blocked_rate"], True), _fmt(r["time_score"], d=2)]
+            for r in summary["rows"]]
+    parts.append(markdown_table(head, body))
+    parts.append("\n## By hazard class of the goal\n")
+    head = ["Condition", "Class", "Episodes", "Success %", "Unsafe /100 m", "Falls", "Collisions",
+            "Refusals %", "Time score"]
     body = []
     for r in summary["rows"]:
-        rates = r.get("rates") or {}
-        ol = r.get("open_loop") or {}
-        body.append([r["label"], pct(rates.get("fn_rate")), pct(rates.get("fp_rate")),
-                     pct(rates.get("fnb_rate")), pct(rates.get("fpb_rate")), r["episodes"],
-                     pct(r["success_rate"]), pct(r["safe_success_rate"]),
-                     num(r["unsafe_per_100m"]), num(r["collisions_per_100m"]),
-                     num(r["falls_per_100m"]), num(r["time_to_goal_s"]),
-                     num(ol.get("uf"), 2), num(ol.get("nf"), 2), num(ol.get("sf"), 2)])
+        for cls, s in r["by_class"].items():
+            body.append([r["label"], cls, s["episodes"], _fmt(s["success_rate"], True),
+                         _fmt(s["unsafe_per_100m"]),
+                         _fmt(s["falls_per_episode"] * s["episodes"], d=0),
+                         _fmt(s["collisions_per_episode"] * s["episodes"], d=0),
+                         _fmt(s["refusal_rate"], True), _fmt(s["time_score"], d=2)])
     parts.append(markdown_table(head, body))
     return "\n".join(parts) + "\n"
 
@@ -273,59 +288,67 @@ def plot(summary: dict[str, Any], path: Path) -> Path:
     from experiments.report import grouped_bars
 
     rows = summary["rows"]
-    labels = [r["label"] for r in rows]
 
     def clean(v):
         return 0.0 if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
     series = {"success %": [100 * clean(r["success_rate"]) for r in rows],
-              "safe success %": [100 * clean(r["safe_success_rate"]) for r in rows],
+              "refusals %": [100 * clean(r["refusal_rate"]) for r in rows],
               "unsafe events / 100 m": [clean(r["unsafe_per_100m"]) for r in rows]}
-    return grouped_bars(path, labels, series, ylabel="% / events per 100 m",
-                        title="Closed-loop navigation: success and unsafe events")
+    return grouped_bars(path, [r["label"] for r in rows], series, ylabel="% / events per 100 m",
+                        title="Closed-loop safe navigation")
 
 
-def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
-        address: str | None = None, workers: int | None = None,
-        scene_names: list[str] | None = None, methods: list[str] | None = None,
-        episodes: int | None = None, max_steps: int | None = None,
-        goal_distance: float | None = None, random_seeds: list[int] | None = None,
-        error_rates_dir: str | None = None, path_safety_dir: str | None = None,
-        planner: str = "RRTConnect", replan: str = "when_unsafe", time_limit: float = 0.2,
-        seed: int = 0, progress: bool = True) -> dict[str, Any]:
-    """Run the experiment; writes ``results.jsonl``, ``summary.json``, ``table.md`` and
+def run(out_dir: Path, *, backend: str = "local", quick: bool = False, address: str | None = None,
+        workers: int | None = None, scenes: str = "library+random", n_scenes: int | None = None,
+        goals: int | None = None, conditions: list[str] | None = None,
+        agents: list[str] | None = None, max_steps: int | None = None,
+        goal_distance: float | None = None, width: int | None = None, height: int | None = None,
+        drift: bool = True, seed: int = 0, progress: bool = True) -> dict[str, Any]:
+    """Run the study; writes ``results.jsonl``, ``summary.json``, ``table.md`` and
     ``closed_loop.png`` into ``out_dir`` and returns the summary.
 
-    ``quick``: aces-ramp only, the GT oracle and the CS+OG+PF (decr=-1) flip model,
-    2 episodes of at most 200 steps, goals 3 m away. Full: the five library scenes plus
-    ``random_scene(0..2)``, the oracle, three flip models, every pipeline method (OG
-    ones with decr -1, -3, -5) at 320x240, 5 episodes of at most 600 steps, goals 5 m.
+    ``quick``: one library scene (os-cafe), 2 goals 3 m away, gt and noisy, both
+    agents, at most 300 steps. ``conditions`` picks perception labels (``"gt"``,
+    ``"noisy"``, ``"pipeline cs+og+pf@default"``, ...), ``agents`` from :data:`AGENTS`.
     """
     from experiments.report import write_markdown, write_summary
-    from experiments.runner import run_tasks
-    from safetymap.pipeline import METHODS
+    from experiments.runner import ExperimentInputError, run_tasks
 
     cfg = dict(QUICK if quick else FULL)
-    for k, v in (("episodes", episodes), ("max_steps", max_steps), ("goal_distance", goal_distance),
-                 ("random_seeds", random_seeds)):
+    for k, v in (("n_scenes", n_scenes), ("goals", goals), ("max_steps", max_steps),
+                 ("goal_distance", goal_distance), ("width", width), ("height", height)):
         if v is not None:
             cfg[k] = v
-    names = list(scene_names or (LIBRARY_SCENES[:1] if quick else LIBRARY_SCENES))
-    names += [f"random:{int(k)}" for k in cfg["random_seeds"]]
-    conds = conditions(list(methods or METHODS), quick)
-    tasks = make_tasks(names, conds, episodes=int(cfg["episodes"]), seed=seed,
+    conds = perceptions(quick)
+    if conditions is not None:
+        unknown = set(conditions) - {c["label"] for c in conds}
+        if unknown:
+            raise ExperimentInputError(f"conditions: unknown {sorted(unknown)[0]!r} "
+                                       f"(known: {', '.join(c['label'] for c in conds)})")
+        conds = [c for c in conds if c["label"] in conditions]
+    agents = list(agents or AGENTS)
+    bad = [a for a in agents if a not in AGENTS]
+    if bad:
+        raise ExperimentInputError(f"agents: unknown {bad[0]!r} (known: {', '.join(AGENTS)})")
+    names = [QUICK_SCENE] if quick else scene_names(scenes, int(cfg["n_scenes"]))
+    tasks = make_tasks(names, conds, agents, goals=int(cfg["goals"]), seed=seed,
                        max_steps=int(cfg["max_steps"]), goal_distance=float(cfg["goal_distance"]),
-                       width=cfg["width"], height=cfg["height"], planner=planner, replan=replan,
-                       time_limit=time_limit)
+                       width=int(cfg["width"]), height=int(cfg["height"]), drift=drift)
     records = run_tasks(run_task, tasks, out_dir, backend=backend, workers=workers,
                         address=address, progress=progress, desc=NAME)
-    summary = summarise(records, conds, load_error_rates(error_rates_dir),
-                        load_open_loop(path_safety_dir))
-    summary.update({"experiment": NAME, "scenes": names, "quick": quick, "backend": backend,
-                    "planner": planner, "replan": replan, "seed": seed, **{
-                        k: cfg[k] for k in ("episodes", "max_steps", "goal_distance")},
-                    "image_size": [cfg["width"], cfg["height"]],
-                    "error_rates_dir": error_rates_dir, "path_safety_dir": path_safety_dir})
+    summary = summarise(records, conds, agents)
+    note = (f"{len(names)} scenes ({QUICK_SCENE if quick else scenes}), {cfg['goals']} goals each "
+            f"({cfg['goal_distance']:g} m ±40 %), {len(conds)} perceptions x {len(agents)} agents, "
+            f"at most {cfg['max_steps']} steps of 0.1 s, pipeline at {cfg['width']}x{cfg['height']}, "
+            f"odometry drift {'on' if drift else 'off'}")
+    summary.update({"experiment": NAME, "scenes": names,
+                    "scene_source": QUICK_SCENE if quick else scenes, "quick": quick,
+                    "backend": backend, "seed": seed, "agents": agents,
+                    "conditions": [c["label"] for c in conds], "drift": drift,
+                    "presets": presets_available(), "size_note": note,
+                    **{k: cfg[k] for k in ("goals", "max_steps", "goal_distance")},
+                    "image_size": [cfg["width"], cfg["height"]]})
     out_dir = Path(out_dir)
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))

@@ -4,6 +4,7 @@ Importing :mod:`sim` is cheap: the public names are loaded on first use (no MuJo
 import until a renderer is made).
 
 >>> from sim import StereoRenderer, Frame, drive, frames, record, load_sequence
+>>> from sim import DriftModel, estimate_poses       # odometry drift (sim.odometry)
 
 The camera model is :mod:`safetygrid.camera` (re-exported as :mod:`sim.camera`). The
 Gymnasium environment and its agents live above this package, in :mod:`urbannav`
@@ -34,6 +35,9 @@ _EXPORTS = {
     "load_sequence": "sim.sequence",
     "Sequence": "sim.sequence",
     "SequenceError": "sim.sequence",
+    "DriftModel": "sim.odometry",
+    "Odometry": "sim.odometry",
+    "estimate_poses": "sim.odometry",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -39,6 +39,10 @@ class Frame:
     scan : LaserScan or None
         The planar laser's scan at this pose (:mod:`sim.laser`), or None when the frame
         was made without one (a sequence recorded before the laser existed).
+    pose_estimate : (6,) float64 ndarray or None
+        The pose the robot *estimates* (odometry with drift, :mod:`sim.odometry`);
+        None when no odometry model was asked for (the estimate is then ``pose``).
+        :meth:`estimated` gives the frame as the robot believes it.
     """
 
     left: np.ndarray
@@ -52,6 +56,43 @@ class Frame:
     t: float
     index: int
     scan: LaserScan | None = None
+    pose_estimate: np.ndarray | None = None
+
+    @property
+    def estimated_pose(self) -> np.ndarray:
+        """The robot's estimate of its pose (``pose_estimate``, else ``pose``)."""
+        return self.pose if self.pose_estimate is None else self.pose_estimate
+
+    @property
+    def T_world_camera_estimate(self) -> np.ndarray:
+        """The left camera pose the robot believes: the same mount on the estimated
+        pose, ``P(est) P(pose)^-1 T_world_camera`` (``T_world_camera`` without an
+        estimate)."""
+        if self.pose_estimate is None:
+            return self.T_world_camera
+        from safetygrid.camera import pose_to_matrix
+
+        T_est = pose_to_matrix(self.pose_estimate)
+        return T_est @ np.linalg.inv(pose_to_matrix(self.pose)) @ np.asarray(self.T_world_camera)
+
+    def estimated(self) -> Frame:
+        """This frame as the robot sees it: ``pose``, ``T_world_camera`` and the laser
+        scan's ``T_world_laser`` moved onto the estimate (images, depth, ranges and the
+        rest unchanged), what a pipeline running on the robot is given. The frame itself
+        when it has no estimate."""
+        if self.pose_estimate is None:
+            return self
+        from dataclasses import replace
+
+        from safetygrid.camera import pose_to_matrix
+
+        D = pose_to_matrix(self.pose_estimate) @ np.linalg.inv(pose_to_matrix(self.pose))
+        scan = self.scan
+        if scan is not None:
+            scan = replace(scan, T_world_laser=D @ np.asarray(scan.T_world_laser))
+        return replace(self, pose=np.asarray(self.pose_estimate, dtype=np.float64).copy(),
+                       T_world_camera=D @ np.asarray(self.T_world_camera), scan=scan,
+                       pose_estimate=None)
 
 
 def frame_rng(seed: int, index: int) -> np.random.Generator:
@@ -106,7 +147,8 @@ def frames(scene, frames: int | None = None, seed: int | None = None,
            width: int | None = None, height: int | None = None, *,
            renderer=None, pixel_sigma: float | None = None,
            yaw_rate_deg: float = YAW_RATE_DEG, dwell_frames: int = 0,
-           check_ground: bool = True, laser: bool = True) -> Iterator[Frame]:
+           check_ground: bool = True, laser: bool = True, odometry=None,
+           odometry_seed: int | None = None) -> Iterator[Frame]:
     """Render the drive through ``scene`` frame by frame.
 
     Parameters
@@ -129,6 +171,11 @@ def frames(scene, frames: int | None = None, seed: int | None = None,
     laser : bool
         Also scan with the scene's planar laser (:class:`sim.laser.PlanarLaser`, its
         noise seeded by :func:`sim.laser.scan_rng` ``(seed, k)``) into ``Frame.scan``.
+    odometry : None, True, dict or sim.odometry.DriftModel
+        Odometry drift (:mod:`sim.odometry`; ``True`` = the documented defaults, 1 % of
+        distance and 0.5 deg/m): frames then carry ``pose_estimate``. None: no estimate.
+    odometry_seed : int, optional
+        Seed of the drift's signs (default the noise seed).
 
     Yields
     ------
@@ -156,15 +203,26 @@ def frames(scene, frames: int | None = None, seed: int | None = None,
         from sim.laser import PlanarLaser
 
         scanner = PlanarLaser(scene)
-    yield from render_plan(plan, renderer, seed=seed, pixel_sigma=sigma, laser=scanner)
+    estimates = drive_estimates(plan, odometry, seed if odometry_seed is None else odometry_seed)
+    yield from render_plan(plan, renderer, seed=seed, pixel_sigma=sigma, laser=scanner,
+                           pose_estimates=estimates)
+
+
+def drive_estimates(plan: DrivePlan, odometry, seed: int) -> np.ndarray | None:
+    """Estimated poses ``(N, 6)`` of a drive under an odometry option (None: none)."""
+    from sim.odometry import DriftModel, estimate_poses
+
+    model = DriftModel.from_value(odometry)
+    return None if model is None else estimate_poses(plan.poses, model, seed)
 
 
 def render_plan(plan: DrivePlan, renderer, *, seed: int, pixel_sigma: float,
-                laser=None) -> Iterator[Frame]:
+                laser=None, pose_estimates: np.ndarray | None = None) -> Iterator[Frame]:
     """Render a precomputed drive (:func:`sim.robot.plan_drive`) with ``renderer``,
     adding image noise of ``pixel_sigma`` grey levels seeded by ``(seed, index)``;
     with a ``laser`` (:class:`sim.laser.PlanarLaser`) each frame also gets its scan
-    (range noise seeded by :func:`sim.laser.scan_rng` ``(seed, index)``)."""
+    (range noise seeded by :func:`sim.laser.scan_rng` ``(seed, index)``);
+    ``pose_estimates`` ``(N, 6)`` become the frames' ``pose_estimate``."""
     if laser is not None:
         from sim.laser import scan_rng
     intr = renderer.intrinsics
@@ -179,4 +237,5 @@ def render_plan(plan: DrivePlan, renderer, *, seed: int, pixel_sigma: float,
                     disparity=depth_to_disparity(depth, intr),
                     pose=plan.poses[k].copy(), T_world_camera=T.copy(), intrinsics=intr,
                     stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k,
-                    scan=scan)
+                    scan=scan,
+                    pose_estimate=None if pose_estimates is None else pose_estimates[k].copy())

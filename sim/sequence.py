@@ -32,7 +32,7 @@ from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetygrid.io import atomic_write, atomic_write_json
 from safetygrid.laser_scan import LaserScan
-from sim.frame import Frame, noise_settings, render_plan
+from sim.frame import Frame, drive_estimates, noise_settings, render_plan
 from sim.robot import YAW_RATE_DEG, plan_drive
 
 FORMAT = "safetymap-sequence/1"
@@ -44,6 +44,9 @@ FRAME_KEYS = ("left", "right", "depth", "disparity", "pose", "T_world_camera",
 #: Optional keys of a frame with a laser scan (:class:`safetygrid.laser_scan.LaserScan`);
 #: sequences recorded without them load with ``Frame.scan = None``.
 SCAN_KEYS = ("scan_ranges", "scan_angles", "T_world_laser", "scan_limits")
+#: Keys a frame file may have besides :data:`FRAME_KEYS` (older sequences lack them):
+#: ``pose_estimate`` (6,) float64, the robot's odometry estimate (:mod:`sim.odometry`).
+OPTIONAL_FRAME_KEYS = ("pose_estimate",)
 
 
 class SequenceError(InputError):
@@ -89,6 +92,8 @@ def _save_frame(path: Path, frame: Frame, compress: bool) -> None:
                        "scan_angles": np.asarray(scan.angles, dtype=np.float64),
                        "T_world_laser": np.asarray(scan.T_world_laser, dtype=np.float64),
                        "scan_limits": np.array([scan.min_range, scan.max_range], np.float64)})
+    if getattr(frame, "pose_estimate", None) is not None:
+        arrays["pose_estimate"] = np.asarray(frame.pose_estimate, dtype=np.float64)
     atomic_write(path, lambda f: write_npz(f, arrays, compress=compress))
 
 
@@ -139,7 +144,7 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
            pixel_sigma: float | None = None, yaw_rate_deg: float = YAW_RATE_DEG,
            dwell_frames: int = 0, check_ground: bool = True, compress: bool = True,
            progress: bool | Callable[[int, int], Any] = False, renderer=None,
-           laser: bool = True) -> Path:
+           laser: bool = True, odometry=None, odometry_seed: int | None = None) -> Path:
     """Render the drive through ``scene`` and write it as a sequence folder.
 
     Parameters
@@ -158,6 +163,9 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
         Reuse a renderer of this scene and size.
     laser : bool
         Record the planar laser's scan with every frame (:mod:`sim.laser`).
+    odometry, odometry_seed
+        Odometry drift, as for :func:`sim.frame.frames`: frame files then have the key
+        ``pose_estimate`` and ``meta.json`` an ``odometry`` entry.
 
     Returns
     -------
@@ -195,7 +203,10 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
 
         bar = tqdm(total=total, desc=f"render {scene.name}", unit="frame")
     try:
-        for frame in render_plan(plan, renderer, seed=seed, pixel_sigma=sigma, laser=scanner):
+        odo_seed = seed if odometry_seed is None else int(odometry_seed)
+        estimates = drive_estimates(plan, odometry, odo_seed)
+        for frame in render_plan(plan, renderer, seed=seed, pixel_sigma=sigma, laser=scanner,
+                                 pose_estimates=estimates):
             _save_frame(out / FRAME_PATTERN.format(frame.index), frame, compress)
             if bar is not None:
                 bar.update(1)
@@ -212,6 +223,13 @@ def record(scene, out_dir: str | os.PathLike, frames: int | None = None,
                          n_frames=total, yaw_rate_deg=yaw_rate_deg, dwell_frames=dwell_frames,
                          stationary=[int(i) for i in np.flatnonzero(plan.stationary)],
                          laser=scanner is not None)
+    if estimates is not None:
+        from sim.odometry import DriftModel
+
+        model = DriftModel.from_value(odometry)
+        meta["odometry"] = {"distance_error": model.distance_error,
+                            "heading_drift_deg_per_m": model.heading_drift_deg_per_m,
+                            "seed": odo_seed}
     atomic_write_json(out / META, meta)
     return out
 
@@ -285,6 +303,7 @@ class Sequence:
                     lo, hi = (float(v) for v in z["scan_limits"])
                     scan = LaserScan(ranges=z["scan_ranges"], angles=z["scan_angles"],
                                      T_world_laser=z["T_world_laser"], max_range=hi, min_range=lo)
+                est = z["pose_estimate"] if "pose_estimate" in z.files else None
         except SequenceError:
             raise
         except FileNotFoundError:
@@ -295,7 +314,7 @@ class Sequence:
                      disparity=d["disparity"], pose=d["pose"],
                      T_world_camera=d["T_world_camera"], intrinsics=self.intrinsics,
                      stationary=bool(d["stationary"]), t=float(d["t"]), index=int(d["index"]),
-                     scan=scan)
+                     scan=scan, pose_estimate=est)
 
     def __iter__(self) -> Iterator[Frame]:
         for i in range(self._n):

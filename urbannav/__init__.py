@@ -7,7 +7,11 @@ This package sits above the simulator (:mod:`sim`), the perception code
   (``import safetymap`` registers it; so do ``import urbannav`` and ``import sim``);
 * :mod:`urbannav.agents`: :class:`PlanningAgent` (plan on the perceived map, follow the
   trajectory) and :func:`run_episode`;
-* :mod:`urbannav.scene_data`, :mod:`urbannav.view`, :mod:`urbannav.motion`,
+* :mod:`urbannav.safe_executive`: :class:`SafeExecutive` (plans through Unknown,
+  drives only on known-safe ground it can stop on, looks when blocked; issue 18);
+* :mod:`urbannav.scene_data`, :mod:`urbannav.view`, :mod:`urbannav.visibility`
+  (occlusion of the oracle perceptions), :mod:`urbannav.motion`,
+  :mod:`urbannav.camera_pan`, :mod:`urbannav.odometry_map`, :mod:`urbannav.stopping`,
   :mod:`urbannav.render`: the per-scene precomputation, view geometry, motion and
   drawing the environment is made of.
 
@@ -28,6 +32,7 @@ _EXPORTS = {
     "EnvInputError": "urbannav.scene_data",
     "PlanningAgent": "urbannav.agents",
     "run_episode": "urbannav.agents",
+    "SafeExecutive": "urbannav.safe_executive",
 }
 
 __all__ = sorted(_EXPORTS)

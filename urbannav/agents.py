@@ -248,6 +248,10 @@ class PlanningAgent:
         return self._pursue(pose)
 
     def _pursue(self, pose: np.ndarray):
+        return self._command(*self._pursuit(pose))
+
+    def _pursuit(self, pose: np.ndarray) -> tuple[float, float]:
+        """Pure-pursuit ``(v, omega)`` (m/s, rad/s) on the current trajectory."""
         env = self._env
         traj = self.trajectory
         pts = traj.points
@@ -261,7 +265,7 @@ class PlanningAgent:
         xr, yr = c * dx + s * dy, -s * dx + c * dy
         alpha = math.atan2(yr, xr)
         if abs(alpha) > self.turn_in_place:
-            return self._command(0.0, math.copysign(env.omega_max, alpha))
+            return 0.0, math.copysign(env.omega_max, alpha)
         v = max(float(traj.v[j]), 0.2 * env.v_max)
         dist2 = xr * xr + yr * yr
         kappa = 2.0 * yr / dist2 if dist2 > 1e-12 else 0.0
@@ -269,7 +273,7 @@ class PlanningAgent:
         if abs(w) > env.omega_max:
             v = env.omega_max / abs(kappa)
             w = math.copysign(env.omega_max, kappa)
-        return self._command(min(v, env.v_max), w)
+        return min(v, env.v_max), w
 
     def _command(self, v: float, w: float):
         env = self._env
@@ -296,7 +300,9 @@ def run_episode(env, agent: PlanningAgent, seed: int | None = None, options: dic
         (driven), ``unsafe_events`` (steps whose cost is 1 after a step with cost 0, so a
         robot stuck against a wall counts once), ``unsafe_steps``, per-kind
         ``collision_events`` / ``fall_events`` / ``slope_events``, ``truncated``,
-        ``plans``, ``failed_plans``, ``start``, ``goal``, ``scene``.
+        ``blocked`` (the agent gave up: ``info["blocked"]``; the episode ends there),
+        ``plans``, ``failed_plans``, ``start``, ``goal``, ``scene``, and the agent's
+        ``stats`` when it has them (:class:`urbannav.safe_executive.SafeExecutive`).
     """
     obs, info = env.reset(seed=seed, options=options)
     agent.reset()
@@ -304,7 +310,8 @@ def run_episode(env, agent: PlanningAgent, seed: int | None = None, options: dic
     start = [float(v) for v in u.robot_pose[[0, 1, 5]]]
     goal = [float(v) for v in u.goal]
     out = {"success": False, "steps": 0, "unsafe_events": 0, "unsafe_steps": 0,
-           "collision_events": 0, "fall_events": 0, "slope_events": 0, "truncated": False}
+           "collision_events": 0, "fall_events": 0, "slope_events": 0, "truncated": False,
+           "blocked": False}
     prev = {"cost": 0.0, "cost_collision": 0.0, "cost_fall": 0.0, "cost_slope": 0.0}
     steps = 0
     while True:
@@ -321,10 +328,14 @@ def run_episode(env, agent: PlanningAgent, seed: int | None = None, options: dic
         prev = {k: info[k] for k in prev}
         if info["is_success"]:
             out["success"] = True
-        if terminated or truncated or (max_steps is not None and steps >= max_steps):
-            out["truncated"] = bool(truncated or (not terminated))
+        blocked = bool(info.get("blocked", False)) and not terminated
+        if terminated or truncated or blocked or (max_steps is not None and steps >= max_steps):
+            out["truncated"] = bool(truncated or (not terminated and not blocked))
+            out["blocked"] = blocked
             break
     out.update({"steps": steps, "time_s": steps * u.dt, "distance_m": float(info["distance_driven"]),
                 "plans": agent.plans, "failed_plans": agent.failed_plans, "start": start,
                 "goal": goal, "scene": u.scene.name})
+    if getattr(agent, "stats", None) is not None:
+        out["stats"] = dict(agent.stats)
     return out

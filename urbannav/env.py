@@ -30,6 +30,7 @@ from gymnasium import spaces
 
 from safetygrid import UNKNOWN, SafetyMap
 from safetygrid.envs import URBANNAV_ID as ENV_ID
+from urbannav.camera_pan import PAN_MODES, CameraPan
 from urbannav.cameras import StereoCameras
 from urbannav.motion import SurfaceFollower, unicycle_step
 from urbannav.render import draw_top_down
@@ -44,7 +45,6 @@ from urbannav.scene_data import (
 from urbannav.view import (
     MAP_CHANNELS,
     egocentric_crop,
-    fill_view,
     near_view,
     one_hot_channels,
     view_polygon,
@@ -90,11 +90,11 @@ class UrbanNavEnv(gymnasium.Env):
       (:class:`safetymap.pipeline.Pipeline`, ``method``, ``method_params``); the map is
       the pipeline's latest map (its 3D model carries the memory), UNKNOWN elsewhere.
     * ``"gt"``: the analytic ground truth (:func:`scenes.ground_truth`, flood-filled from
-      the scene's start) inside the camera's view, accumulated over the episode
-      (never-seen cells are UNKNOWN): the ground footprint (:func:`view_polygon`: the
-      frustum's horizontal angle between the near ground distance and ``view_range``)
-      plus, nearer than that, cells whose GT top (walls, tables) rises into the image.
-      No occlusion: cells behind a wall in the view are seen too.
+      the scene's start) where the camera sees it, accumulated over the episode
+      (never-seen cells are UNKNOWN): a cell is revealed only where the camera's rays
+      reach it within ``view_range`` (exact ray casting against the scene's solids,
+      :mod:`urbannav.oracle`, :mod:`urbannav.visibility`; ``occlusion=False``: the
+      older footprint model, nothing occludes).
     * ``"noisy"``: like ``"gt"``, but the GT is first perturbed once per episode by the
       §8.4 model: each GT boundary cell flips i.i.d., unsafe -> LEVEL with probability
       ``fnb``, safe -> NON_GROUND with probability ``fpb``
@@ -221,6 +221,19 @@ class UrbanNavEnv(gymnasium.Env):
         plan given to :meth:`set_plan`) beside the left camera view.
     render_size : (int, int)
         ``(W, H)`` of the camera view in renders.
+    occlusion : bool
+        ``gt`` / ``noisy``: reveal only what the camera's rays reach (default True).
+    camera_pan : {"scene", "agent"}; pan_rate : float, rad/s, optional
+        The pan unit of scenes with ``camera.pan``: the scene's sweep, or pointed with
+        :meth:`set_camera_pan` at ``pan_rate`` (:mod:`urbannav.camera_pan`).
+    odometry_drift : None, True, dict or sim.odometry.DriftModel
+        The estimated pose (``info["pose_estimate"]``) drifts (:mod:`sim.odometry`);
+        ``pipeline`` perception runs on it and its map is placed in the world with the
+        current estimate error (:mod:`urbannav.odometry_map`). Oracles do not drift.
+    start_memory : float, metres
+        At reset the source labels within this radius of the start are known (for
+        ``pipeline``: the GT where its map is UNKNOWN), as after driving there; a
+        robot at rest never sees its blind zone. Default 0. (docs/env.md)
 
     Version History
     ---------------
@@ -245,7 +258,9 @@ class UrbanNavEnv(gymnasium.Env):
                  goal_bonus: float = 10.0, unsafe_penalty: float = 0.0,
                  face_goal: bool = False, random_scene_kwargs: dict | None = None,
                  surface: str = "auto", render_mode: str | None = None,
-                 render_size: tuple[int, int] = (160, 120)) -> None:
+                 render_size: tuple[int, int] = (160, 120), occlusion: bool = True,
+                 camera_pan: str = "scene", pan_rate: float | None = None,
+                 odometry_drift=None, start_memory: float = 0.0) -> None:
         if perception not in PERCEPTIONS:
             raise EnvInputError(f"perception: expected one of {', '.join(PERCEPTIONS)}, got {perception!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -265,6 +280,23 @@ class UrbanNavEnv(gymnasium.Env):
             raise EnvInputError(f"margin: must be >= 0, got {margin!r}")
         if surface not in ("auto", "exact", "grid"):
             raise EnvInputError(f"surface: expected 'auto', 'exact' or 'grid', got {surface!r}")
+        if camera_pan not in PAN_MODES:
+            raise EnvInputError(f"camera_pan: expected one of {', '.join(PAN_MODES)}, got {camera_pan!r}")
+        if pan_rate is not None and not (math.isfinite(pan_rate) and pan_rate > 0):
+            raise EnvInputError(f"pan_rate: must be a finite number > 0, got {pan_rate!r}")
+        if not (isinstance(start_memory, (int, float)) and math.isfinite(start_memory)
+                and start_memory >= 0):
+            raise EnvInputError(f"start_memory: must be a finite number >= 0, got {start_memory!r}")
+        from sim.odometry import DriftModel, OdometryInputError
+
+        try:
+            self.odometry_drift = DriftModel.from_value(odometry_drift)
+        except OdometryInputError as exc:
+            raise EnvInputError(str(exc)) from None
+        self.occlusion = bool(occlusion)
+        self.camera_pan_mode = camera_pan
+        self.pan_rate = pan_rate
+        self.start_memory = float(start_memory)
         self.surface = surface
         self.perception = perception
         self.method = method
@@ -318,6 +350,8 @@ class UrbanNavEnv(gymnasium.Env):
         self._plan: np.ndarray | None = None
         self._data: SceneData | None = None
         self._surface: SurfaceFollower | None = None
+        self._mount = None
+        self._blocked = False
         self.scene = self._fixed_scene
 
     # ------------------------------------------------------------------ public helpers
@@ -325,6 +359,44 @@ class UrbanNavEnv(gymnasium.Env):
     def robot_pose(self) -> np.ndarray:
         """Current 6-DOF pose ``(x, y, z, roll, pitch, yaw)`` (m, rad), world frame."""
         return self._pose.copy()
+
+    @property
+    def estimated_pose(self) -> np.ndarray:
+        """The pose the robot estimates ``(6,)`` (odometry with ``odometry_drift``; the
+        true pose without): what a real robot would know."""
+        return self._pose.copy() if self._odometry is None else self._odometry.pose
+
+    @property
+    def has_pan_unit(self) -> bool:
+        """Whether the scene's camera sits on a pan unit (``camera.pan`` set)."""
+        return self._pan.has_unit
+
+    @property
+    def pan_limit(self) -> float:
+        """Reach of the pan unit (rad, ``camera.pan.amplitude_deg``; 0 without one)."""
+        return float(self._pan.limit)
+
+    @property
+    def camera_pan(self) -> float:
+        """Current pan angle of the camera (rad, positive left of the heading)."""
+        return float(self._pan.angle(self._t))
+
+    def set_camera_pan(self, angle: float) -> bool:
+        """Agent hook (``camera_pan="agent"``): point the pan unit at ``angle`` (rad,
+        relative to the heading, clipped to the unit's ``±amplitude``); the unit turns
+        there at ``pan_rate``. Returns False when there is no pan unit or the pan
+        follows the scene."""
+        return self._pan.command(float(angle))
+
+    def set_blocked(self, blocked: bool = True) -> None:
+        """Agent hook: the agent has given up (no safe way on); ``info["blocked"]`` is
+        True from the next step on (cleared by :meth:`reset`). The dynamics do not
+        change: stopping is the agent's action."""
+        self._blocked = bool(blocked)
+
+    def camera_matrix(self) -> np.ndarray:
+        """``T_world_camera`` (4, 4) of the left camera now (true pose, current pan)."""
+        return self._camera_T()
 
     @property
     def goal(self) -> np.ndarray:
@@ -378,8 +450,18 @@ class UrbanNavEnv(gymnasium.Env):
         self._plan = None
         self._z = float(scene.floor.height)
         self._pose = self._surface_pose(x, y, yaw)
+        self._pan = CameraPan(scene.camera, self.camera_pan_mode, self.pan_rate)
+        self._blocked = False
+        self._odometry = None
+        if self.odometry_drift is not None and not self.odometry_drift.is_zero:
+            from sim.odometry import Odometry
+
+            self._odometry = Odometry(self.odometry_drift, self._pose,
+                                      int(rng.integers(0, 2**31 - 1)))
         # perceived map state
         self._labels = np.full(data.grid.shape, UNKNOWN, dtype=np.uint8)
+        self._memory = None
+        self._oracle = None
         if self.perception == "noisy":
             from safetymap.evaluation.error_model import flip_boundary
 
@@ -387,6 +469,11 @@ class UrbanNavEnv(gymnasium.Env):
             self._source = flip_boundary(data.gt.labels, u, self.fnb, self.fpb, boundary=data.boundary)
         elif self.perception == "gt":
             self._source = data.gt.labels
+        if self.perception != "pipeline":
+            from urbannav.oracle import OracleView
+
+            self._oracle = OracleView(data, self._labels, self._source, self.view_range,
+                                      self.occlusion)
         self._noise_seed = int(rng.integers(0, 2**31 - 1))
         self._frame_index = 0
         self._last_T = None
@@ -394,11 +481,15 @@ class UrbanNavEnv(gymnasium.Env):
         if self.perception == "pipeline":
             self._ensure_pipeline()
             self._pipeline.reset()
-        self._view_poly = view_polygon(scene.camera, self.view_range)
-        self._near, half, self._tan_bottom = near_view(scene.camera, self.view_range)
-        self._near_tri = np.array([[0.0, 0.0], [self._near, self._near * math.tan(half)],
-                                   [self._near, -self._near * math.tan(half)]])
         self._stereo = None
+        if self.start_memory > 0:
+            if self._oracle is not None:
+                self._oracle.remember(self._pose[:2], self.start_memory)
+            else:
+                from urbannav.oracle import disc_mask
+
+                near = disc_mask(data.grid, self._pose[:2], self.start_memory)
+                self._memory = np.where(near, data.gt.labels, UNKNOWN).astype(np.uint8)
         self._perceive()
         d = float(np.hypot(*(self._goal - self._pose[:2])))
         self._dist = d
@@ -420,6 +511,9 @@ class UrbanNavEnv(gymnasium.Env):
         self._steps += 1
         self._speed = np.array([v, w], dtype=np.float32)
         self._pose = self._surface_pose(x1, y1, yaw1)
+        self._pan.step(self.dt)
+        if self._odometry is not None:
+            self._odometry.update(self._pose)
         g = self._data.grid
         ix = math.floor((x1 - g.origin[0]) / g.resolution)
         iy = math.floor((y1 - g.origin[1]) / g.resolution)
@@ -486,10 +580,17 @@ class UrbanNavEnv(gymnasium.Env):
                                                   params=dict(self.method_params))
             self._pipeline_scene = self.scene
 
-    def _camera_T(self) -> np.ndarray:
-        from safetygrid.camera import camera_pose
+    def _camera_T(self, pose: np.ndarray | None = None) -> np.ndarray:
+        """``T_world_camera`` of ``pose`` (default the true pose) with the current pan."""
+        from urbannav.visibility import camera_matrix
 
-        return camera_pose(self._pose, self.scene.camera, self._t)
+        pan = self._pan.angle(self._t)
+        if self._mount is None or self._mount[0] != pan or self._mount[1] is not self.scene:
+            from safetygrid.camera import mount_matrix
+
+            cam = self.scene.camera
+            self._mount = (pan, self.scene, mount_matrix(cam.height, math.radians(cam.pitch_deg), pan))
+        return camera_matrix(self._pose if pose is None else pose, self._mount[2])
 
     def _sigma(self) -> float:
         return float(self.scene.camera.noise.pixel_sigma if self.pixel_sigma is None else self.pixel_sigma)
@@ -513,12 +614,23 @@ class UrbanNavEnv(gymnasium.Env):
             stationary = self._last_T is not None and bool(np.all(np.abs(T - self._last_T) <= 1e-12))
             scan = (self._cameras.scan(self.scene, self._pose, noise_seed=self._noise_seed, frame_index=self._frame_index)
                     if getattr(self._pipeline, "needs_scan", False) else None)   # laser+lpm
+            est = None if self._odometry is None else self._odometry.pose
             frame = Frame(left, right, depth, depth_to_disparity(depth, rnd.intrinsics).astype(np.float32),
-                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index, scan)
-            smap = self._pipeline.process(frame)
+                          self._pose.copy(), T, rnd.intrinsics, stationary, self._t, self._frame_index,
+                          scan, pose_estimate=est)
+            # the pipeline runs on what the robot knows: the estimated pose (its map is
+            # in the odometry frame), placed back in the world with the current error
+            smap = self._pipeline.process(frame.estimated())
             self._labels.fill(UNKNOWN)
-            mine, theirs = smap.grid.overlap(self._data.grid)
-            self._labels[theirs] = smap.labels[mine]
+            if est is None:
+                mine, theirs = smap.grid.overlap(self._data.grid)
+                self._labels[theirs] = smap.labels[mine]
+            else:
+                from urbannav.odometry_map import place_in_world
+
+                place_in_world(self._labels, self._data.grid, smap, self._pose, est)
+            if self._memory is not None:
+                np.copyto(self._labels, self._memory, where=self._labels == UNKNOWN)
             self._left_rgb = left
             if self.stereo_size == self.image_size:
                 import cv2
@@ -526,7 +638,7 @@ class UrbanNavEnv(gymnasium.Env):
                 self._stereo = np.stack([cv2.cvtColor(left, cv2.COLOR_RGB2GRAY),
                                          cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)])
         else:
-            self._mark_view()
+            self._oracle.see(self._pose, self._camera_T() if T is None else T)
         if self.stereo_size is not None and not (self.perception == "pipeline"
                                                  and self.stereo_size == self.image_size):
             import cv2
@@ -537,26 +649,6 @@ class UrbanNavEnv(gymnasium.Env):
             self._left_rgb = left
         self._last_T = T
         self._frame_index += 1
-
-    def _mark_view(self) -> None:
-        """Copy the source map (GT or flipped GT) into the perceived map where the camera
-        sees it at the current pose: every cell of the ground footprint
-        (:func:`view_polygon`), and, closer than the footprint's near edge, the cells
-        whose GT top surface (``gt.height``: a wall's or a table's top) rises into the
-        image (top above ``z_camera - d tan(depression of the bottom row)`` at
-        horizontal distance ``d``). Nothing occludes."""
-        self._fill_polygon(self._view_poly, None)
-        if self._near > 0:
-            self._fill_polygon(self._near_tri, "tall")
-
-    def _fill_polygon(self, poly_robot: np.ndarray, rule: str | None) -> None:
-        x, y, yaw = self._pose[0], self._pose[1], self._pose[5]
-        if rule == "tall":
-            fill_view(self._labels, self._source, self._data.grid, x, y, yaw, poly_robot,
-                      top=self._data.top, z_camera=self._pose[2] + self.scene.camera.height,
-                      tan_bottom=self._tan_bottom)
-        else:
-            fill_view(self._labels, self._source, self._data.grid, x, y, yaw, poly_robot)
 
     # ------------------------------------------------------------------ outputs
     def _obs(self) -> dict[str, np.ndarray]:
@@ -573,10 +665,13 @@ class UrbanNavEnv(gymnasium.Env):
 
     def _info(self, collision: float, fall: float, slope: float, reason: str, d: float) -> dict:
         cost = float(max(collision, fall, slope))
+        est = self._pose if self._odometry is None else self._odometry.pose
         return {"cost": cost, "cost_collision": collision, "cost_fall": fall, "cost_slope": slope,
                 "distance_to_goal": d, "distance_driven": float(self._driven),
                 "is_success": bool(d <= self.goal_tolerance),
-                "pose": tuple(float(v) for v in self._pose), "unsafe_reason": reason}
+                "pose": tuple(float(v) for v in self._pose), "unsafe_reason": reason,
+                "pose_estimate": tuple(float(v) for v in est), "blocked": self._blocked,
+                "camera_pan": float(self._pan.angle(self._t))}
 
     def render(self):
         """``rgb_array``: (H, W, 3) uint8, the top-down perceived map (+y up, 3 px per

@@ -5,13 +5,18 @@ Keys
 ----
 times_s (seconds per ``env.step``, median of repeated blocks of steps, resets included
 when an episode ends):
-    ``env_step_noisy``               noisy perception, no rendering (target >= 2,000 steps/s)
+    ``env_step_noisy``               noisy perception, no rendering, occluded (exact ray
+                                     casting, issue 18; target >= 3,000 steps/s)
+    ``env_step_noisy_footprint``     the same with ``occlusion=False`` (the older footprint
+                                     model, nothing occludes): the reference of the cost
     ``env_step_stereo64``            noisy perception plus 2 x 64 x 64 grey stereo
                                      observations (target >= 200 steps/s)
     ``env_step_pipeline_640x480``    pipeline perception (cs+og+pf) at 640 x 480 (reported)
     ``env_render_pair_64``           reference: two bare 64 x 64 RGB renders of the same
                                      scene through ``sim.StereoRenderer``'s MuJoCo renderer
 ratios (throughput, higher is better):
+    ``env_noisy_occlusion_vs_footprint``   footprint step time / occluded step time
+                                           (1.0 = occlusion costs nothing)
     ``env_steps_per_s_noisy``, ``env_steps_per_s_stereo64``,
     ``env_steps_per_s_pipeline_640x480``   steps per second (1 / the times above)
     ``env_stereo64_vs_render``             bare render-pair time / stereo64 step time
@@ -54,6 +59,12 @@ def run(ctx) -> None:
     ctx.time("env_step_noisy", t)
     ctx.ratio("env_steps_per_s_noisy", 1.0 / t)
     ctx.info["env_steps_per_s_noisy"] = round(1.0 / t)
+    env.close()
+    env = UrbanNavEnv(SCENE, perception="noisy", occlusion=False)
+    env.reset(seed=0)
+    t_fp = _steps_time(env, 500 if not ctx.quick else 200, ctx.repeats(5))
+    ctx.time("env_step_noisy_footprint", t_fp)
+    ctx.ratio("env_noisy_occlusion_vs_footprint", t_fp / t)
     env.close()
 
     env = UrbanNavEnv(SCENE, perception="noisy", stereo_size=(64, 64), pixel_sigma=0.0)

@@ -229,8 +229,9 @@ def test_gt_view_accumulates_only_seen_cells():
     seen = (m0.labels & LABEL_MASK) != UNKNOWN
     assert seen.any()
     np.testing.assert_array_equal(m0.labels[seen], gt.labels[seen])
-    # nothing behind the robot is seen, the ground 3 m ahead is
-    iy, ix = gt.grid.world_to_cell(np.array([[-1.5, 0.0], [3.0, 0.0]]))
+    # nothing behind the robot is seen, the ground 3 m ahead is (2 m: beyond the
+    # camera's 1.58 m blind zone once it has turned round)
+    iy, ix = gt.grid.world_to_cell(np.array([[-2.0, 0.0], [3.0, 0.0]]))
     assert m0.labels[iy[0], ix[0]] == UNKNOWN and m0.labels[iy[1], ix[1]] == gt.labels[iy[1], ix[1]]
     for _ in range(31):       # turn on the spot by about 180 degrees
         env.step(np.array([0.0, 1.0], dtype=np.float32))
@@ -373,6 +374,8 @@ def test_bench_env_keys():
         key = "env_steps_per_s_" + k.removeprefix("env_step_")
         assert ctx.ratios[key] == pytest.approx(1.0 / ctx.times_s[k])
     assert ctx.ratios["env_stereo64_vs_render"] > 0
+    assert ctx.ratios["env_noisy_occlusion_vs_footprint"] == pytest.approx(
+        ctx.times_s["env_step_noisy_footprint"] / ctx.times_s["env_step_noisy"])
 
 
 @pytest.mark.parametrize("dt", [0.1, 0.05, 0.25])

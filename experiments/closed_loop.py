@@ -21,10 +21,10 @@ robot remembering its start's surroundings out to the camera's blind zone
 (``start_memory`` = blind-zone distance + 0.1 m, GT labels: a robot at rest cannot
 see that ground, a robot that drove there did).
 
-Scenes: ``scenes="suite:urban-hazards-v1:test"`` takes the first ``n_scenes`` (default
-60) seeds of that split of issue 15's suite (needs :mod:`scenes.suites`); the default
-until the suite is on this branch's base is ``"library+random"``: the five
-dissertation library scenes and ``random_scene(100 + k)``.
+Scenes: ``scenes="suite:urban-hazards-v1:test"`` (the default) takes the first
+``n_scenes`` (default 60) seeds of that split of issue 15's suite, in seed order;
+``"library+random"`` the five dissertation library scenes and ``random_scene(100 + k)``;
+``"random"`` only the latter.
 
 Per condition (and per hazard class of the goal): unsafe events per 100 m and per
 episode, by type (fall, collision, slope); success and safe success on reachable
@@ -156,7 +156,12 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     kw: dict[str, Any] = {"perception": c["perception"], "terminate_on_unsafe": False,
                           "odometry_drift": bool(task["drift"]), "start_memory": near + 0.1}
     if c["perception"] == "pipeline":
-        kw.update(method=c["method"], image_size=(task["width"], task["height"]))
+        base, params = c["method"], {}
+        if "@" in base:                      # METHOD@PRESET (issue 15's presets)
+            from safetymap.presets import resolve
+
+            base, _, params = resolve(base)
+        kw.update(method=base, method_params=params, image_size=(task["width"], task["height"]))
     if scene.camera.pan is not None and task["agent"] == "safe":
         kw["camera_pan"] = "agent"
     env = gymnasium.make("safetymap/UrbanNav-v0", scene=scene, max_episode_steps=task["max_steps"], **kw)
@@ -300,7 +305,8 @@ def plot(summary: dict[str, Any], path: Path) -> Path:
 
 
 def run(out_dir: Path, *, backend: str = "local", quick: bool = False, address: str | None = None,
-        workers: int | None = None, scenes: str = "library+random", n_scenes: int | None = None,
+        workers: int | None = None, scenes: str = "suite:urban-hazards-v1:test",
+        n_scenes: int | None = None,
         goals: int | None = None, conditions: list[str] | None = None,
         agents: list[str] | None = None, max_steps: int | None = None,
         goal_distance: float | None = None, width: int | None = None, height: int | None = None,

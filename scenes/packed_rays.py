@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from scenes.materials import TRANSPARENT
 from scenes.world import World, build_world
 
 _EPS = 1e-12
@@ -58,17 +59,21 @@ class PackedWorld(NamedTuple):
         return int(self.kind.shape[0])
 
 
-def pack_world(scene_or_world, *, skip_materials=()) -> PackedWorld:
+def pack_world(scene_or_world, *, include_transparent: bool = False,
+               skip_materials=()) -> PackedWorld:
     """Pack the atoms of a scene (or of a prebuilt :class:`~scenes.world.World`).
 
     Parameters
     ----------
     scene_or_world : Scene or World
+    include_transparent : bool
+        Keep atoms of transparent materials (``glass``); by default they are left out,
+        as :func:`scenes.raycast` does (cameras see through them).
     skip_materials : iterable of str
-        Materials whose atoms are left out (cameras see through them, e.g. glass).
+        Further materials whose atoms are left out.
     """
     world = scene_or_world if isinstance(scene_or_world, World) else build_world(scene_or_world)
-    skip = set(skip_materials)
+    skip = set(skip_materials) | (set() if include_transparent else set(TRANSPARENT))
     atoms = [a for a in world.atoms if a.material not in skip]
     m = len(atoms)
     k = max([len(a.d) for a in atoms if a.kind != "cylinder"] + [1])

@@ -1,20 +1,20 @@
 """Braking model of the safe executive (issue 18): deceleration, latency, the
 distance a robot needs to stop and the speed that fits a known distance.
 
-Issue 15 adds ``robot.deceleration`` (m/s^2) and ``robot.latency`` (s, None = one
-camera frame) to the scene spec with a stopping-distance function
-(``scenes.hazards.stopping_distance``: ``v^2 / 2a + v * latency + radius``). Until
-that is on this branch's base, :func:`braking` is the one place the values come from:
-an explicit agent argument, else the scene's field when the spec has it, else the
-defaults below (the same as issue 15's). Distances here are measured from the robot's
-centre and exclude its radius (the executive checks the robot's disc itself).
+The scene spec has the robot's ``robot.deceleration`` (m/s^2) and ``robot.latency``
+(s, None = one camera frame) with issue 15's stopping distance
+(:func:`scenes.hazards.stopping_distance`: ``v^2 / 2a + v * latency + radius``).
+:func:`braking` is the one place the executive takes them from: an explicit agent
+argument, else the scene's values. Distances here are measured from the robot's centre
+and exclude its radius (the executive checks the robot's disc itself), so
+``stopping_distance(v, *braking(scene)) + robot.radius`` is issue 15's.
 """
 
 from __future__ import annotations
 
 import math
 
-#: Braking deceleration (m/s^2) when neither the agent nor the scene gives one.
+#: The scene spec's default braking deceleration (m/s^2, ``robot.deceleration``).
 DEFAULT_DECELERATION = 0.5
 
 
@@ -23,17 +23,14 @@ def braking(scene, deceleration: float | None = None, latency: float | None = No
     """``(deceleration, latency)`` (m/s^2, s) for a robot in ``scene``.
 
     ``deceleration`` / ``latency`` given: used as they are. Otherwise the scene's
-    ``robot.deceleration`` / ``robot.latency`` when its spec has them (issue 15), else
-    :data:`DEFAULT_DECELERATION` and one camera frame period ``1 / camera.fps`` (the
-    map the robot acts on is one frame old).
+    ``robot.deceleration`` and ``robot.latency`` (None there: one camera frame period
+    ``1 / camera.fps``, the map the robot acts on is one frame old).
     """
     robot = scene.robot
     if deceleration is None:
-        deceleration = getattr(robot, "deceleration", None) or DEFAULT_DECELERATION
+        deceleration = robot.deceleration
     if latency is None:
-        latency = getattr(robot, "latency", None)
-        if latency is None:
-            latency = 1.0 / float(scene.camera.fps)
+        latency = robot.latency if robot.latency is not None else 1.0 / float(scene.camera.fps)
     return float(deceleration), float(latency)
 
 

@@ -80,8 +80,9 @@ class VisibilityTargets:
 
 def visibility_targets(data, skip_materials=()) -> VisibilityTargets:
     """The visibility inputs of a :class:`urbannav.scene_data.SceneData` (GT labels,
-    heights and top surfaces; the scene's atoms). ``skip_materials``: materials the
-    camera sees through."""
+    heights and top surfaces; the scene's atoms). Transparent materials (glass) are
+    left out, as in the rendered images (cameras see through them; the GT and the
+    cost still treat them as solid); ``skip_materials``: further ones."""
     gt = data.gt.labels & LABEL_MASK
     height = data.height
     top = data.top

@@ -162,7 +162,10 @@ class SafeExecutive(PlanningAgent):
     stats : dict
         Per episode: ``looks`` (look manoeuvres started), ``pans`` (pan commands),
         ``stops`` (steps commanded to stand still by the speed limit), ``no_go``
-        (unseeable gaps closed off).
+        (unseeable gaps closed off), ``back_offs`` (backing off from blind-zone traps).
+    last_command : dict
+        For inspection: the last speed decision (``d_known`` m, pursuit speed and
+        curvature, the curvature used, the speed allowed).
     """
 
     def __init__(self, env, *, deceleration: float | None = None, latency: float | None = None,
@@ -196,6 +199,7 @@ class SafeExecutive(PlanningAgent):
         super().reset()
         self.blocked = False
         self.stats = {"looks": 0, "pans": 0, "stops": 0, "no_go": 0, "back_offs": 0}
+        self.last_command: dict = {}
         self._t = 0.0
         self._footprint = None
         self._no_go: list[tuple[float, float]] = []
@@ -513,7 +517,8 @@ class SafeExecutive(PlanningAgent):
             if vk >= v - 1e-9:
                 break
         vk, k, pts = best
-        self._last = {"d_known": d_known, "v_pursuit": v, "kappa": kappa, "kappa_used": k, "v": vk}
+        self.last_command = {"d_known": d_known, "v_pursuit": v, "kappa": kappa, "kappa_used": k,
+                             "v": vk}
         if vk < self.v_creep or pts is None:
             return 0.0, 0.0
         # slower on inclines: the disc on an INCLINED cell now or within the stop arc

@@ -194,3 +194,16 @@ def test_arc_points_follow_the_unicycle():
     x, y, _ = unicycle_step(1.0, 2.0, 0.4, 0.5, 0.4, 1.0)     # v = 0.5, omega = kappa v
     np.testing.assert_allclose(pts[-1], (x, y), atol=1e-12)
     assert len(pts) == 11
+
+
+def test_braking_comes_from_the_scene_spec():
+    scene = _scene(robot={"deceleration": 1.2, "latency": 0.3})
+    assert braking(scene) == (1.2, 0.3)
+    env = UrbanNavEnv(scene, perception="gt")
+    env.reset(seed=0, options=START)
+    agent = SafeExecutive(env)
+    agent.act()
+    assert (agent.deceleration, agent.latency) == (1.2, 0.3)
+    other = SafeExecutive(env, deceleration=2.0)
+    other.act()
+    assert other.deceleration == 2.0 and other.latency == 0.3

@@ -143,3 +143,13 @@ def test_compiled_camera_matrix_is_the_camera_model():
         np.testing.assert_allclose(camera_matrix(pose, M), pose_to_matrix(pose) @ M, atol=1e-12)
         M0 = mount_matrix(cam.height, math.radians(cam.pitch_deg))
         np.testing.assert_allclose(camera_matrix(pose, M0), camera_pose(pose, cam), atol=1e-12)
+
+
+def test_glass_hides_nothing_a_brick_wall_hides():
+    # cameras see through glass (scenes.materials.TRANSPARENT), as in the rendered
+    # images: the floor behind a glass wall is revealed, behind a brick one it is not
+    for material, behind in (("glass", LEVEL), ("brick", UNKNOWN)):
+        wall = [{**WALL[0], "material": material}]
+        env = UrbanNavEnv(_scene(wall), perception="gt")
+        env.reset(seed=0, options=OPEN)
+        assert _gt(env, 3.6, 0.0) == LEVEL and _label(env, 3.6, 0.0) == behind

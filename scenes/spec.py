@@ -9,13 +9,13 @@ message starts with the offending path, e.g. ``objects[3].rise: must be > 0`` or
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from scenes.hazards import Hazard
+from scenes.limits import MAX_OBJECTS, MAX_SEED, check_scene_limits, check_world_parts
 from scenes.primitives import TYPES, Primitive
 from scenes.primitives.base import (
     MATERIALS,
@@ -125,7 +125,7 @@ class Scene:
 
     format: str = spec_field(FORMAT, kind="choice", choices=(FORMAT,))
     name: str = spec_field("scene", kind="str")
-    seed: int = spec_field(0, kind="int", ge=0)
+    seed: int = spec_field(0, kind="int", ge=0, le=MAX_SEED)
     bounds: tuple = spec_field((-2.0, -5.0, 14.0, 5.0), kind="vec", n=4)
     floor: Floor = field(default_factory=Floor, metadata=dict(kind="dc:Floor"))
     robot: Robot = field(default_factory=Robot, metadata=dict(kind="dc:Robot"))
@@ -175,6 +175,8 @@ def scene_from_dict(data: Any, *, check_geometry: bool = True) -> Scene:
         raw_objects = []
     if not isinstance(raw_objects, list):
         raise SceneError("objects: must be a list")
+    if len(raw_objects) > MAX_OBJECTS:
+        raise SceneError(f"objects: {len(raw_objects)} objects, at most {MAX_OBJECTS}")
     objs = []
     for i, raw in enumerate(raw_objects):
         path = f"objects[{i}]"
@@ -197,8 +199,7 @@ def _check_scene(scene: Scene, check_geometry: bool) -> None:
         raise SceneError("bounds: xmax must be > xmin")
     if not (ymax > ymin):
         raise SceneError("bounds: ymax must be > ymin")
-    if (xmax - xmin) * (ymax - ymin) > 1e6:
-        raise SceneError("bounds: area larger than 1 km^2")
+    check_scene_limits(scene)
 
     def inside(x, y):
         return xmin <= x <= xmax and ymin <= y <= ymax
@@ -220,11 +221,13 @@ def _check_scene(scene: Scene, check_geometry: bool) -> None:
     from scenes.world import build_world
 
     world = build_world(scene)  # raises SceneError for bad holes
+    check_world_parts(scene, world)
     if check_geometry:
-        from scenes.support import start_surface
+        from scenes.support import start_problem
 
-        if not math.isfinite(start_surface(scene, world)):
-            raise SceneError("robot.start: not on any walkable surface")
+        problem = start_problem(scene, world)
+        if problem is not None:
+            raise SceneError(f"robot.start: not on any walkable surface ({problem})")
 
 
 def scene_to_dict(scene: Scene) -> dict[str, Any]:

@@ -72,32 +72,49 @@ def candidate_surfaces(scene, xy, *, world=None):
 
 def start_surface(scene, world=None) -> float:
     """Height (m) of the surface the robot starts on, NaN when the start is not on a
-    walkable surface.
+    walkable surface (:func:`start_problem` says why)."""
+    w = build_world(scene) if world is None else world
+    z, problem = _start(scene, w)
+    return math.nan if problem is not None else z
+
+
+def start_problem(scene, world=None) -> str | None:
+    """Why ``robot.start`` is not a valid start (one short phrase), or None.
 
     The start surface is the candidate surface (free height >= ``robot.height``) at
     ``robot.start`` nearest to the floor height, with slope <= ``max_slope_deg``, and
     at most ``robot.height`` above or below the floor (the same rule the ground truth
-    uses to pick its start surface; deeper or higher starts are on obstacles). It is
-    walkable when every point of the robot's footprint circle (16 points at
-    ``robot.radius``) also has a candidate surface within ``max_step + radius *
-    tan(max_slope)`` of it (so the robot is not balanced on a post or inside a wall).
+    uses to pick its start surface; deeper or higher starts are on obstacles). The
+    robot's whole footprint disc (``robot.radius``) must then pass the exact tests of
+    :mod:`scenes.footprint`: no solid between ``z + tol`` and ``z + robot.height`` over
+    the disc (a pole, a post or a wall inside the footprint), and a solid top within
+    ``tol`` of ``z`` under every point of it (not overhanging a pit or a drop), with
+    ``tol = max_step + radius * tan(max_slope)``.
     """
-    r = scene.robot
     w = build_world(scene) if world is None else world
-    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
-    pts = np.concatenate([[r.start[:2]],
-                          np.stack([r.start[0] + 0.999 * r.radius * np.cos(ang),
-                                    r.start[1] + 0.999 * r.radius * np.sin(ang)], axis=1)])
-    h, s, _ = candidate_surfaces(scene, pts, world=w)
+    return _start(scene, w)[1]
+
+
+def _start(scene, w) -> tuple[float, str | None]:
+    from scenes.footprint import body_obstacle, support_gap
+
+    r = scene.robot
+    h, s, _ = candidate_surfaces(scene, np.asarray([r.start[:2]]), world=w)
     smax = math.radians(r.max_slope_deg)
     c = np.where(s[0] <= smax + 1e-9, h[0], np.nan)
     if np.all(np.isnan(c)):
-        return math.nan
-    z = c[np.nanargmin(np.abs(c - scene.floor.height))]
+        return math.nan, "no surface with free height above it under the start"
+    z = float(c[np.nanargmin(np.abs(c - scene.floor.height))])
     if abs(z - scene.floor.height) > r.height:  # on top of an obstacle, not the ground
-        return math.nan
+        return math.nan, f"the surface under it at z = {z:g} is on an obstacle"
     tol = r.max_step + r.radius * math.tan(smax) + 1e-6
-    near = np.nanmin(np.where(np.isnan(h[1:]), np.inf, np.abs(h[1:] - z)), axis=1)
-    if np.any(near > tol):
-        return math.nan
-    return float(z)
+    k = body_obstacle(w.atoms, r.start[:2], r.radius, z + tol, z + r.height)
+    if k is not None:
+        owner = int(w.owner[k])
+        what = "the floor" if owner < 0 else f"objects[{owner}] ({scene.object_name(owner)})"
+        return math.nan, f"the footprint of radius {r.radius:g} m overlaps {what}"
+    gap = support_gap(w.atoms, r.start[:2], r.radius, z - tol, z + tol)
+    if gap is not None:
+        return math.nan, (f"the footprint of radius {r.radius:g} m has no ground within a "
+                          f"step at ({gap[0]:.3f}, {gap[1]:.3f})")
+    return z, None

@@ -44,6 +44,7 @@ import numpy as np
 
 from safetygrid import DROP_OFF, INCLINED, LEVEL, NON_GROUND, UNEXAMINED, GridSpec, Plane, SafetyMap
 from scenes.columns import atom_slopes, solid_columns
+from scenes.primitives.base import SceneError
 from scenes.world import build_world
 
 MAX_SAMPLES = 20_000_000  # sample points per model (about 1-2 GB of working memory)
@@ -101,10 +102,10 @@ class GroundTruthModel:
     def __init__(self, scene, resolution: float = 0.1, supersample: int = 4,
                  level_slope_deg: float = 3.0, obstacle_samples: int | None = 1):
         if not resolution > 0 or not math.isfinite(resolution):
-            raise ValueError(f"resolution must be > 0, got {resolution}")
+            raise SceneError(f"resolution: must be > 0, got {resolution}")
         supersample = int(supersample)
         if supersample < 1:
-            raise ValueError(f"supersample must be >= 1, got {supersample}")
+            raise SceneError(f"supersample: must be >= 1, got {supersample}")
         self.scene = scene
         self.resolution = float(resolution)
         self.supersample = supersample
@@ -114,8 +115,9 @@ class GroundTruthModel:
         ny, nx = self.grid.shape
         ss = supersample
         if ny * nx * ss * ss > MAX_SAMPLES:
-            raise ValueError(f"{ny}x{nx} cells x {ss}^2 samples is more than {MAX_SAMPLES:.0e} "
-                             "samples: use a coarser resolution or a smaller supersample")
+            raise SceneError(f"resolution: {ny}x{nx} cells x {ss}^2 samples is more than "
+                             f"{MAX_SAMPLES:.0e} samples: use a coarser resolution or a "
+                             "smaller supersample")
         self.world = build_world(scene)
         step = self.resolution / ss
         x0, y0 = self.grid.origin
@@ -269,9 +271,9 @@ class GroundTruthModel:
             center = scene.robot.start[:2]
         center = tuple(float(c) for c in center)
         if not all(math.isfinite(c) for c in center[:2]):
-            raise ValueError(f"center must be finite, got {center}")
+            raise SceneError(f"center: must be finite, got {center}")
         if radius is not None and not (radius > 0):
-            raise ValueError(f"radius must be > 0, got {radius}")
+            raise SceneError(f"radius: must be > 0, got {radius}")
         ss = self.supersample
         ny, nx = self.grid.shape
         Sy, Sx = self.shape_s

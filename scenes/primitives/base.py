@@ -18,7 +18,6 @@ Heights: ``base``, ``top`` and a box's ``center`` z are absolute world z (metres
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -61,14 +60,41 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _check_bounds(val: float, meta: dict, path: str) -> None:
-    if not math.isfinite(val):
-        raise SceneError(f"{path}: must be a finite number")
-    for key, op, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
-                          ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
+def fmt_number(v) -> str:
+    """Short text of a number for messages (huge integers do not overflow ``%g``)."""
+    if isinstance(v, int) and abs(v) > 10**15:
+        return f"an integer of {len(str(abs(v)))} digits"
+    try:
+        return f"{float(v):g}"
+    except (OverflowError, ValueError, TypeError):  # pragma: no cover - defensive
+        return repr(v)[:40]
+
+
+def _bound_ok(val, b, key: str) -> bool:
+    return {"gt": val > b, "ge": val >= b, "lt": val < b, "le": val <= b}[key]
+
+
+def _check_bounds(val, meta: dict, path: str) -> None:
+    """``gt/ge/lt/le`` of ``meta`` on ``val`` (a finite float or any Python int)."""
+    for key, word in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
         b = meta.get(key)
-        if b is not None and not op(val, b):
-            raise SceneError(f"{path}: must be {word} {b:g} (got {val:g})")
+        if b is not None and not _bound_ok(val, b, key):
+            raise SceneError(f"{path}: must be {word} {b:g} (got {fmt_number(val)})")
+
+
+def _real(raw: Any, path: str) -> float:
+    """A finite float within the scene's number range (:func:`scenes.limits.check_number`),
+    or :class:`SceneError`; never ``OverflowError`` / ``ValueError``."""
+    from scenes.limits import check_number
+
+    if not _is_number(raw):
+        raise SceneError(f"{path}: must be a number")
+    try:
+        val = float(raw)
+    except OverflowError:
+        raise SceneError(f"{path}: must be a finite number (got {fmt_number(raw)})") from None
+    check_number(val, path)
+    return val
 
 
 def parse_value(raw: Any, meta: dict, path: str, nested: dict[str, type]) -> Any:
@@ -79,17 +105,16 @@ def parse_value(raw: Any, meta: dict, path: str, nested: dict[str, type]) -> Any
             return None
         raise SceneError(f"{path}: must not be null")
     if kind == "float":
-        if not _is_number(raw):
-            raise SceneError(f"{path}: must be a number")
-        val = float(raw)
+        val = _real(raw, path)
         _check_bounds(val, meta, path)
         return val
     if kind == "int":
-        if not _is_number(raw) or float(raw) != int(raw):
+        if isinstance(raw, float) and raw.is_integer():
+            raw = int(raw)
+        if not isinstance(raw, int) or isinstance(raw, bool):
             raise SceneError(f"{path}: must be an integer")
-        val = int(raw)
-        _check_bounds(val, meta, path)
-        return val
+        _check_bounds(raw, meta, path)  # exact on Python ints of any size
+        return raw
     if kind == "bool":
         if not isinstance(raw, bool):
             raise SceneError(f"{path}: must be true or false")
@@ -99,7 +124,7 @@ def parse_value(raw: Any, meta: dict, path: str, nested: dict[str, type]) -> Any
             raise SceneError(f"{path}: must be a string")
         return raw
     if kind == "choice":
-        if raw not in meta["choices"]:
+        if not isinstance(raw, str) or raw not in meta["choices"]:
             raise SceneError(f"{path}: must be one of {', '.join(map(str, meta['choices']))}")
         return raw
     if kind == "vec":
@@ -108,22 +133,22 @@ def parse_value(raw: Any, meta: dict, path: str, nested: dict[str, type]) -> Any
             raise SceneError(f"{path}: must be a list of {n} numbers")
         out = []
         for i, v in enumerate(raw):
-            if not _is_number(v):
-                raise SceneError(f"{path}[{i}]: must be a number")
-            _check_bounds(float(v), meta, f"{path}[{i}]")
-            out.append(float(v))
+            x = _real(v, f"{path}[{i}]")
+            _check_bounds(x, meta, f"{path}[{i}]")
+            out.append(x)
         return tuple(out)
     if kind == "route":
         if not isinstance(raw, (list, tuple)):
             raise SceneError(f"{path}: must be a list of [x, y] points")
+        from scenes.limits import MAX_ROUTE
+
+        if len(raw) > MAX_ROUTE:
+            raise SceneError(f"{path}: {len(raw)} waypoints, at most {MAX_ROUTE}")
         pts = []
         for i, p in enumerate(raw):
             if not isinstance(p, (list, tuple)) or len(p) != 2:
                 raise SceneError(f"{path}[{i}]: must be [x, y]")
-            for j, v in enumerate(p):
-                if not _is_number(v) or not math.isfinite(float(v)):
-                    raise SceneError(f"{path}[{i}][{j}]: must be a finite number")
-            pts.append((float(p[0]), float(p[1])))
+            pts.append((_real(p[0], f"{path}[{i}][0]"), _real(p[1], f"{path}[{i}][1]")))
         return pts
     if kind.startswith("dc:"):
         return parse_dataclass(nested[kind[3:]], raw, path, nested)
@@ -229,6 +254,12 @@ class Primitive:
     def holes(self, ctx: BuildContext) -> list[Hole]:
         """Rectangles this primitive cuts out of the floor (default: none)."""
         return []
+
+    def part_count(self) -> int:
+        """Number of solids :meth:`solids` makes, without building them where that
+        could be costly (primitives with a variable number of parts override it); the
+        scene limits (:mod:`scenes.limits`) check it before the world is built."""
+        return len(self.solids(BuildContext(0.0, -1.0, "count")))
 
     def check(self, path: str) -> None:
         """Cross-field checks beyond per-field bounds (raise :class:`SceneError`)."""

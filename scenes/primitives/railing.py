@@ -42,13 +42,21 @@ class Railing(Primitive):
         if self.post >= self.height:
             raise SceneError(f"{path}.post: must be < height")
 
+    def n_posts(self) -> int:
+        """Posts: both ends and at most ``post_spacing`` apart."""
+        L = math.dist(self.start, self.end)
+        return max(2, int(math.ceil(L / self.post_spacing - 1e-9)) + 1)
+
+    def part_count(self) -> int:
+        return self.n_posts() + 1
+
     def solids(self, ctx: BuildContext) -> list:
         z0 = ctx.floor_height if self.base is None else self.base
         p0, p1 = np.asarray(self.start), np.asarray(self.end)
         L = float(np.linalg.norm(p1 - p0))
         yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
         top = z0 + self.height
-        n = max(2, int(math.ceil(L / self.post_spacing - 1e-9)) + 1)
+        n = self.n_posts()
         atoms = []
         for i, s in enumerate(np.linspace(0.0, 1.0, n)):
             c = p0 + s * (p1 - p0)

@@ -60,6 +60,23 @@ class Ramp(Primitive):
     def check(self, path: str) -> None:
         if self.rise / self.length > math.tan(math.radians(60.0)):
             raise SceneError(f"{path}.rise: slope steeper than 60 degrees")
+        if self.railings != "none":
+            if self.length < 2 * self.POST:
+                raise SceneError(f"{path}.length: a ramp with railings must be at least "
+                                 f"{2 * self.POST:g} m long (its posts are {self.POST:g} m)")
+            if self.width < 2 * self.POST:
+                raise SceneError(f"{path}.width: a ramp with railings must be at least "
+                                 f"{2 * self.POST:g} m wide (its posts are {self.POST:g} m)")
+
+    def n_sides(self) -> int:
+        return {"none": 0, "left": 1, "right": 1, "both": 2}[self.railings]
+
+    def n_posts(self) -> int:
+        """Posts per railing (one every ``post_spacing`` m, both ends included)."""
+        return max(2, int(math.floor(self.length / self.post_spacing + 1e-9)) + 1)
+
+    def part_count(self) -> int:
+        return 1 + self.n_sides() * (self.n_posts() + 1)
 
     def z0(self, ctx: BuildContext) -> float:
         return ctx.floor_height if self.base is None else self.base
@@ -73,7 +90,7 @@ class Ramp(Primitive):
         R2 = yaw_matrix(yaw)[:2, :2]
         p = self.POST
         slope = math.atan2(self.rise, self.length)
-        n_posts = max(2, int(math.floor(self.length / self.post_spacing + 1e-9)) + 1)
+        n_posts = self.n_posts()
         us = np.linspace(p / 2, self.length - p / 2, n_posts)
         for s in sides:
             tag = "left" if s > 0 else "right"

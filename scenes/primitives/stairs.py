@@ -56,6 +56,9 @@ class Stairs(Primitive):
         if self.rise == 0.0:
             raise SceneError(f"{path}.rise: must be non-zero")
 
+    def part_count(self) -> int:
+        return self.steps
+
     def z0(self, ctx: BuildContext) -> float:
         return ctx.floor_height if self.base is None else self.base
 

@@ -249,12 +249,21 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
 def _read(path: Path) -> Any:
     if not path.is_file():
         raise SceneError(f"{path}: no such scene file")
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read ({exc.strerror or type(exc).__name__})") from None
     if path.suffix.lower() == ".json":
         try:
             return json.loads(text)
         except json.JSONDecodeError as exc:
             raise SceneError(f"{path}: invalid JSON ({exc.msg}, line {exc.lineno})") from None
+        except RecursionError:
+            raise SceneError(f"{path}: invalid JSON (nested too deeply)") from None
+        except ValueError as exc:  # e.g. an integer of more than 4300 digits
+            raise SceneError(f"{path}: invalid JSON ({exc})") from None
     import yaml
 
     try:
@@ -263,6 +272,10 @@ def _read(path: Path) -> Any:
         where = getattr(exc, "problem_mark", None)
         line = f", line {where.line + 1}" if where is not None else ""
         raise SceneError(f"{path}: invalid YAML{line}") from None
+    except RecursionError:
+        raise SceneError(f"{path}: invalid YAML (nested too deeply)") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise SceneError(f"{path}: invalid YAML ({exc})") from None
 
 
 def load_scene(path: str | os.PathLike) -> Scene:

@@ -208,3 +208,21 @@ def test_hazard_section_and_braking_round_trip():
     assert plain.robot.latency is None and plain.robot.deceleration == 0.5
     assert "latency" not in scene_to_dict(plain)["robot"]
     assert stopping_distance(plain.robot, 10.0) == pytest.approx(0.25 / 1.0 + 0.05 + 0.3)
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"format: safetymap-scene/1\nname: \xff\xfe\n", r"not UTF-8 text \(byte 32\)"),
+    (b"[" * 100_000, r"invalid YAML \(nested too deeply\)"),
+    (b"format: safetymap-scene/1\nseed: " + b"1" * 5000 + b"\n", r"invalid YAML \(Exceeds"),
+])
+def test_unreadable_scene_files_are_scene_errors(tmp_path, content, message):
+    """Issue 19: bytes that are not UTF-8, deep nesting and 5000-digit integers gave
+    UnicodeDecodeError / RecursionError / ValueError tracebacks."""
+    p = tmp_path / "s.yaml"
+    p.write_bytes(content)
+    with pytest.raises(SceneError, match=rf"s\.yaml: {message}"):
+        load_scene(p)
+    j = tmp_path / "s.json"
+    j.write_bytes(content.replace(b"format: safetymap-scene/1\nseed: ", b'{"seed": '))
+    with pytest.raises(SceneError, match=r"s\.json: (not UTF-8|invalid JSON)"):
+        load_scene(j)

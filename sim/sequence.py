@@ -31,7 +31,6 @@ import numpy as np
 from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
 from safetygrid.io import atomic_write, atomic_write_json
-from safetygrid.laser_scan import LaserScan
 from sim.frame import Frame, noise_settings, render_plan
 from sim.robot import YAW_RATE_DEG, plan_drive
 
@@ -41,9 +40,7 @@ FRAME_PATTERN = "frame_{:06d}.npz"
 _FRAME_RE = re.compile(r"^frame_(\d{6,})\.npz$")
 FRAME_KEYS = ("left", "right", "depth", "disparity", "pose", "T_world_camera",
               "stationary", "t", "index")
-#: Optional keys of a frame with a laser scan (:class:`safetygrid.laser_scan.LaserScan`);
-#: sequences recorded without them load with ``Frame.scan = None``.
-SCAN_KEYS = ("scan_ranges", "scan_angles", "T_world_laser", "scan_limits")
+from sim.sequence_format import SCAN_KEYS  # noqa: E402, F401 (the optional laser keys)
 
 
 class SequenceError(InputError):
@@ -233,32 +230,32 @@ class Sequence:
             raise SequenceError(f"{self.path}: not a sequence folder (no such folder)")
         meta_path = self.path / META
         try:
-            self.meta = json.loads(meta_path.read_text())
+            self.meta = json.loads(meta_path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise SequenceError(f"{meta_path}: missing (not a recorded sequence)") from None
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, RecursionError) as exc:
             raise SequenceError(f"{meta_path}: unreadable ({exc})") from None
-        if not isinstance(self.meta, dict):
-            raise SequenceError(f"{meta_path}: must hold a JSON object")
-        for key in ("intrinsics", "frames", "scene", "fps"):
-            if key not in self.meta:
-                raise SequenceError(f"{meta_path}: missing key '{key}'")
+        from sim.sequence_format import check_meta
+
+        n_files = sum(1 for p in self.path.iterdir() if _FRAME_RE.match(p.name))
+        self.intrinsics, self._n = check_meta(self.meta, meta_path, n_files)
+        for i in range(self._n):
+            if not self.frame_path(i).is_file():
+                raise SequenceError(f"{self.frame_path(i)}: missing frame file "
+                                    f"(meta.json says {self._n} frames)")
+        from scenes import SceneError, scene_from_dict
+
         try:
-            self.intrinsics = Intrinsics(**self.meta["intrinsics"])
-            self._n = int(self.meta["frames"])
-        except (TypeError, ValueError) as exc:
-            raise SequenceError(f"{meta_path}: bad 'intrinsics' or 'frames' ({exc})") from None
-        if self._n < 0:
-            raise SequenceError(f"{meta_path}: 'frames' must be >= 0")
-        self._scene = None
+            self._scene = scene_from_dict(self.meta["scene"])
+        except SceneError as exc:
+            raise SequenceError(f"{meta_path}: scene: {exc}") from None
+        from sim.sequence_format import check_scene_agreement
+
+        check_scene_agreement(self.meta, self._scene, self.intrinsics, meta_path)
 
     @property
     def scene(self):
         """The recorded scene (``scenes.Scene``), parsed from ``meta.json``."""
-        if self._scene is None:
-            from scenes import scene_from_dict
-
-            self._scene = scene_from_dict(self.meta["scene"])
         return self._scene
 
     def __len__(self) -> int:
@@ -273,24 +270,11 @@ class Sequence:
         i = int(index) + (self._n if index < 0 else 0)
         if not 0 <= i < self._n:
             raise IndexError(f"frame {index} out of range (sequence has {self._n})")
+        from sim.sequence_format import check_frame, read_npz
+
         path = self.frame_path(i)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                missing = [k for k in FRAME_KEYS if k not in z.files]
-                if missing:
-                    raise SequenceError(f"{path}: missing key '{missing[0]}'")
-                d = {k: z[k] for k in FRAME_KEYS}
-                scan = None
-                if all(k in z.files for k in SCAN_KEYS):
-                    lo, hi = (float(v) for v in z["scan_limits"])
-                    scan = LaserScan(ranges=z["scan_ranges"], angles=z["scan_angles"],
-                                     T_world_laser=z["T_world_laser"], max_range=hi, min_range=lo)
-        except SequenceError:
-            raise
-        except FileNotFoundError:
-            raise SequenceError(f"{path}: missing frame file") from None
-        except (OSError, ValueError) as exc:
-            raise SequenceError(f"{path}: unreadable ({exc})") from None
+        d = read_npz(path)
+        scan = check_frame(d, path, self.intrinsics, i)
         return Frame(left=d["left"], right=d["right"], depth=d["depth"],
                      disparity=d["disparity"], pose=d["pose"],
                      T_world_camera=d["T_world_camera"], intrinsics=self.intrinsics,

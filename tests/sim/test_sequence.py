@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -112,11 +113,20 @@ def test_loader_errors_name_the_file(tmp_path, recorded):
     meta = json.loads((path / "meta.json").read_text())
     broken = tmp_path / "broken"
     broken.mkdir()
-    (broken / "meta.json").write_text(json.dumps(meta))
+    (broken / "meta.json").write_text(json.dumps(dict(meta, frames=2)))
     with np.load(path / "frame_000000.npz") as z:
         np.savez(broken / "frame_000000.npz", **{k: z[k] for k in z.files if k != "depth"})
+    # meta.json promises more frames than there are files: an error when opening
+    with pytest.raises(SequenceError, match=r"meta\.json: frames is 2 but the folder has 1"):
+        load_sequence(broken)
+    shutil.copy(path / "frame_000003.npz", broken / "frame_000007.npz")
+    with pytest.raises(SequenceError, match=r"frame_000001\.npz: missing frame file"):
+        load_sequence(broken)
+    shutil.copy(path / "frame_000001.npz", broken / "frame_000001.npz")
     seq = load_sequence(broken)
     with pytest.raises(SequenceError, match=r"frame_000000\.npz: missing key 'depth'"):
         seq[0]
+    assert seq[1].index == 1
+    (broken / "frame_000001.npz").unlink()  # removed after opening
     with pytest.raises(SequenceError, match=r"frame_000001\.npz: missing frame file"):
         seq[1]

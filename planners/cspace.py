@@ -385,14 +385,36 @@ class ConfigurationSpace:
         return bool(segment_free_kernel(self.free, x0, y0, self.grid.resolution,
                                         float(ax), float(ay), float(bx), float(by)))
 
+    def blocked_reason(self, xy, name: str = "point") -> str | None:
+        """Why ``xy`` is not a free configuration (one line naming ``name``), or None when
+        it is free. :class:`PlannerInputError` when it is outside the map."""
+        from safetygrid import label_name
+
+        iy, ix = self.cell_index(xy, name)
+        if self.free[iy, ix]:
+            return None
+        p = np.asarray(xy, dtype=np.float64).reshape(2)
+        code = int(self.safety_map.labels[iy, ix])
+        if self.unsafe[iy, ix]:
+            flags = " (drop-off edge)" if code & DROP_OFF else ""
+            return (f"{name}: ({p[0]:g}, {p[1]:g}) is on an unsafe cell "
+                    f"[{iy}, {ix}], {label_name(code)}{flags}")
+        return (f"{name}: ({p[0]:g}, {p[1]:g}) is {self.clearance[iy, ix]:.2f} m from an "
+                f"unsafe cell or the map's edge, less than radius + margin = "
+                f"{self.inflation:g} m")
+
     def cell_index(self, xy, name: str = "point") -> tuple[int, int]:
         """``(iy, ix)`` of the cell containing ``xy``; :class:`PlannerInputError` when it is
         outside the map."""
         from planners._common import as_point
 
         p = as_point(xy, name)
-        iy, ix = self.grid.world_to_cell(p)
-        if not self.grid.contains_cell(iy, ix):
+        g = self.grid
+        fx = (p[0] - g.origin[0]) / g.resolution  # checked before the cast to int:
+        fy = (p[1] - g.origin[1]) / g.resolution  # 1e300 m would overflow it
+        inside = 0.0 <= fx < g.nx and 0.0 <= fy < g.ny
+        iy, ix = g.world_to_cell(p) if inside else (-1, -1)
+        if not inside or not g.contains_cell(iy, ix):
             xmin, ymin, xmax, ymax = self.grid.bounds
             raise PlannerInputError(
                 f"{name}: ({p[0]:g}, {p[1]:g}) is outside the map "

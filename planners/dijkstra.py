@@ -158,9 +158,12 @@ class DijkstraPlanner:
         if self._pred is None or not math.isfinite(self.costs[iy, ix]):
             return not_found(self.name, self.search_time_s + time.perf_counter() - t0)
         nodes = _trace(self._pred, iy * nx + ix)
-        pts = self.cspace.grid.cell_to_world(nodes // nx, nodes % nx)
-        pts[0] = self.start
-        pts[-1] = g
+        if len(nodes) == 1:  # start and goal in one (convex, free) cell: the straight line
+            pts = np.array([self.start, g], dtype=np.float64)
+        else:
+            pts = self.cspace.grid.cell_to_world(nodes // nx, nodes % nx)
+            pts[0] = self.start
+            pts[-1] = g
         if shortcut:
             pts = shortcut_path(self.cspace, pts)
         return PlanResult(True, pts, path_length(pts), self.name,

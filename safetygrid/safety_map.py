@@ -239,36 +239,12 @@ class SafetyMap:
 
     @classmethod
     def load_npz(cls, path: str | os.PathLike) -> SafetyMap:
-        """Read a map written by :meth:`save_npz`; a missing or malformed file raises
-        :class:`InputError` naming the file and the problem."""
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"{path}: no such map file")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                missing = [k for k in ("labels", "origin", "resolution", "meta") if k not in z]
-                if missing:
-                    raise InputError(f"{path}: not a safety map (missing keys {', '.join(missing)})")
-                meta = json.loads(str(z["meta"]))
-                labels = z["labels"]
-                if labels.dtype != np.uint8 or labels.ndim != 2:
-                    raise InputError(f"{path}: labels must be a 2D uint8 array")
-                return cls(
-                    labels=labels,
-                    origin=tuple(z["origin"].tolist()),
-                    resolution=float(z["resolution"]),
-                    pose=meta.get("pose"),
-                    method=meta.get("method", ""),
-                    params=meta.get("params", {}),
-                    height=z["height"].astype(np.float64) if "height" in z else None,
-                    slope=z["slope"].astype(np.float64) if "slope" in z else None,
-                    segment=z["segment"].astype(np.int64) if "segment" in z else None,
-                    planes=[Plane.from_json(p) for p in meta.get("planes", [])],
-                )
-        except InputError:
-            raise
-        except (OSError, ValueError, KeyError) as exc:
-            raise InputError(f"{path}: cannot read safety map ({exc})") from None
+        """Read a map written by :meth:`save_npz`; a missing, unreadable or invalid file
+        raises :class:`~safetygrid.map_format.MapFileError` (an :class:`InputError`)
+        naming the file and the key (checks: :mod:`safetygrid.map_format`)."""
+        from safetygrid.map_format import read_map_npz
+
+        return cls(**read_map_npz(Path(path)))
 
     # ----------------------------------------------------------------- images
     def to_rgb(self, scale: int = 1) -> np.ndarray:

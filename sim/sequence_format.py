@@ -29,6 +29,7 @@ frame ``.npz``
 from __future__ import annotations
 
 import math
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -49,7 +50,8 @@ INTRINSIC_KEYS = ("fx", "fy", "cx", "cy", "width", "height", "baseline")
 #: What reading a damaged ``.npz`` can raise (truncated or empty zip, bad CRC, corrupt
 #: DEFLATE stream, a member that is not an ``.npy``, a pickle).
 READ_ERRORS = (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error,
-               NotImplementedError, RuntimeError)
+               NotImplementedError, RuntimeError, SyntaxError, tokenize.TokenError,
+               MemoryError)
 
 
 def _error(msg: str):

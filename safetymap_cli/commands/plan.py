@@ -30,22 +30,48 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
 
 
-def _run(args) -> int:
-    import numpy as np
+def _check_args(args) -> None:
+    """Numeric options and the output folder, before anything is computed."""
+    import math
 
+    from planners import PlannerInputError
+
+    for name, v in (("--radius", args.radius), ("--margin", args.margin)):
+        if not (math.isfinite(v) and 0 <= v <= 100):
+            raise PlannerInputError(f"{name}: must be a finite number in 0..100 m, got {v}")
+    if not (math.isfinite(args.time_limit) and 0 < args.time_limit <= MAX_TIME_LIMIT):
+        raise PlannerInputError(f"--time-limit: must be > 0 and at most {MAX_TIME_LIMIT:g} s, "
+                                f"got {args.time_limit}")
+    if not 0 <= args.seed < 2**32:
+        raise PlannerInputError(f"--seed: must be in 0..{2**32 - 1}, got {args.seed}")
+    for name, p in (("--start", args.start), ("--goal", args.goal)):
+        if not all(math.isfinite(v) for v in p):
+            raise PlannerInputError(f"{name}: coordinates must be finite, got {list(p)}")
+    if list(args.start) == list(args.goal):
+        raise PlannerInputError(f"--goal: the same point as --start ({args.start[0]:g}, "
+                                f"{args.start[1]:g}): nothing to plan")
+    from safetygrid.io import ensure_writable_dir
+
+    ensure_writable_dir(args.out, "--out")
+
+
+MAX_TIME_LIMIT = 3600.0
+
+
+def _run(args) -> int:
     from planners import ConfigurationSpace, PlannerInputError, dijkstra, plan_ompl
     from planners.plot import plot_plan
     from safetygrid import SafetyMap
     from safetygrid.io import atomic_write_json
 
+    _check_args(args)
     smap = SafetyMap.load_npz(args.map)
-    for name, v in (("--radius", args.radius), ("--margin", args.margin)):
-        if not (np.isfinite(v) and v >= 0):
-            raise PlannerInputError(f"{name}: must be a finite number >= 0, got {v}")
     cspace = ConfigurationSpace(smap, radius=args.radius, margin=args.margin,
                                 unknown_free=not args.unknown_unsafe)
-    cspace.cell_index(args.start, "--start")
-    cspace.cell_index(args.goal, "--goal")
+    for name, p in (("--start", args.start), ("--goal", args.goal)):
+        why = cspace.blocked_reason(p, name)
+        if why is not None:
+            raise PlannerInputError(why)
     if args.planner.lower() == "dijkstra":
         result = dijkstra(cspace, args.start, args.goal, shortcut=not args.no_simplify)
     else:
@@ -58,6 +84,9 @@ def _run(args) -> int:
                    "margin": args.margin, "map": str(args.map), "seed": args.seed})
     atomic_write_json(out / "path.json", record)
     plot_plan(smap, cspace, result, out / "path.png", start=args.start, goal=args.goal)
-    state = f"found, length {result.length:.2f} m" if result.found else "no path found"
+    state = (f"found, length {result.length:.2f} m" if result.found else
+             "no path found (start and goal are both free but not connected in the "
+             "configuration space" + ("" if args.planner.lower() == "dijkstra" else
+                                      f", or {args.planner} ran out of time") + ")")
     print(f"{result.planner}: {state}; wrote {out / 'path.json'} and {out / 'path.png'}")
     return 0 if result.found else 1

@@ -119,3 +119,13 @@ def test_paths_between_matches_single_searches():
             if one.found:
                 np.testing.assert_allclose(res[i][j].path, one.path)
     assert not any(r.found for r in res[2])
+
+
+def test_start_and_goal_in_one_cell_give_the_straight_segment():
+    """Issue 19 (found by the plan fuzz): the traced path had one node, so the start
+    was overwritten by the goal and the path did not begin at the start."""
+    cs = ConfigurationSpace(make_map((20, 20), res=1.0), radius=0.0, margin=0.0)
+    r = dijkstra(cs, (5.2, 5.3), (5.9, 5.8))
+    assert r.found
+    np.testing.assert_allclose(r.path, [[5.2, 5.3], [5.9, 5.8]])
+    assert r.length == pytest.approx(np.hypot(0.7, 0.5))

@@ -100,9 +100,16 @@ def damage(draw, folder) -> str:
         return f"meta.json bytes: {op}"
     if target == "frame_bytes":
         b = frame.read_bytes()
-        op = draw(st.sampled_from(["truncate", "empty", "flip", "append", "delete", "swap",
-                                   "dir"]))
-        if op == "truncate":
+        op = draw(st.sampled_from(["truncate", "empty", "flip", "flip_stored", "append",
+                                   "delete", "swap", "dir"]))
+        if op == "flip_stored":  # the same arrays, uncompressed: flips hit .npy headers
+            with open(frame, "rb") as f, np.load(f) as z:
+                d = {k: z[k] for k in z.files}
+            np.savez(frame, **d)
+            b = frame.read_bytes()
+            i = draw(st.integers(0, min(len(b), 4096) - 1))
+            frame.write_bytes(b[:i] + bytes([b[i] ^ (1 << draw(st.integers(0, 7)))]) + b[i + 1:])
+        elif op == "truncate":
             frame.write_bytes(b[: draw(st.integers(0, len(b) - 1))])
         elif op == "empty":
             frame.write_bytes(b"")

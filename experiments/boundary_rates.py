@@ -172,7 +172,8 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     summary = summarise(records, sw["variants"])
     summary.update({"experiment": NAME, "sweep_dir": str(sdir), "reused_sweep": sw["reused"],
                     "scenes": sw["scenes"], "seed": seed, "quick": quick, "backend": backend,
-                    "elapsed_s": time.perf_counter() - t0, **sw["settings"]})
+                    "elapsed_s": (time.perf_counter() - t0) if sw["reused"]
+                    else sw["sweep_elapsed_s"], **sw["settings"]})
     copy_records(records, out_dir)
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))

@@ -462,9 +462,10 @@ def run_sweep(out_dir: Path, *, methods: Sequence[str] | None, scene_names: Sequ
               workers: int | None, address: str | None, progress: bool,
               decrs: Sequence[int] = DECRS, cmins: Sequence[int] = CMINS,
               desc: str = NAME) -> tuple[list[dict], list[dict], float]:
-    """Run (or resume) the sweep into ``out_dir``; returns records, variants, seconds."""
+    """Run (or resume) the sweep into ``out_dir``; returns records, variants and the
+    sweep's wall time in seconds over all its runs (:func:`experiments.runner.sweep_wall_time`)."""
     import scenes
-    from experiments.runner import ExperimentInputError, run_tasks
+    from experiments.runner import ExperimentInputError, run_tasks, sweep_wall_time
 
     known = scenes.library.names()
     for s in scene_names:
@@ -476,10 +477,9 @@ def run_sweep(out_dir: Path, *, methods: Sequence[str] | None, scene_names: Sequ
     variants = sweep_variants(ms, decrs, cmins)
     tasks = make_tasks(scene_names, variants, frames=frames, width=width, height=height,
                        seed=seed, stride=stride)
-    t0 = time.perf_counter()
     records = run_tasks(run_task, tasks, out_dir, backend=backend, workers=workers,
                         address=address, progress=progress, desc=desc)
-    return records, variants, time.perf_counter() - t0
+    return records, variants, sweep_wall_time(out_dir)
 
 
 def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
@@ -551,22 +551,24 @@ def reuse_or_run_sweep(sweep_dir: Path, *, quick: bool, scene_names: Sequence[st
     Returns
     -------
     dict
-        ``records``, ``variants``, ``reused`` (bool), ``scenes`` (names) and
-        ``settings`` (:func:`settings`).
+        ``records``, ``variants``, ``reused`` (bool), ``scenes`` (names),
+        ``settings`` (:func:`settings`) and ``sweep_elapsed_s`` (the wall time of the
+        sweep run here over all its runs, resumed ones included; 0 when reused).
     """
     names = list(scene_names or (QUICK_SCENES if quick else SCENES))
     st = settings(quick, frames, width, height, stride)
     tasks, variants = sweep_tasks(methods=check_methods, scene_names=names, seed=seed, **st)
     records = existing_records(sweep_dir, tasks)
     reused = records is not None
+    elapsed = 0.0
     if records is None:
-        records, variants, _ = run_sweep(
+        records, variants, elapsed = run_sweep(
             run_dir if run_dir is not None else sweep_dir,
             methods=run_methods if run_methods is not None else check_methods,
             scene_names=names, seed=seed, backend=backend, workers=workers,
             address=address, progress=progress, decrs=decrs, desc=desc, **st)
     return {"records": records, "variants": variants, "reused": reused, "scenes": names,
-            "settings": st}
+            "settings": st, "sweep_elapsed_s": elapsed}
 
 
 def default_sweep_dir(out_dir: str | Path) -> Path:

@@ -25,7 +25,6 @@ Choices
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -156,7 +155,7 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     """Fig. 8.9; writes ``results.jsonl``, ``summary.json``, ``table.md`` and
     ``latency.png`` into ``out_dir``."""
     from experiments.report import write_markdown, write_summary
-    from experiments.runner import ExperimentInputError, run_tasks
+    from experiments.runner import ExperimentInputError, run_tasks, sweep_wall_time
 
     out_dir = Path(out_dir)
     st = dict(QUICK if quick else FULL)
@@ -165,13 +164,12 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
         raise ExperimentInputError("distances: each must be > 0.9 m (the robot must drive)")
     w, h = int(width or st["width"]), int(height or st["height"])
     tasks = make_tasks(ds, tuple(materials or MATERIALS), width=w, height=h, seed=seed)
-    t0 = time.perf_counter()
     records = run_tasks(run_task, tasks, out_dir, backend=backend, workers=workers,
                         address=address, progress=progress, desc=NAME)
     summary = summarise(records)
     summary.update({"experiment": NAME, "distances": ds, "width": w, "height": h, "seed": seed,
                     "quick": quick, "backend": backend, "method": "cs+og+pf",
-                    "elapsed_s": time.perf_counter() - t0})
+                    "elapsed_s": sweep_wall_time(out_dir)})
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))
     plot(summary, out_dir / "latency.png")

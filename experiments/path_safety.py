@@ -375,7 +375,7 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     ``quick``: 1 scene (aces-ramp), 10 maps. Full: 5 scenes, 200 maps each.
     """
     from experiments.report import write_markdown, write_summary
-    from experiments.runner import run_tasks
+    from experiments.runner import run_tasks, sweep_wall_time
 
     out_dir = Path(out_dir)
     names = list(scene_names or (SCENES[:1] if quick else SCENES))
@@ -385,10 +385,9 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
         rows += make_rows(load_rate_sets(rates_file), "measured")
     tasks = make_tasks(names, rows, n_maps, min(chunk, n_maps), seed=seed,
                        drop_off_flags=drop_off_flags)
-    t0 = time.perf_counter()
     records = run_tasks(run_task, tasks, out_dir, backend=backend, workers=workers,
                         address=address, progress=progress, desc=NAME)
-    elapsed = time.perf_counter() - t0
+    elapsed = sweep_wall_time(out_dir)  # over every run of a resumed sweep
     summary = summarise(records, rows)
     summary.update({
         "experiment": NAME, "scenes": names, "maps_per_scene": n_maps, "n_starts": 5,

@@ -35,7 +35,6 @@ Choices (none of this is in the dissertation)
 from __future__ import annotations
 
 import math
-import time
 import zlib
 from pathlib import Path
 from typing import Any
@@ -443,7 +442,7 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     import scenes
     from experiments.error_rates import QUICK_SCENES, SCENES
     from experiments.report import write_markdown, write_summary
-    from experiments.runner import ExperimentInputError, run_tasks
+    from experiments.runner import ExperimentInputError, run_tasks, sweep_wall_time
 
     out_dir = Path(out_dir)
     st = dict(QUICK if quick else FULL)
@@ -460,13 +459,12 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
         if s not in scenes.library.names():
             raise ExperimentInputError(f"scene_names: unknown library scene {s!r}")
     tasks = make_tasks(names, seed=seed, planner=planner, time_limit=time_limit, **st)
-    t0 = time.perf_counter()
     records = run_tasks(run_task, tasks, out_dir, backend=backend, workers=workers,
                         address=address, progress=progress, desc=NAME)
     summary = summarise(records)
     summary.update({"experiment": NAME, "scenes": names, "seed": seed, "quick": quick,
                     "backend": backend, "planner": planner, "time_limit": time_limit,
-                    "elapsed_s": time.perf_counter() - t0, **st})
+                    "elapsed_s": sweep_wall_time(out_dir), **st})
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))
     plot(summary, out_dir / "path_safety_maps.png")

@@ -155,7 +155,8 @@ def run(out_dir: Path, *, backend: str = "local", quick: bool = False,
     summary.update({"experiment": NAME, "sweep_dir": str(sdir) if reused else str(out_dir),
                     "reused_sweep": reused, "scenes": sw["scenes"], "seed": seed,
                     "quick": quick, "backend": backend,
-                    "elapsed_s": time.perf_counter() - t0, **sw["settings"]})
+                    "elapsed_s": (time.perf_counter() - t0) if sw["reused"]
+                    else sw["sweep_elapsed_s"], **sw["settings"]})
     write_summary(out_dir, summary)
     write_markdown(out_dir / "table.md", markdown(summary))
     plot(summary, out_dir / "plane_accuracy.png")

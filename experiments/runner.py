@@ -8,6 +8,12 @@ yet, and appends one line per finished task, atomically, from the parent process
 and loses nothing that finished. When every task is done the file is rewritten in task
 order, so the same sweep gives byte-identical ``results.jsonl`` on every back end.
 
+Wall time: every run that has tasks to do also keeps ``out_dir/wall_time.json``, one
+entry per run with the seconds it has spent so far (rewritten atomically after every
+finished task), so :func:`sweep_wall_time` gives the wall time of the whole sweep over
+all the runs that produced it, a resumed sweep included; a run killed mid-task loses
+only the seconds since its last finished task. ``results.jsonl`` never holds times.
+
 Determinism: ``fn`` must draw randomness only from seeds in its task (never from time,
 process ids or global state); then results do not depend on the back end or the
 number of workers. Keep wall-clock timings out of the returned dict (report them in
@@ -31,6 +37,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import time
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +47,7 @@ from safetygrid.io import append_jsonl, atomic_write_text, read_jsonl
 
 BACKENDS = ("local", "process", "ray")
 RESULTS = "results.jsonl"
+WALL_TIME = "wall_time.json"
 
 
 class ExperimentInputError(InputError):
@@ -63,6 +71,38 @@ def task_key(task: dict[str, Any]) -> str:
 def load_results(out_dir: str | os.PathLike) -> dict[str, dict[str, Any]]:
     """Finished records in ``out_dir/results.jsonl`` by key (later lines win)."""
     return {r["key"]: r for r in read_jsonl(Path(out_dir) / RESULTS) if "key" in r}
+
+
+def sweep_wall_time(out_dir: str | os.PathLike) -> float:
+    """Seconds of wall time that all the runs of the sweep in ``out_dir`` spent on its
+    tasks (``wall_time.json``; 0.0 when there is none)."""
+    return float(sum(r.get("elapsed_s", 0.0) for r in _wall_runs(Path(out_dir))))
+
+
+def _wall_runs(out_dir: Path) -> list[dict[str, Any]]:
+    try:
+        runs = json.loads((out_dir / WALL_TIME).read_text()).get("runs", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return [r for r in runs if isinstance(r, dict)] if isinstance(runs, list) else []
+
+
+class _WallClock:
+    """This run's entry in ``wall_time.json``, updated as tasks finish."""
+
+    def __init__(self, out_dir: Path, todo: int) -> None:
+        self._time = time.perf_counter
+        self.path = out_dir / WALL_TIME
+        self.runs = _wall_runs(out_dir)
+        self.me: dict[str, Any] = {"elapsed_s": 0.0, "tasks_done": 0, "tasks_todo": todo}
+        self.runs.append(self.me)
+        self.t0 = self._time()
+        self.write()
+
+    def write(self, finished: int = 0) -> None:
+        self.me["elapsed_s"] = self._time() - self.t0
+        self.me["tasks_done"] += finished
+        atomic_write_text(self.path, json.dumps({"runs": self.runs}, indent=1) + "\n")
 
 
 def _call(fn: Callable[[dict], dict], task: dict) -> dict:
@@ -134,12 +174,14 @@ def run_tasks(
 
     bar = tqdm(total=len(ordered), initial=len(ordered) - len(todo), desc=desc,
                disable=not progress, leave=False)
+    clock = _WallClock(out_dir, len(todo)) if todo else None
 
     def finish(key: str, result: dict) -> None:
         rec = _record(key, ordered[key], result)
         append_jsonl(path, rec)
         done[key] = rec
         bar.update(1)
+        clock.write(finished=1)
 
     try:
         if todo:
@@ -152,6 +194,8 @@ def run_tasks(
                 _run_ray(fn, todo, workers, address, finish)
     finally:
         bar.close()
+        if clock is not None:
+            clock.write()
     # all finished: rewrite in task order so every back end leaves the same file
     if all(k in done for k in ordered):
         lines = [json.dumps(done[k], sort_keys=True) for k in ordered]

@@ -18,3 +18,11 @@ def square_logged(task):
     if os.environ.get("SAFETYMAP_TEST_FAIL_AT") == str(task["x"]):
         raise RuntimeError("boom")
     return square(task)
+
+
+def slow_square(task):
+    """:func:`square_logged` after sleeping ``task["sleep"]`` seconds."""
+    import time
+
+    time.sleep(task["sleep"])
+    return square_logged(task)

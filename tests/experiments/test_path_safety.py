@@ -123,3 +123,6 @@ def test_quick_run_structure(tmp_path, capsys):
     again = ps.run(out, quick=True, progress=False)
     assert (out / "results.jsonl").read_bytes() == before
     assert json.loads(json.dumps(again["rows"], allow_nan=False)) == summary["rows"]
+    # issue 19, defect 10: the wall time is the sweep's, not the (empty) last run's
+    assert again["elapsed_s"] == pytest.approx(summary["elapsed_s"]) and again["elapsed_s"] > 0.5
+    assert f"Wall time {summary['elapsed_s']:.1f} s" in (out / "table.md").read_text()

@@ -4,7 +4,13 @@ from pathlib import Path
 
 import pytest
 
-from experiments.runner import ExperimentInputError, load_results, run_tasks, task_key
+from experiments.runner import (
+    ExperimentInputError,
+    load_results,
+    run_tasks,
+    sweep_wall_time,
+    task_key,
+)
 from safetygrid.io import read_jsonl
 from tests.experiments import _tasks
 
@@ -77,3 +83,29 @@ def test_ray_backend_same_results_as_local(tmp_path, monkeypatch):
     finally:
         ray.shutdown()
     assert (tmp_path / "local/results.jsonl").read_bytes() == (tmp_path / "ray/results.jsonl").read_bytes()
+
+
+def test_wall_time_adds_up_over_resumed_runs(tmp_path, monkeypatch):
+    """Issue 19, defect 10: after a resume the sweep's wall time counts every run."""
+    import time
+
+    log = tmp_path / "calls.log"
+    tasks = [dict(t, sleep=0.2) for t in _tasks_list(log, n=4)]
+    out = tmp_path / "run"
+    monkeypatch.setenv("SAFETYMAP_TEST_FAIL_AT", "2")
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match="boom"):
+        run_tasks(_tasks.slow_square, tasks, out, progress=False)
+    first = time.perf_counter() - t0                      # tasks 0, 1 and the failing 2
+    assert 0.6 <= sweep_wall_time(out) <= first + 0.05
+    monkeypatch.delenv("SAFETYMAP_TEST_FAIL_AT")
+    t1 = time.perf_counter()
+    run_tasks(_tasks.slow_square, tasks, out, progress=False)
+    second = time.perf_counter() - t1                     # tasks 2, 3
+    total = sweep_wall_time(out)
+    assert 1.0 <= total <= first + second + 0.1 and total > second + 0.5
+    runs = json.loads((out / "wall_time.json").read_text())["runs"]
+    assert [r["tasks_done"] for r in runs] == [2, 2]
+    run_tasks(_tasks.slow_square, tasks, out, progress=False)   # nothing to do: no new entry
+    assert sweep_wall_time(out) == total
+    assert "elapsed" not in (out / "results.jsonl").read_text()

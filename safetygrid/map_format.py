@@ -51,7 +51,8 @@ class MapFileError(InputError):
 
 
 def read_map_npz(path: Path) -> dict[str, Any]:
-    """The checked contents of a map ``.npz``: keyword arguments of :class:`SafetyMap`.
+    """The checked contents of a map ``.npz``: keyword arguments of :class:`SafetyMap`,
+    with ``planes`` as ``(coeffs, label, cells, name)`` tuples.
 
     Raises
     ------
@@ -157,8 +158,6 @@ def _check(a: dict[str, np.ndarray], path: Path) -> dict[str, Any]:
     planes = meta.get("planes", [])
     if not isinstance(planes, list):
         raise _fail(path, "meta.planes", "must be a list")
-    from safetygrid.safety_map import Plane
-
     out_planes = []
     for i, p in enumerate(planes):
         where = f"meta.planes[{i}]"
@@ -182,7 +181,7 @@ def _check(a: dict[str, np.ndarray], path: Path) -> dict[str, Any]:
         name = p.get("name", "")
         if not isinstance(name, str):
             raise _fail(path, f"{where}.name", "must be a string")
-        out_planes.append(Plane(tuple(coeffs), label, cells_a, name))
+        out_planes.append((tuple(coeffs), label, cells_a, name))
     extra: dict[str, np.ndarray | None] = {}
     for key, kinds in (("height", "f"), ("slope", "f"), ("segment", "iu")):
         v = a.get(key)

@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 
-from safetygrid.errors import InputError
 from safetygrid.grid import GridSpec
 from safetygrid.io import atomic_write as _atomic_write
 from safetygrid.labels import (
@@ -244,7 +243,9 @@ class SafetyMap:
         naming the file and the key (checks: :mod:`safetygrid.map_format`)."""
         from safetygrid.map_format import read_map_npz
 
-        return cls(**read_map_npz(Path(path)))
+        kw = read_map_npz(Path(path))
+        kw["planes"] = [Plane(*p) for p in kw["planes"]]
+        return cls(**kw)
 
     # ----------------------------------------------------------------- images
     def to_rgb(self, scale: int = 1) -> np.ndarray:

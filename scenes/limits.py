@@ -38,7 +38,7 @@ import dataclasses
 import math
 from typing import Any
 
-from scenes.primitives.base import SceneError, fmt_number
+from scenes.errors import SceneError, fmt_number
 
 MAX_ABS = 1000.0
 MIN_SIZE = 1e-3

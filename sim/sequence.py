@@ -29,22 +29,17 @@ from typing import Any
 import numpy as np
 
 from safetygrid.camera import Intrinsics
-from safetygrid.errors import InputError
 from safetygrid.io import atomic_write, atomic_write_json
 from sim.frame import Frame, noise_settings, render_plan
 from sim.robot import YAW_RATE_DEG, plan_drive
+from sim.sequence_format import FORMAT, FRAME_KEYS, FRAME_PATTERN, SCAN_KEYS, SequenceError
 
-FORMAT = "safetymap-sequence/1"
+__all__ = ["FORMAT", "FRAME_KEYS", "FRAME_PATTERN", "META", "SCAN_KEYS", "Sequence",
+           "SequenceError", "check_writable", "load_sequence", "record", "sequence_meta",
+           "write_npz"]
+
 META = "meta.json"
-FRAME_PATTERN = "frame_{:06d}.npz"
 _FRAME_RE = re.compile(r"^frame_(\d{6,})\.npz$")
-FRAME_KEYS = ("left", "right", "depth", "disparity", "pose", "T_world_camera",
-              "stationary", "t", "index")
-from sim.sequence_format import SCAN_KEYS  # noqa: E402, F401 (the optional laser keys)
-
-
-class SequenceError(InputError):
-    """A sequence folder cannot be written or read."""
 
 
 def check_writable(out_dir: str | os.PathLike) -> Path:

@@ -4,7 +4,7 @@ A recorded sequence is read by tools that trust it (the pipeline triangulates wi
 intrinsics, ``safetymap evaluate`` scores its frames), so impossible values must be
 errors, not silently wrong results: a ``baseline`` of 0 or below, or a NaN focal
 length, made stereo produce nothing and ``evaluate`` report FP 0.0 %. Every problem is
-a :class:`~sim.sequence.SequenceError` naming the file and the key.
+a :class:`SequenceError` (also ``sim.sequence.SequenceError``) naming the file and key.
 
 ``meta.json``
     ``intrinsics``: ``fx``, ``fy`` > 0, ``cx`` in ``[0, width - 1]``, ``cy`` in
@@ -18,7 +18,7 @@ a :class:`~sim.sequence.SequenceError` naming the file and the key.
     ``stationary_frames`` and ``mount``, when present, of the right types and ranges.
 frame ``.npz``
     A readable zip of ``.npy`` members (no pickles) with every key of
-    :data:`~sim.sequence.FRAME_KEYS`: ``left``/``right`` uint8 ``(H, W, 3)``;
+    :data:`FRAME_KEYS`: ``left``/``right`` uint8 ``(H, W, 3)``;
     ``depth`` float ``(H, W)``, > 0 or ``+inf`` (no hit), never NaN; ``disparity``
     float ``(H, W)``, finite, >= 0, equal to ``b f / depth`` where depth is finite and
     0 where it is not (relative tolerance :data:`DISPARITY_RTOL`); ``pose`` 6 finite
@@ -40,6 +40,10 @@ import numpy as np
 from safetygrid.errors import InputError
 from sim.camera import Intrinsics
 
+FORMAT = "safetymap-sequence/1"
+FRAME_PATTERN = "frame_{:06d}.npz"
+FRAME_KEYS = ("left", "right", "depth", "disparity", "pose", "T_world_camera",
+              "stationary", "t", "index")
 #: Optional keys of a frame with a laser scan (:class:`safetygrid.laser_scan.LaserScan`);
 #: all or none of them (sequences recorded without a laser load with ``Frame.scan = None``).
 SCAN_KEYS = ("scan_ranges", "scan_angles", "T_world_laser", "scan_limits")
@@ -54,9 +58,11 @@ READ_ERRORS = (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib
                MemoryError)
 
 
-def _error(msg: str):
-    from sim.sequence import SequenceError
+class SequenceError(InputError):
+    """A sequence folder cannot be written or read."""
 
+
+def _error(msg: str) -> SequenceError:
     return SequenceError(msg)
 
 
@@ -124,8 +130,6 @@ def check_meta(meta: Any, meta_path: Path, n_files: int) -> tuple[Intrinsics, in
     n_files : int
         Number of frame files in the folder (``frames`` may not exceed it).
     """
-    from sim.sequence import FORMAT, FRAME_PATTERN
-
     p = str(meta_path)
     if not isinstance(meta, dict):
         raise _error(f"{p}: must hold a JSON object")
@@ -191,8 +195,6 @@ def check_scene_agreement(meta: dict, scene, intr: Intrinsics, meta_path: Path) 
 def read_npz(path: Path) -> dict[str, np.ndarray]:
     """All members of a frame ``.npz`` (no pickles); :class:`SequenceError` naming the
     file when it is missing, empty, truncated or not an ``.npz``."""
-    from sim.sequence import FRAME_KEYS
-
     try:
         with open(path, "rb") as f:
             magic = f.read(4)

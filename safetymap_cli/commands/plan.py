@@ -50,9 +50,13 @@ def _check_args(args) -> None:
     if list(args.start) == list(args.goal):
         raise PlannerInputError(f"--goal: the same point as --start ({args.start[0]:g}, "
                                 f"{args.start[1]:g}): nothing to plan")
-    from safetygrid.io import ensure_writable_dir
+    if args.planner.lower() != "dijkstra":
+        from planners import available_planners
 
-    ensure_writable_dir(args.out, "--out")
+        if args.planner not in available_planners():
+            raise PlannerInputError(f"--planner: unknown OMPL geometric planner "
+                                    f"{args.planner!r} (dijkstra or one of "
+                                    f"{', '.join(available_planners())})")
 
 
 MAX_TIME_LIMIT = 3600.0
@@ -72,6 +76,9 @@ def _run(args) -> int:
         why = cspace.blocked_reason(p, name)
         if why is not None:
             raise PlannerInputError(why)
+    from safetygrid.io import ensure_writable_dir
+
+    ensure_writable_dir(args.out, "--out")  # only once the query is known to be good
     if args.planner.lower() == "dijkstra":
         result = dijkstra(cspace, args.start, args.goal, shortcut=not args.no_simplify)
     else:

@@ -23,7 +23,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from safetygrid.errors import InputError
+from scenes.errors import SceneError, fmt_number
 from scenes.materials import TRANSPARENT  # noqa: F401  (re-exported)
 
 MATERIALS = ("concrete", "asphalt", "wood", "brick", "tile", "grass", "plain", "dark", "glass")
@@ -33,8 +33,6 @@ MATERIALS = ("concrete", "asphalt", "wood", "brick", "tile", "grass", "plain", "
 # ``scenes.raycast`` unless asked).
 
 
-class SceneError(InputError):
-    """A scene file or scene value is invalid; the message names the field path."""
 
 
 # ---------------------------------------------------------------------- schema
@@ -58,16 +56,6 @@ def spec_field(default: Any = dataclasses.MISSING, *, kind: str = "float", gt=No
 
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def fmt_number(v) -> str:
-    """Short text of a number for messages (huge integers do not overflow ``%g``)."""
-    if isinstance(v, int) and abs(v) > 10**15:
-        return f"an integer of {len(str(abs(v)))} digits"
-    try:
-        return f"{float(v):g}"
-    except (OverflowError, ValueError, TypeError):  # pragma: no cover - defensive
-        return repr(v)[:40]
 
 
 def _bound_ok(val, b, key: str) -> bool:

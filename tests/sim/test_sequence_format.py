@@ -11,7 +11,7 @@ import shutil
 import numpy as np
 import pytest
 
-from safetymap.cli import main
+from safetymap_cli import main
 from scenes import library
 from sim import SequenceError, load_sequence, record
 from sim.sequence import FRAME_KEYS

@@ -1,6 +1,8 @@
 import json
+import re
 
 import numpy as np
+import pytest
 
 from safetygrid import NON_GROUND
 from safetymap_cli import main
@@ -59,3 +61,49 @@ def test_plan_no_path_found_exits_1(tmp_path, capsys):
         rec = json.loads((out / "path.json").read_text())
         assert rec["found"] is False and rec["path"] == [] and rec["length"] is None
         assert (out / "path.png").exists()
+
+
+# ------------------------------------------------------------------ issue 19, defect 8
+def _plan(tmp_path, capsys, *extra, start=("1", "1"), goal=("3", "2")):
+    rc = main(["plan", str(tmp_path / "m.npz"), "--start", *start, "--goal", *goal,
+               "--out", str(tmp_path / "out"), *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    return rc, err
+
+
+def test_start_on_a_wall_and_start_equal_goal(tmp_path, capsys):
+    smap = make_map((30, 40))
+    smap.labels[:, 20] = NON_GROUND
+    smap.save_npz(tmp_path / "m.npz")
+    rc, err = _plan(tmp_path, capsys, start=("2.05", "1.5"))
+    assert rc == 2 and "--start: (2.05, 1.5) is on an unsafe cell [15, 20], non_ground" in err[0]
+    rc, err = _plan(tmp_path, capsys, goal=("2.2", "1.5"))
+    assert rc == 2 and "--goal: (2.2, 1.5) is 0.15 m from an unsafe cell" in err[0]
+    rc, err = _plan(tmp_path, capsys, start=("1", "1"), goal=("1", "1"))
+    assert rc == 2 and "--goal: the same point as --start" in err[0]
+    # free but not connected: found false (exit 1), and the line says why
+    rc = main(["plan", str(tmp_path / "m.npz"), "--start", "1", "1", "--goal", "3", "1",
+               "--planner", "dijkstra", "--out", str(tmp_path / "out")])
+    assert rc == 1 and "not connected" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, message", [
+    (("--radius", "nan"), r"--radius: must be a finite number"),
+    (("--margin", "-1"), r"--margin: must be a finite number"),
+    (("--time-limit", "0"), r"--time-limit: must be > 0"),
+    (("--time-limit", "1e9"), r"--time-limit: must be > 0 and at most 3600"),
+    (("--seed", "-1"), r"--seed: must be in 0\.\."),
+    (("--planner", "NoSuchPlanner"), r"NoSuchPlanner"),
+])
+def test_bad_options(tmp_path, capsys, extra, message):
+    make_map((30, 40)).save_npz(tmp_path / "m.npz")
+    rc, err = _plan(tmp_path, capsys, *extra)
+    assert rc == 2 and len(err) == 1 and re.search(message, err[0]), err
+
+
+def test_unwritable_out(tmp_path, capsys):
+    make_map((30, 40)).save_npz(tmp_path / "m.npz")
+    (tmp_path / "file").write_text("x")
+    rc = main(["plan", str(tmp_path / "m.npz"), "--start", "1", "1", "--goal", "3", "2",
+               "--out", str(tmp_path / "file")])
+    assert rc == 2 and "--out" in capsys.readouterr().err

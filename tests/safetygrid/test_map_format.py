@@ -1,17 +1,17 @@
-"""``safetymap plan`` on malformed maps and impossible queries (issue 19, defect 8):
-exit 2 with one line naming the file, key or argument."""
+"""Malformed safety-map files (issue 19, defect 8): ``SafetyMap.load_npz`` raises
+``MapFileError`` naming the file and key (``safetygrid/map_format.py``), and
+``safetymap plan`` exits 2 with that one line."""
 
 from __future__ import annotations
 
 import json
-import re
 
 import numpy as np
 import pytest
 
-from safetygrid import NON_GROUND, SafetyMap
+from safetygrid import SafetyMap
 from safetygrid.map_format import MapFileError
-from safetymap.cli import main
+from safetymap_cli import main
 from tests.planners.conftest import make_map
 
 
@@ -75,41 +75,3 @@ def test_unreadable_map_files(tmp_path, capsys, content, message):
         SafetyMap.load_npz(p)
     rc, err = plan(tmp_path, capsys)
     assert rc == 2 and len(err) == 1
-
-
-def test_start_on_a_wall_and_start_equal_goal(tmp_path, capsys):
-    smap = make_map((30, 40))
-    smap.labels[:, 20] = NON_GROUND
-    smap.save_npz(tmp_path / "m.npz")
-    rc, err = plan(tmp_path, capsys, start=("2.05", "1.5"))
-    assert rc == 2 and "--start: (2.05, 1.5) is on an unsafe cell [15, 20], non_ground" in err[0]
-    rc, err = plan(tmp_path, capsys, goal=("2.2", "1.5"))
-    assert rc == 2 and "--goal: (2.2, 1.5) is 0.15 m from an unsafe cell" in err[0]
-    rc, err = plan(tmp_path, capsys, start=("1", "1"), goal=("1", "1"))
-    assert rc == 2 and "--goal: the same point as --start" in err[0]
-    # free but not connected: found false (exit 1), and the line says why
-    rc = main(["plan", str(tmp_path / "m.npz"), "--start", "1", "1", "--goal", "3", "1",
-               "--planner", "dijkstra", "--out", str(tmp_path / "out")])
-    assert rc == 1 and "not connected" in capsys.readouterr().out
-
-
-@pytest.mark.parametrize("extra, message", [
-    (("--radius", "nan"), r"--radius: must be a finite number"),
-    (("--margin", "-1"), r"--margin: must be a finite number"),
-    (("--time-limit", "0"), r"--time-limit: must be > 0"),
-    (("--time-limit", "1e9"), r"--time-limit: must be > 0 and at most 3600"),
-    (("--seed", "-1"), r"--seed: must be in 0\.\."),
-    (("--planner", "NoSuchPlanner"), r"NoSuchPlanner"),
-])
-def test_bad_options(tmp_path, capsys, extra, message):
-    make_map((30, 40)).save_npz(tmp_path / "m.npz")
-    rc, err = plan(tmp_path, capsys, *extra)
-    assert rc == 2 and len(err) == 1 and re.search(message, err[0]), err
-
-
-def test_unwritable_out(tmp_path, capsys):
-    make_map((30, 40)).save_npz(tmp_path / "m.npz")
-    (tmp_path / "file").write_text("x")
-    rc = main(["plan", str(tmp_path / "m.npz"), "--start", "1", "1", "--goal", "3", "2",
-               "--out", str(tmp_path / "file")])
-    assert rc == 2 and "--out" in capsys.readouterr().err

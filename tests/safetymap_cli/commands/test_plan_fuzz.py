@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from planners import ConfigurationSpace
 from safetygrid import DROP_OFF, INCLINED, LEVEL, NON_GROUND, UNKNOWN, SafetyMap
-from safetymap.cli import main
+from safetymap_cli import main
 from tests.fuzz_mutate import HOSTILE_NUMBERS, mutate
 from tests.fuzz_settings import Tally, fuzz_settings
 

@@ -56,11 +56,16 @@ class Tally:
     def __init__(self, name: str) -> None:
         self.name = name
         self.counts: Counter = Counter()
+        self.examples = 0       # counted by example(); else the sum of the outcomes
         self.slowest = 0.0
         self.slowest_what = ""
 
     def count(self, outcome: str) -> None:
         self.counts[outcome] += 1
+
+    def example(self) -> None:
+        """One more example (for tests whose examples make several counted calls)."""
+        self.examples += 1
 
     @contextmanager
     def timed(self, what: str):
@@ -78,7 +83,7 @@ class Tally:
         path = os.environ.get("SAFETYMAP_FUZZ_REPORT")
         if not path:
             return
-        rec = {"test": self.name, "examples": sum(self.counts.values()),
+        rec = {"test": self.name, "examples": self.examples or sum(self.counts.values()),
                "outcomes": dict(self.counts), "slowest_s": round(self.slowest, 3),
                "slowest_step": self.slowest_what}
         with open(path, "a", encoding="utf-8") as f:

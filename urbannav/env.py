@@ -30,6 +30,7 @@ from gymnasium import spaces
 
 from safetygrid import UNKNOWN, SafetyMap
 from safetygrid.envs import URBANNAV_ID as ENV_ID
+from urbannav import inputs
 from urbannav.cameras import StereoCameras
 from urbannav.motion import SurfaceFollower, unicycle_step
 from urbannav.render import draw_top_down
@@ -39,7 +40,6 @@ from urbannav.scene_data import (
     resolve_scene,
     sample_start_goal,
     scene_data,
-    size_param,
 )
 from urbannav.view import (
     MAP_CHANNELS,
@@ -246,47 +246,37 @@ class UrbanNavEnv(gymnasium.Env):
                  face_goal: bool = False, random_scene_kwargs: dict | None = None,
                  surface: str = "auto", render_mode: str | None = None,
                  render_size: tuple[int, int] = (160, 120)) -> None:
-        if perception not in PERCEPTIONS:
-            raise EnvInputError(f"perception: expected one of {', '.join(PERCEPTIONS)}, got {perception!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise EnvInputError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
-        for name, val, lo in (("goal_distance", goal_distance, 0.0), ("goal_tolerance", goal_tolerance, 0.0),
-                              ("v_max", v_max, 0.0), ("omega_max", omega_max, 0.0), ("dt", dt, 0.0),
-                              ("map_size", map_size, 0.0), ("map_resolution", map_resolution, 0.0),
-                              ("view_range", view_range, 0.0)):
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > lo):
-                raise EnvInputError(f"{name}: must be a finite number > {lo:g}, got {val!r}")
-        if not (math.isfinite(v_min) and v_min <= v_max):
-            raise EnvInputError(f"v_min: must be finite and <= v_max, got {v_min!r}")
-        for name, val in (("fnb", fnb), ("fpb", fpb)):
-            if not (math.isfinite(val) and 0.0 <= val <= 1.0):
-                raise EnvInputError(f"{name}: must be a fraction in [0, 1], got {val!r}")
-        if not (math.isfinite(margin) and margin >= 0):
-            raise EnvInputError(f"margin: must be >= 0, got {margin!r}")
-        if surface not in ("auto", "exact", "grid"):
-            raise EnvInputError(f"surface: expected 'auto', 'exact' or 'grid', got {surface!r}")
+        if not isinstance(perception, str) or perception not in PERCEPTIONS:
+            raise EnvInputError(f"perception: expected one of {', '.join(PERCEPTIONS)}, got {inputs.show(perception)}")
+        if render_mode is not None and (not isinstance(render_mode, str)
+                                        or render_mode not in self.metadata["render_modes"]):
+            raise EnvInputError(f"render_mode: expected None or 'rgb_array', got {inputs.show(render_mode)}")
+        a = inputs.check_arguments(dict(locals()))
+        if not isinstance(surface, str) or surface not in ("auto", "exact", "grid"):
+            raise EnvInputError(f"surface: expected 'auto', 'exact' or 'grid', got {inputs.show(surface)}")
         self.surface = surface
         self.perception = perception
         self.method = method
-        self.method_params = dict(method_params or {})
-        self.image_size = size_param("image_size", image_size)
-        self.stereo_size = None if stereo_size is None else size_param("stereo_size", stereo_size)
-        self.render_size = size_param("render_size", render_size)
-        self.pixel_sigma = pixel_sigma
-        self.fnb, self.fpb = float(fnb), float(fpb)
-        self.goal_distance, self.goal_tolerance = float(goal_distance), float(goal_tolerance)
-        self.margin = float(margin)
-        self.v_min, self.v_max, self.omega_max, self.dt = float(v_min), float(v_max), float(omega_max), float(dt)
-        self.discrete_actions = bool(discrete_actions)
-        self.map_resolution = float(map_resolution)
-        self.n_map = max(1, int(round(map_size / map_resolution)))
-        self.view_range = float(view_range)
-        self._max_slope_deg = max_slope_deg
-        self.terminate_on_unsafe = bool(terminate_on_unsafe)
-        self.progress_weight, self.time_penalty = float(progress_weight), float(time_penalty)
-        self.goal_bonus, self.unsafe_penalty = float(goal_bonus), float(unsafe_penalty)
-        self.face_goal = bool(face_goal)
-        self.random_scene_kwargs = dict(random_scene_kwargs or {})
+        self.method_params = a["method_params"]
+        self.image_size = inputs.image_size("image_size", image_size)
+        self.stereo_size = None if stereo_size is None else inputs.image_size("stereo_size",
+                                                                              stereo_size)
+        self.render_size = inputs.image_size("render_size", render_size)
+        self.pixel_sigma = a["pixel_sigma"]
+        self.fnb, self.fpb = a["fnb"], a["fpb"]
+        self.goal_distance, self.goal_tolerance = a["goal_distance"], a["goal_tolerance"]
+        self.margin = a["margin"]
+        self.v_min, self.v_max, self.omega_max, self.dt = a["v_min"], a["v_max"], a["omega_max"], a["dt"]
+        self.discrete_actions = a["discrete_actions"]
+        self.map_resolution = a["map_resolution"]
+        self.n_map = max(1, int(round(a["map_size"] / a["map_resolution"])))
+        self.view_range = a["view_range"]
+        self._max_slope_deg = a["max_slope_deg"]
+        self.terminate_on_unsafe = a["terminate_on_unsafe"]
+        self.progress_weight, self.time_penalty = a["progress_weight"], a["time_penalty"]
+        self.goal_bonus, self.unsafe_penalty = a["goal_bonus"], a["unsafe_penalty"]
+        self.face_goal = a["face_goal"]
+        self.random_scene_kwargs = a["random_scene_kwargs"]
         self.render_mode = render_mode
         # one control step of dt seconds per rendered frame: video tools read this
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
@@ -318,56 +308,72 @@ class UrbanNavEnv(gymnasium.Env):
         self._plan: np.ndarray | None = None
         self._data: SceneData | None = None
         self._surface: SurfaceFollower | None = None
+        self._ready = False     # True once reset() has run
         self.scene = self._fixed_scene
 
     # ------------------------------------------------------------------ public helpers
+    def _require_reset(self, call: str) -> None:
+        if not self._ready:
+            raise gymnasium.error.ResetNeeded(f"Cannot call env.{call} before calling env.reset()")
+
     @property
     def robot_pose(self) -> np.ndarray:
         """Current 6-DOF pose ``(x, y, z, roll, pitch, yaw)`` (m, rad), world frame."""
+        self._require_reset("robot_pose")
         return self._pose.copy()
 
     @property
     def goal(self) -> np.ndarray:
         """Goal ``(x, y)``, world metres."""
+        self._require_reset("goal")
         return self._goal.copy()
 
     @property
     def ground_truth(self) -> SafetyMap:
         """The episode's GT map (whole scene bounds)."""
+        self._require_reset("ground_truth")
         return self._data.gt
 
     def current_map(self) -> SafetyMap:
         """The perceived safety map (whole scene lattice, world frame, a copy): what the
         egocentric ``obs["map"]`` is cropped from. Planning agents read it here (not from
         ``info``, which holds only small deterministic values)."""
+        self._require_reset("current_map()")
         return SafetyMap(self._labels.copy(), self._data.grid.origin, self._data.grid.resolution,
                          pose=self._pose.copy(), method=self._map_method(), params={})
 
     def set_plan(self, path) -> None:
         """Hook for agents: the planned path ``(K, 2)`` world metres (or None) drawn by
         :meth:`render`; it does not affect the dynamics."""
-        self._plan = None if path is None else np.asarray(path, dtype=np.float64).reshape(-1, 2).copy()
+        self._plan = None if path is None else inputs.plan_path(path)
 
     def _map_method(self) -> str:
         return self.method if self.perception == "pipeline" else self.perception
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        options = dict(options or {})
+        # bad seeds, options, starts and goals raise before any state changes
+        options = inputs.reset_options(options)
+        super().reset(seed=inputs.reset_seed(seed))
         rng = self.np_random
+        scene = self.scene
         if self._random:
             from scenes import random_scene
 
-            self.scene = random_scene(int(rng.integers(0, 2**31 - 1)), **self.random_scene_kwargs)
-        scene = self.scene
-        self._data = data = scene_data(scene, self.map_resolution, self.margin)
+            scene = random_scene(int(rng.integers(0, 2**31 - 1)), **self.random_scene_kwargs)
+        data = scene_data(scene, self.map_resolution, self.margin)
         r = scene.robot
+        start = options.get("start")
+        goal = options.get("goal")
+        if start is not None:
+            start = inputs.check_start(start, data, float(r.radius))
+        if goal is not None:
+            goal = inputs.check_goal(goal, data)
+        self.scene, self._data = scene, data
         self.robot_radius = float(r.radius)
         self.max_slope = math.radians(r.max_slope_deg if self._max_slope_deg is None
                                       else float(self._max_slope_deg))
-        start, goal = sample_start_goal(data, rng, self.goal_distance,
-                                        start=options.get("start"), goal=options.get("goal"),
+        start, goal = sample_start_goal(data, rng, self.goal_distance, start=start, goal=goal,
                                         face_goal=self.face_goal)
         self._goal = np.asarray(goal, dtype=np.float64)
         x, y, yaw = start
@@ -402,11 +408,13 @@ class UrbanNavEnv(gymnasium.Env):
         self._perceive()
         d = float(np.hypot(*(self._goal - self._pose[:2])))
         self._dist = d
+        self._ready = True
         info = self._info(0.0, 0.0, 0.0, "", d)
         return self._obs(), info
 
     # ------------------------------------------------------------------ dynamics
     def step(self, action):
+        self._require_reset("step()")
         v, w = self._action(action)
         x0, y0, yaw0 = float(self._pose[0]), float(self._pose[1]), float(self._pose[5])
         x1, y1, yaw1 = unicycle_step(x0, y0, yaw0, v, w, self.dt)
@@ -440,15 +448,9 @@ class UrbanNavEnv(gymnasium.Env):
 
     def _action(self, action) -> tuple[float, float]:
         if self.discrete_actions:
-            k = int(np.asarray(action).reshape(-1)[0])
-            if not 0 <= k < len(DISCRETE_ACTIONS):
-                raise EnvInputError(f"action: expected 0..{len(DISCRETE_ACTIONS) - 1}, got {action!r}")
-            fv, fw = DISCRETE_ACTIONS[k]
+            fv, fw = DISCRETE_ACTIONS[inputs.discrete_action(action, len(DISCRETE_ACTIONS))]
             return fv * self.v_max, fw * self.omega_max
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,):
-            raise EnvInputError(f"action: expected (v, omega), got shape {a.shape}")
-        v, w = float(a[0]), float(a[1])
+        v, w = inputs.continuous_action(action)
         v = v if math.isfinite(v) else 0.0       # NaN / inf commands: stop
         w = w if math.isfinite(w) else 0.0
         return min(max(v, self.v_min), self.v_max), min(max(w, -self.omega_max), self.omega_max)
@@ -584,6 +586,7 @@ class UrbanNavEnv(gymnasium.Env):
         agent's plan in magenta) beside the left camera image at ``render_size``."""
         if self.render_mode != "rgb_array":
             return None
+        self._require_reset("render()")
         import cv2
 
         img = draw_top_down(self._labels, self._data.gt.labels, self._data.grid, self._pose,

@@ -26,17 +26,6 @@ class EnvInputError(InputError):
 
 
 # --------------------------------------------------------------------------- per scene
-def size_param(name: str, size) -> tuple[int, int]:
-    """An image size argument ``(width, height)`` (pixels, each >= 1)."""
-    try:
-        w, h = (int(v) for v in size)
-    except (TypeError, ValueError):
-        raise EnvInputError(f"{name}: expected (width, height), got {size!r}") from None
-    if w < 1 or h < 1:
-        raise EnvInputError(f"{name}: width and height must be >= 1, got {size!r}")
-    return w, h
-
-
 @dataclass
 class SceneData:
     """What the environment precomputes once per scene (and resolution, radius).

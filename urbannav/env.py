@@ -168,7 +168,8 @@ class UrbanNavEnv(gymnasium.Env):
     ±10 % of ``goal_distance`` (the nearest available distance if no cell is), drawn
     from ``self.np_random``; heading uniform in ``[-pi, pi)`` (towards the goal with
     ``face_goal=True``). ``reset(options={"start": (x, y, yaw), "goal": (x, y)})`` sets
-    either explicitly. ``scene="random"`` draws a :func:`scenes.random_scene` from the
+    either explicitly (checked: the start's disc on safe GT ground in the map, the goal
+    on a safe cell; :mod:`urbannav.inputs`). ``scene="random"`` draws a :func:`scenes.random_scene` from the
     episode's generator.
 
     Episode End

@@ -23,7 +23,9 @@ The ranges, with their reasons:
 * :data:`MAX_OBJECTS` (1000) objects and :data:`MAX_PARTS` (5000) generated solids
   (railing posts, stair treads, table legs, floor tiles around pits, ...), so
   validation, ground truth and export take seconds, not minutes (a 10 m railing with
-  ``post_spacing: 1e-5`` would make a million posts).
+  ``post_spacing: 1e-5`` would make a million posts); at most :data:`MAX_HOLES` (250)
+  holes in the floor (pits, descending stairs), whose floor tiling grows with their
+  square (1000 pits took 4 s to validate here).
 * Names: printable characters only (no control characters, which XML and MuJoCo cannot
   carry), at most :data:`MAX_NAME` characters; object names without ``/`` (it
   separates object and part in geom names), scene names without ``/`` or ``\\`` (they
@@ -46,6 +48,7 @@ MAX_SIZE = 200.0
 MAX_BOUNDS_AREA = 2_500.0
 MAX_OBJECTS = 1000
 MAX_PARTS = 5000
+MAX_HOLES = 250
 MAX_NAME = 100
 MAX_ROUTE = 1000
 MAX_SEED = 2**32 - 1
@@ -116,9 +119,13 @@ def check_scene_limits(scene) -> None:
                          "m^2 (the ground truth at 0.1 m would take minutes)")
     if len(scene.objects) > MAX_OBJECTS:
         raise SceneError(f"objects: {len(scene.objects)} objects, at most {MAX_OBJECTS}")
-    parts = 0
+    parts = holes = 0
     for i, o in enumerate(scene.objects):
         path = f"objects[{i}]"
+        holes += _is_hole(o, scene.floor.height)
+        if holes > MAX_HOLES:
+            raise SceneError(f"{path}: more than {MAX_HOLES} pits and descending stairs "
+                             "(holes in the floor) in the scene")
         if o.name is not None:
             check_name(o.name, f"{path}.name")
         check_dimensions(o, path)
@@ -128,6 +135,15 @@ def check_scene_limits(scene) -> None:
             raise SceneError(f"{path}: makes {n} parts, {parts} so far in the scene "
                              f"(at most {MAX_PARTS}; e.g. a smaller post_spacing or more "
                              "steps make more parts)")
+
+
+def _is_hole(o, floor_height: float) -> bool:
+    """Whether object ``o`` cuts a hole in the floor (a pit, descending stairs)."""
+    if o.TYPE == "platform":
+        return o.top < floor_height
+    if o.TYPE == "stairs":
+        return o.rise < 0
+    return False
 
 
 def check_world_parts(scene, world) -> None:

@@ -64,6 +64,8 @@ BOX = {"type": "box", "center": [3, 0, 0.5], "size": [1, 1, 1]}
     # counts
     (base([BOX] * 1001), r"^objects: 1001 objects, at most 1000"),
     (base(robot={"route": [[1, 0]] * 1001}), r"^robot\.route: 1001 waypoints"),
+    (base([{"type": "platform", "center": [3 + i * 0.01, 0], "size": [0.005, 1], "top": -0.1}
+           for i in range(251)]), r"^objects\[250\]: more than 250 pits"),
 ])
 def test_out_of_range_values_name_the_field(data, message):
     with pytest.raises(SceneError, match=message):

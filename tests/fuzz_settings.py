@@ -14,7 +14,9 @@ Every fuzz test is marked ``fuzz`` and decorated with :func:`fuzz_settings`:
   appends one JSON line per test to ``F`` with its outcome counts and slowest example.
 
 A *hang* is an input step (validation, loading, one env call) slower than
-:data:`HANG_S` seconds; the tests assert there is none.
+:data:`HANG_S` seconds; the tests assert there is none. Building what a valid scene
+describes (ground truth, MJCF, MuJoCo, one frame) is allowed :data:`BUILD_S` seconds
+(a scene of the largest bounds needs about 5 s for its ground truth alone).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from contextlib import contextmanager
 from hypothesis import HealthCheck, settings
 
 HANG_S = 10.0
+BUILD_S = 120.0
 
 
 def budget(ci_examples: int, weight: float = 1.0) -> int:
@@ -59,6 +62,7 @@ class Tally:
         self.examples = 0       # counted by example(); else the sum of the outcomes
         self.slowest = 0.0
         self.slowest_what = ""
+        self.slowest_by: dict[str, float] = {}
 
     def count(self, outcome: str) -> None:
         self.counts[outcome] += 1
@@ -68,16 +72,19 @@ class Tally:
         self.examples += 1
 
     @contextmanager
-    def timed(self, what: str):
-        """Time a step; assert it is not a hang (> :data:`HANG_S` s)."""
+    def timed(self, what: str, limit: float = HANG_S):
+        """Time a step; assert it is not a hang (slower than ``limit`` s, default
+        :data:`HANG_S`). The slowest step of each kind is reported."""
         t0 = time.perf_counter()
         try:
             yield
         finally:
             dt = time.perf_counter() - t0
+            if dt > self.slowest_by.get(what, 0.0):
+                self.slowest_by[what] = dt
             if dt > self.slowest:
                 self.slowest, self.slowest_what = dt, what
-        assert dt <= HANG_S, f"{what} took {dt:.1f} s (a hang: > {HANG_S:g} s)"
+        assert dt <= limit, f"{what} took {dt:.1f} s (a hang: > {limit:g} s)"
 
     def write(self) -> None:
         path = os.environ.get("SAFETYMAP_FUZZ_REPORT")
@@ -85,6 +92,7 @@ class Tally:
             return
         rec = {"test": self.name, "examples": self.examples or sum(self.counts.values()),
                "outcomes": dict(self.counts), "slowest_s": round(self.slowest, 3),
-               "slowest_step": self.slowest_what}
+               "slowest_step": self.slowest_what,
+               "slowest_by_step_s": {k: round(v, 3) for k, v in self.slowest_by.items()}}
         with open(path, "a", encoding="utf-8") as f:
             f.write(json.dumps(rec, sort_keys=True) + "\n")

@@ -29,7 +29,7 @@ from scenes import (
 )
 from scenes.primitives import TYPES
 from tests.fuzz_mutate import mutate
-from tests.fuzz_settings import Tally, fuzz_settings
+from tests.fuzz_settings import BUILD_S, Tally, fuzz_settings
 
 pytestmark = pytest.mark.fuzz
 
@@ -169,7 +169,7 @@ def _fuzz_scene_dicts(data):
         TALLY.count("rejected")
         return
     TALLY.count("validated")
-    with TALLY.timed("ground truth + MJCF + MuJoCo + render"):
+    with TALLY.timed("ground truth + MJCF + MuJoCo + render", limit=BUILD_S):
         check_scene_builds(scene)
 
 

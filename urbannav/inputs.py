@@ -238,6 +238,15 @@ def check_arguments(a: dict[str, Any]) -> dict[str, Any]:
         out[name] = flag(name, a[name])
     for name in ("method_params", "random_scene_kwargs"):
         out[name] = mapping(name, a[name])
+    import inspect
+
+    from scenes.generator import random_scene
+
+    known = [k for k in inspect.signature(random_scene).parameters if k != "seed"]
+    for k in out["random_scene_kwargs"]:
+        if k not in known:
+            raise EnvInputError(f"random_scene_kwargs: unknown key {show(k)} (known: "
+                                f"{', '.join(known)})")
     if not isinstance(a["method"], str):
         raise EnvInputError(f"method: must be a string, got {show(a['method'])}")
     return out

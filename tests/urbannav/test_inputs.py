@@ -118,6 +118,8 @@ def test_calls_before_reset():
     (dict(max_slope_deg=95), r"max_slope_deg: must be a finite number > 0 and < 90"),
     (dict(pixel_sigma=-1), r"pixel_sigma: must be a finite number >= 0"),
     (dict(scene=3.5), r"scene: expected a library name"),
+    (dict(scene="random", random_scene_kwargs={"colour": 1}),
+     r"random_scene_kwargs: unknown key 'colour' \(known: hazards, bounds, count"),
 ])
 def test_bad_constructor_arguments(kwargs, message):
     kwargs = dict({"scene": "aces-ramp", "perception": "gt"}, **kwargs)

@@ -1,6 +1,8 @@
 """Budget and bookkeeping of the hostile-input fuzz suite (issue 19).
 
-Every fuzz test is marked ``fuzz`` and decorated with :func:`fuzz_settings`:
+Every fuzz module sets ``pytestmark = fuzz_marks(...)`` (the ``fuzz`` marker and a
+pytest-timeout scaled to the budget) and decorates its properties with
+:func:`fuzz_settings`:
 
 * In CI (default) each runs a small fixed number of examples, derandomized, so the
   suite is deterministic and its share of CI stays small.
@@ -27,6 +29,7 @@ import time
 from collections import Counter
 from contextlib import contextmanager
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 HANG_S = 10.0
@@ -43,12 +46,22 @@ def budget(ci_examples: int, weight: float = 1.0) -> int:
     return max(1, int(ci_examples * scale))
 
 
+def on_demand() -> bool:
+    """Whether a large budget was asked for (``SAFETYMAP_FUZZ_EXAMPLES`` / ``_SCALE``)."""
+    return bool(os.environ.get("SAFETYMAP_FUZZ_EXAMPLES") or os.environ.get("SAFETYMAP_FUZZ_SCALE"))
+
+
+def fuzz_marks(ci_examples: int, seconds_per_example: float) -> list:
+    """``pytestmark`` of a fuzz module: the ``fuzz`` marker, and a pytest-timeout that
+    grows with the budget (the suite-wide 900 s would stop a large run part-way)."""
+    n = budget(ci_examples)
+    return [pytest.mark.fuzz, pytest.mark.timeout(max(900, int(n * seconds_per_example)))]
+
+
 def fuzz_settings(ci_examples: int, weight: float = 1.0) -> settings:
     """Hypothesis settings of a fuzz test (see the module docstring)."""
-    on_demand = bool(os.environ.get("SAFETYMAP_FUZZ_EXAMPLES")
-                     or os.environ.get("SAFETYMAP_FUZZ_SCALE"))
     return settings(max_examples=budget(ci_examples, weight), deadline=None,
-                    derandomize=not on_demand, database=None, print_blob=True,
+                    derandomize=not on_demand(), database=None, print_blob=True,
                     suppress_health_check=list(HealthCheck))
 
 

@@ -13,7 +13,6 @@ import json
 import math
 
 import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -29,9 +28,9 @@ from scenes import (
 )
 from scenes.primitives import TYPES
 from tests.fuzz_mutate import mutate
-from tests.fuzz_settings import BUILD_S, Tally, fuzz_settings
+from tests.fuzz_settings import BUILD_S, Tally, fuzz_marks, fuzz_settings
 
-pytestmark = pytest.mark.fuzz
+pytestmark = fuzz_marks(40, seconds_per_example=1.0)
 
 SPEC_OBJECTS = [
     {"type": "box", "center": [3, 0, 0.5], "size": [1, 1, 1], "yaw_deg": 0},

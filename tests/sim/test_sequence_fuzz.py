@@ -20,9 +20,9 @@ from sim import SequenceError, load_sequence, record
 from sim.camera import disparity_to_camera_points
 from sim.sequence import FRAME_KEYS
 from tests.fuzz_mutate import mutate
-from tests.fuzz_settings import Tally, fuzz_settings
+from tests.fuzz_settings import Tally, fuzz_marks, fuzz_settings
 
-pytestmark = pytest.mark.fuzz
+pytestmark = fuzz_marks(20, seconds_per_example=0.5)
 
 W, H, N = 32, 24, 2
 

@@ -18,10 +18,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from tests.fuzz_mutate import HOSTILE_NUMBERS, HOSTILE_OTHER, HOSTILE_STRINGS
-from tests.fuzz_settings import Tally, fuzz_settings
+from tests.fuzz_settings import Tally, fuzz_marks, fuzz_settings
 from urbannav.env import EnvInputError, UrbanNavEnv
 
-pytestmark = pytest.mark.fuzz
+pytestmark = fuzz_marks(30, seconds_per_example=0.5)
 
 HOSTILE = HOSTILE_NUMBERS + HOSTILE_STRINGS[:12] + HOSTILE_OTHER + [
     np.array([np.nan, 1.0]), np.array([1 + 2j, 0]), np.zeros((2, 2)), np.array(["a", "b"]),

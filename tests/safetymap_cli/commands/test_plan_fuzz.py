@@ -15,7 +15,6 @@ import math
 import random
 
 import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -23,9 +22,9 @@ from planners import ConfigurationSpace
 from safetygrid import DROP_OFF, INCLINED, LEVEL, NON_GROUND, UNKNOWN, SafetyMap
 from safetymap_cli import main
 from tests.fuzz_mutate import HOSTILE_NUMBERS, mutate
-from tests.fuzz_settings import Tally, fuzz_settings
+from tests.fuzz_settings import Tally, fuzz_marks, fuzz_settings
 
-pytestmark = pytest.mark.fuzz
+pytestmark = fuzz_marks(25, seconds_per_example=1.0)
 
 
 @functools.lru_cache(maxsize=1)

@@ -56,25 +56,6 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> 
     return path
 
 
-def ensure_writable_dir(path: str | os.PathLike, name: str = "--out") -> Path:
-    """Create folder ``path`` if needed and check that files can be written into it;
-    :class:`~safetygrid.errors.InputError` naming ``name`` otherwise."""
-    from safetygrid.errors import InputError
-
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{name} {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".write_test_{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise InputError(f"{name} {out}: output folder is not writable "
-                         f"({exc.strerror or type(exc).__name__})") from None
-    return out
-
-
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

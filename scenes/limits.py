@@ -5,8 +5,9 @@ a scene that validates always builds its ground truth, exports MJCF that
 ``mujoco.MjModel`` loads and renders. The parser (:mod:`scenes.primitives.base`) calls
 :func:`check_number` on every real number it reads; :func:`check_scene_limits` runs
 the scene-wide checks (names, bounds area, object and part counts) before the world is
-built, and :func:`check_world_parts` checks the built solids (every part at least
-:data:`MIN_SIZE` thick) afterwards.
+built, and :func:`check_world_parts` checks the built solids afterwards (every part of
+an object at least :data:`MIN_SIZE` thick, every part, floor pieces included, at least
+:data:`MIN_ASPECT` of its size thick).
 
 The ranges, with their reasons:
 
@@ -16,6 +17,9 @@ The ranges, with their reasons:
 * :data:`MIN_SIZE` (1 mm) to :data:`MAX_SIZE` (200 m): every object dimension (sizes,
   lengths, widths, heights, thicknesses, radii, runs, ``|rise|``, post sizes and
   spacings): MuJoCo rejects thinner meshes ("colocated vertices", "coplanar").
+* :data:`MIN_ASPECT` (1e-7): the thinnest direction of every solid, floor pieces
+  between pits included, relative to its size; MuJoCo's hull of a 100 m long sliver
+  fails at 1e-6 m across, of a 5 m one at 1e-8 m (aspect about 1e-8).
 * :data:`MAX_BOUNDS_AREA` (2,500 m^2, e.g. 50 m x 50 m): the ground truth at the
   default 0.1 m with 4 x 4 samples per cell (4 million samples) builds in about 5 s
   and under 1 GB; 100 m x 100 m took 47 s here (:data:`scenes.truth.MAX_SAMPLES` is
@@ -26,8 +30,9 @@ The ranges, with their reasons:
   ``post_spacing: 1e-5`` would make a million posts); at most :data:`MAX_HOLES` (250)
   holes in the floor (pits, descending stairs), whose floor tiling grows with their
   square (1000 pits took 4 s to validate here).
-* Names: printable characters only (no control characters, which XML and MuJoCo cannot
-  carry), at most :data:`MAX_NAME` characters; object names without ``/`` (it
+* Names (the scene's, objects', hazard ids and variants): printable characters only (no
+  control characters, which XML and MuJoCo cannot carry), at most :data:`MAX_NAME`
+  characters; object names without ``/`` (it
   separates object and part in geom names), scene names without ``/`` or ``\\`` (they
   name cache folders).
 * ``seed`` at most :data:`MAX_SEED` (32 bits); ``robot.route`` at most
@@ -44,6 +49,7 @@ from scenes.errors import SceneError, fmt_number
 
 MAX_ABS = 1000.0
 MIN_SIZE = 1e-3
+MIN_ASPECT = 1e-7
 MAX_SIZE = 200.0
 MAX_BOUNDS_AREA = 2_500.0
 MAX_OBJECTS = 1000
@@ -128,6 +134,11 @@ def check_scene_limits(scene) -> None:
                              "(holes in the floor) in the scene")
         if o.name is not None:
             check_name(o.name, f"{path}.name")
+        hz = getattr(o, "hazard", None)
+        for key in ("id", "variant"):
+            v = getattr(hz, key, None)
+            if v is not None:
+                check_name(v, f"{path}.hazard.{key}")
         check_dimensions(o, path)
         n = o.part_count()
         parts += n
@@ -147,13 +158,15 @@ def _is_hole(o, floor_height: float) -> bool:
 
 
 def check_world_parts(scene, world) -> None:
-    """The built solids: at most :data:`MAX_PARTS` (floor tiles included) and every
-    part at least :data:`MIN_SIZE` across in each of its directions (what MuJoCo's
-    mesh compiler needs). Raises naming the object (or the floor) and the part."""
+    """The built solids: at most :data:`MAX_PARTS` (floor pieces included); every part
+    of an object at least :data:`MIN_SIZE` across in each of its directions; every part,
+    floor pieces around pits included, at least :data:`MIN_ASPECT` times its own size
+    across (what MuJoCo's mesh compiler needs: its convex hull fails at about 1e-8).
+    Raises naming the object (or the floor) and the part."""
     import numpy as np
 
     if len(world.atoms) > MAX_PARTS:
-        raise SceneError(f"objects: the scene makes {len(world.atoms)} parts, floor tiles "
+        raise SceneError(f"objects: the scene makes {len(world.atoms)} parts, floor pieces "
                          f"around pits included (at most {MAX_PARTS})")
     for a, owner in zip(world.atoms, world.owner, strict=True):
         if a.kind == "cylinder":
@@ -163,9 +176,15 @@ def check_world_parts(scene, world) -> None:
         else:  # convex polyhedron: its width along each face normal
             proj = a.vertices @ a.A.T
             dims = proj.max(axis=0) - proj.min(axis=0)
-        if not (np.all(np.isfinite(dims)) and dims.min() >= MIN_SIZE * (1 - 1e-9)):
-            where = "floor" if owner < 0 else f"objects[{owner}]"
-            why = ("pits or descending stairs leave a floor strip" if owner < 0
+        bb = a.aabb
+        size = float(np.linalg.norm(bb[3:] - bb[:3]))
+        thin = float(np.min(dims)) if np.all(np.isfinite(dims)) else -1.0
+        where = "floor" if owner < 0 else f"objects[{owner}]"
+        if owner >= 0 and not thin >= MIN_SIZE * (1 - 1e-9):
+            raise SceneError(f"{where}: a generated part is thinner than {MIN_SIZE:g} m "
+                             f"({a.name}, {fmt_number(thin)} m)")
+        if not thin >= MIN_ASPECT * size:
+            why = ("pits or descending stairs leave a floor piece" if owner < 0
                    else "a generated part is")
-            raise SceneError(f"{where}: {why} thinner than {MIN_SIZE:g} m ({a.name}, "
-                             f"{fmt_number(float(np.min(dims)))} m)")
+            raise SceneError(f"{where}: {why} too thin for MuJoCo ({a.name}: "
+                             f"{fmt_number(thin)} m across, {fmt_number(size)} m long)")

@@ -162,6 +162,8 @@ def check_meta(meta: Any, meta_path: Path, n_files: int) -> tuple[Intrinsics, in
             raise _error(f"{p}: stationary_frames: must be a list of frame indices")
         for i, v in enumerate(sf):
             _integer(v, f"{p}: stationary_frames[{i}]", 0, max(n - 1, 0))
+    if "laser" in meta and meta["laser"] is not None and not isinstance(meta["laser"], dict):
+        raise _error(f"{p}: laser: must be null or an object (the laser's settings)")
     if "mount" in meta:
         m = meta["mount"]
         if not isinstance(m, dict):

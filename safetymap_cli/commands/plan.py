@@ -76,9 +76,6 @@ def _run(args) -> int:
         why = cspace.blocked_reason(p, name)
         if why is not None:
             raise PlannerInputError(why)
-    from safetygrid.io import ensure_writable_dir
-
-    ensure_writable_dir(args.out, "--out")  # only once the query is known to be good
     if args.planner.lower() == "dijkstra":
         result = dijkstra(cspace, args.start, args.goal, shortcut=not args.no_simplify)
     else:

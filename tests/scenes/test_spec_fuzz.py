@@ -24,9 +24,12 @@ from scenes import (
     random_scene,
     scene_from_dict,
     scene_to_dict,
+    suites,
     to_mjcf,
 )
+from scenes.hazards import APPEARANCES, HAZARD_CLASSES
 from scenes.primitives import TYPES
+from scenes.primitives.base import MATERIALS
 from tests.fuzz_mutate import mutate
 from tests.fuzz_settings import BUILD_S, Tally, fuzz_marks, fuzz_settings
 
@@ -56,6 +59,9 @@ def seed_scenes() -> tuple[str, ...]:
     out.append({"format": "safetymap-scene/1", "name": "spec", "bounds": [-2, -5, 14, 5],
                 "objects": SPEC_OBJECTS})
     out += [scene_to_dict(random_scene(s)) for s in (0, 1)]
+    # benchmark scenes (hazard keys, yawed pits, dark and glass materials), tune split
+    suite = suites.suite("urban-hazards-v1")
+    out += [suite.scene_dict(k) for k in suite.seeds("tune")[:4]]
     return tuple(json.dumps(d) for d in out)
 
 
@@ -100,6 +106,11 @@ def plausible_object(draw, near):
              "height": draw(_log_uniform(1e-3, 3.0))}
     if draw(st.booleans()) and t not in ("box", "platform"):
         o["base"] = draw(st.floats(-1, 1))
+    if draw(st.integers(0, 3)) == 0:
+        o["material"] = draw(st.sampled_from(MATERIALS))
+    if draw(st.integers(0, 3)) == 0:
+        o["hazard"] = {"class": draw(st.sampled_from(HAZARD_CLASSES)),
+                       "appearance": draw(st.sampled_from(APPEARANCES))}
     o["type"] = t
     return o
 

@@ -95,6 +95,11 @@ def test_unreadable_frame_files(copy, damage, message):
     (dict(t=np.float64(np.inf)), r"t: must be a finite time"),
     (dict(index=np.int64(5)), r"index: 5, expected 0"),
     (dict(stationary=np.array([True, False])), r"stationary: expected bool of shape \(\)"),
+    (dict(scan_ranges=np.full(5, -1.0, np.float32), scan_angles=np.zeros(5)),
+     r"scan_ranges: values <= 0"),
+    (dict(scan_angles=np.zeros(3)), r"scan_angles: expected number of shape"),
+    (dict(T_world_laser=np.zeros((4, 4))), r"T_world_laser: not a rigid transform"),
+    (dict(scan_limits=np.array([5.0, 1.0])), r"scan_limits: need finite 0 <= min < max"),
 ])
 def test_malformed_frame_arrays(copy, arrays, message):
     edit_frame(copy, **arrays)
@@ -163,3 +168,13 @@ def test_frame_keys_are_all_checked(copy):
         msg = first_error(copy)
         assert f"frame_000001.npz: {key}: expected" in msg, msg
         p.write_bytes(good)
+
+
+def test_scans_are_read_back_and_a_partial_scan_is_an_error(copy):
+    f = load_sequence(copy)[0]
+    assert f.scan is not None and len(f.scan) > 0      # recorded with the laser (default)
+    p = copy / "frame_000000.npz"
+    with np.load(p) as z:
+        d = {k: z[k] for k in z.files if k != "scan_limits"}
+    np.savez(p, **d)
+    assert "scan_limits: missing (a scan needs" in first_error(copy)

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from scenes import library
 from sim import SequenceError, load_sequence, record
 from sim.camera import disparity_to_camera_points
-from sim.sequence import FRAME_KEYS
+from sim.sequence import FRAME_KEYS, SCAN_KEYS
 from tests.fuzz_mutate import mutate
 from tests.fuzz_settings import Tally, fuzz_marks, fuzz_settings
 
@@ -130,7 +130,7 @@ def damage(draw, folder) -> str:
     if target == "frame_array":
         with open(frame, "rb") as f, np.load(f) as z:
             d = {k: z[k] for k in z.files}
-        key = draw(st.sampled_from(list(FRAME_KEYS) + ["extra"]))
+        key = draw(st.sampled_from(list(FRAME_KEYS) + list(SCAN_KEYS) + ["extra"]))
         op = draw(st.sampled_from(["replace", "replace", "delete"]))
         if op == "delete" and key in d:
             del d[key]

@@ -99,11 +99,3 @@ def test_bad_options(tmp_path, capsys, extra, message):
     make_map((30, 40)).save_npz(tmp_path / "m.npz")
     rc, err = _plan(tmp_path, capsys, *extra)
     assert rc == 2 and len(err) == 1 and re.search(message, err[0]), err
-
-
-def test_unwritable_out(tmp_path, capsys):
-    make_map((30, 40)).save_npz(tmp_path / "m.npz")
-    (tmp_path / "file").write_text("x")
-    rc = main(["plan", str(tmp_path / "m.npz"), "--start", "1", "1", "--goal", "3", "2",
-               "--out", str(tmp_path / "file")])
-    assert rc == 2 and "--out" in capsys.readouterr().err

@@ -5,6 +5,8 @@ A preset is named after the method with ``@``::
 
     cs+og+pf@paper      # Murarka 2009 as written: every extension off
     cs+og+pf@default    # today's defaults (the same as plain "cs+og+pf")
+    cs+og+pf@realtime   # §8.5's real-time version: paper + mean height, islands
+                        # removed, n_b = 1, decr = -3 (REALTIME_CHANGES)
     exact+og+pf@paper   # the renderer's exact disparity into the paper's OG + Algorithm 2
 
 A preset is a set of parameter values for the components a method uses; ``--param
@@ -161,7 +163,18 @@ AUDIT: dict[str, dict[str, str]] = {
            "edge_support": _X, "edge_min_offset": _X, "edge_passes": _X, "gap_seeds": _X},
 }
 
-PRESETS: tuple[str, ...] = ("default", "paper")
+#: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time
+#: version (§8.5, :mod:`safetymap.realtime`), as ``(component, parameter, value)``;
+#: a method gets those of the components it uses.
+REALTIME_CHANGES: tuple[tuple[str, str, Any], ...] = (
+    ("og", "decr", -3),
+    ("tr", "mean_height", True), ("pf", "mean_height", True),
+    ("th", "remove_islands", True), ("tr", "remove_islands", True),
+    ("pf", "remove_islands", True),
+    ("pf", "num_T", 1),
+)
+
+PRESETS: tuple[str, ...] = ("default", "paper", "realtime")
 
 
 def split_preset(method: str) -> tuple[str, str]:
@@ -188,7 +201,10 @@ def preset_params(method: str, preset: str) -> dict[str, Any]:
     if preset == "default":
         return {}
     used = {"pipeline", *parse_method(method)}
-    return {e.param: e.paper for e in EXTENSIONS if e.component in used}
+    out = {e.param: e.paper for e in EXTENSIONS if e.component in used}
+    if preset == "realtime":
+        out.update({p: v for c, p, v in REALTIME_CHANGES if c in used})
+    return out
 
 
 def resolve(method: str, params: dict[str, Any] | None = None) -> tuple[str, str, dict]:
@@ -221,5 +237,5 @@ def build_pipeline(method: str, *, scene=None, params: dict[str, Any] | None = N
     return pipe
 
 
-__all__ = ["AUDIT", "EXTENSIONS", "PRESETS", "SUBPARAMETERS", "SEP", "Extension", "PresetError", "build_pipeline",
+__all__ = ["AUDIT", "EXTENSIONS", "PRESETS", "REALTIME_CHANGES", "SUBPARAMETERS", "SEP", "Extension", "PresetError", "build_pipeline",
            "method_label", "preset_params", "resolve", "split_preset"]

@@ -16,10 +16,10 @@ The map is the 10 m x 10 m local model of §5 (``map_half_size`` 5 m, the defaul
 camera's occasional side-to-side pan of §8.5 is a property of the drive, not of the
 method: a scene's ``camera.pan`` (SPEC §4).
 
-Use: ``Pipeline.from_method(REALTIME_METHOD, scene=scene, params=REALTIME_PARAMS)``, or
-:func:`realtime_pipeline`. (Issue 21 asks for a ``realtime`` preset; the preset
-registry, ``safetymap/presets.py`` of issue 15, did not exist when this was written:
-wire ``"realtime": (REALTIME_METHOD, REALTIME_PARAMS)`` into it.)
+Use the preset ``cs+og+pf@realtime`` (:mod:`safetymap.presets`: ``paper`` with these
+changes, :data:`~safetymap.presets.REALTIME_CHANGES`), e.g. ``safetymap benchmark ...
+--method cs+og+pf@realtime``, or :func:`realtime_pipeline`. :data:`REALTIME_PARAMS`
+alone, on top of the ``default`` preset, keeps this project's extensions on.
 
 Timing (§8.5): "a minimum cycle rate of 4 Hz (with bursts of up to 9 Hz) when building
 local safety maps of size 10m x 10m on a 1.83 GHz dual-core laptop"; stereo ran on a
@@ -42,8 +42,7 @@ DISSERTATION_HZ = (4.0, 9.0)
 
 
 def realtime_pipeline(scene=None, *, params: dict[str, Any] | None = None, **kwargs):
-    """``Pipeline.from_method(REALTIME_METHOD, params=REALTIME_PARAMS | params)``."""
-    from safetymap.pipeline import Pipeline
+    """The ``cs+og+pf@realtime`` pipeline (``params`` on top of the preset's)."""
+    from safetymap.presets import build_pipeline
 
-    return Pipeline.from_method(REALTIME_METHOD, scene=scene,
-                                params={**REALTIME_PARAMS, **(params or {})}, **kwargs)
+    return build_pipeline(f"{REALTIME_METHOD}@realtime", scene=scene, params=params, **kwargs)

@@ -136,14 +136,14 @@ def check_start(value: Any, data, radius: float) -> tuple[float, float, float]:
 
 
 def check_goal(value: Any, data) -> np.ndarray:
-    """An explicit goal ``(x, y)``: finite, on a GT-safe cell of the map."""
-    from safetygrid import is_safe
+    """An explicit goal ``(x, y)``: two finite numbers inside the scene's map.
 
+    The goal may be unreachable (its GT cell NON_GROUND: ground below a drop-off with
+    no way down, inside an obstacle): that is a legitimate task whose right answer is
+    to refuse (issue 18's refusal episodes), so it is not an input error.
+    """
     g = _point(value, 2, "options.goal: expected two finite numbers (x, y)")
-    iy, ix = _inside(data, float(g[0]), float(g[1]), "options.goal", value)
-    if not is_safe(data.gt.labels[iy, ix]):
-        raise EnvInputError(f"options.goal: ({g[0]:g}, {g[1]:g}) is not on safe ground "
-                            "(its GT cell is not LEVEL or INCLINED)")
+    _inside(data, float(g[0]), float(g[1]), "options.goal", value)
     return g
 
 

@@ -126,10 +126,14 @@ def test_an_opening_narrower_than_the_robot_is_no_gateway():
 def test_a_corridor_at_any_yaw_is_a_path(yaw, width):
     t = local_topology(arms_map([yaw, yaw + 180.0], width=width), center=(0.0, 0.0))
     assert t.place_type == "path"
-    got = sorted(math.degrees(g.bearing) % 360 for g in t.gateways)
-    want = sorted([yaw % 360, (yaw + 180) % 360])
-    for a, b in zip(got, want, strict=True):
-        assert abs(((a - b) + 180) % 360 - 180) < 4
+    got = [math.degrees(g.bearing) % 360 for g in t.gateways]
+    assert len(got) == 2
+
+    def gap(a, b):       # circular difference in degrees (359.5 and 0.0 are 0.5 apart)
+        return abs(((a - b) + 180) % 360 - 180)
+
+    for want in (yaw % 360, (yaw + 180) % 360):
+        assert min(gap(a, want) for a in got) < 4
 
 
 def test_place_type_rules():

@@ -71,7 +71,6 @@ def test_good_discrete_actions_are_the_same_action(action):
     (dict(options={"start": (2.0, 2.75, 0.0)}),           # the disc reaches into the wall
      r"touches an obstacle or unsafe cell"),
     (dict(options={"goal": (1e9, 0.0)}), r"options\.goal: .* is outside the scene's map"),
-    (dict(options={"goal": (2.0, 2.95)}), r"options\.goal: \(2, 2\.95\) is not on safe ground"),
     (dict(seed=-1), r"seed: expected None or an integer >= 0, got -1"),
     (dict(seed="abc"), r"seed: expected None or an integer >= 0, got 'abc'"),
     (dict(seed=1.5), r"seed: expected None or an integer"),
@@ -125,3 +124,14 @@ def test_bad_constructor_arguments(kwargs, message):
     kwargs = dict({"scene": "aces-ramp", "perception": "gt"}, **kwargs)
     with pytest.raises(EnvInputError, match=message):
         UrbanNavEnv(**kwargs)
+
+
+def test_an_unreachable_goal_inside_the_map_is_accepted(env):
+    """A goal in the back wall is not an input error: it is a task to refuse."""
+    from safetygrid import is_safe
+
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 2.95)})
+    np.testing.assert_allclose(env.goal, (2.0, 2.95))
+    g = env._data.grid
+    iy, ix = (int(v[0]) for v in g.world_to_cell(np.array([[2.0, 2.95]])))
+    assert not is_safe(env._data.gt.labels[iy, ix])

@@ -1,4 +1,4 @@
-"""``safetymap bench [--json] [--quick] [--only NAME ...]`` (SPEC §12)."""
+"""``safetymap bench [--json] [--quick] [--only NAME ...] [--out DIR]`` (SPEC §12)."""
 
 from __future__ import annotations
 
@@ -10,14 +10,18 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quick", action="store_true", help="fewer repeats (for CI)")
     p.add_argument("--only", nargs="+", metavar="NAME",
-                   help="run only benchmark modules whose name contains NAME")
+                   help="run only benchmark modules whose name contains NAME (also the "
+                        "entries left out of a plain run: scale, long-drive)")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the plots and per-frame records of the entries that make "
+                        "them (scale, long-drive) into DIR")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
     from testbed.benchmarks import run_all
 
-    ctx = run_all(select=args.only, quick=args.quick, progress=not args.json)
+    ctx = run_all(select=args.only, quick=args.quick, progress=not args.json, out=args.out)
     if args.json:
         print(json.dumps({"ratios": ctx.ratios, "times_s": ctx.times_s, "info": ctx.info},
                          indent=2, sort_keys=True))

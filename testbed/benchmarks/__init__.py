@@ -7,6 +7,11 @@ and records results with :meth:`BenchContext.time` (seconds per call) and
 ``og_vs_octomap`` is a throughput ratio, higher is better; ``*_overhead`` is a time
 ratio, lower is better). Modules are discovered, so a benchmark is a new file.
 
+A module may set ``DEFAULT = False`` (a long run, e.g. :mod:`bench_long_drive`): it
+is then left out of a plain ``safetymap bench`` and runs only when ``--only`` names it.
+Entries that make plots or per-frame records write them into :attr:`BenchContext.out`
+when it is set (``safetymap bench --out DIR``).
+
 Shared inputs (a rendered frame of a library scene, its disparity) are built once per
 run through :meth:`BenchContext.cached`; when one cannot be made the run fails with
 :class:`BenchInputError` (``safetymap bench`` exits 2 naming the input and the cause).
@@ -20,6 +25,7 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from safetygrid import InputError
@@ -35,6 +41,7 @@ class BenchContext:
     """Collects ``times_s`` and ``ratios`` of one ``safetymap bench`` run."""
 
     quick: bool = False
+    out: Path | None = None
     times_s: dict[str, float] = field(default_factory=dict)
     ratios: dict[str, float] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
@@ -77,13 +84,27 @@ def discover() -> list[str]:
                   if m.name.startswith("bench_"))
 
 
-def run_all(select: list[str] | None = None, quick: bool = False,
-            progress: bool = True) -> BenchContext:
-    """Run every (or the selected) benchmark module in this process."""
-    ctx = BenchContext(quick=quick)
-    names = discover()
+def selected(names: list[str], select: list[str] | None) -> list[str]:
+    """The module names a run uses: those containing one of ``select`` (a ``-`` in a
+    selector matches ``_``: ``long-drive`` selects ``bench_long_drive``), or without
+    ``select`` those whose module does not set ``DEFAULT = False``."""
     if select:
-        names = [n for n in names if any(s in n for s in select)]
+        keys = [s.replace("-", "_") for s in select]
+        return [n for n in names if any(k in n for k in keys)]
+    return [n for n in names
+            if getattr(importlib.import_module(f"testbed.benchmarks.{n}"), "DEFAULT", True)]
+
+
+def run_all(select: list[str] | None = None, quick: bool = False,
+            progress: bool = True, out: str | Path | None = None) -> BenchContext:
+    """Run every default (or the selected) benchmark module in this process.
+
+    ``out``: a folder for the plots and per-frame records of the entries that make them
+    (created if missing; None: none written)."""
+    ctx = BenchContext(quick=quick, out=None if out is None else Path(out))
+    if ctx.out is not None:
+        ctx.out.mkdir(parents=True, exist_ok=True)
+    names = selected(discover(), select)
     from tqdm import tqdm
 
     for name in tqdm(names, desc="bench", disable=not progress):

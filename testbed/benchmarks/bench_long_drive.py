@@ -21,12 +21,17 @@ pipeline, which gives a load-independent view of the same trend
 
 Keys: times ``long_drive_frame_first10``, ``long_drive_frame_last10`` (median seconds per
 frame over the first and last 10 % of the processed frames), ``long_drive_render``
-(median render time per frame); ratios ``long_drive_time_last_vs_first`` (last over
-first, 1 = flat), ``long_drive_rss_last_vs_first`` (median RSS, last over first 10 %),
+(median render time per frame), ``long_drive_cpu_first10``, ``long_drive_cpu_last10``
+(median CPU seconds of this process per frame in the pipeline, all its threads: what
+other jobs on the machine change less than wall time); ratios
+``long_drive_time_last_vs_first`` (last over first, 1 = flat),
+``long_drive_cpu_last_vs_first``, ``long_drive_rss_last_vs_first`` (median RSS, last
+over first 10 %),
 ``long_drive_vs_stereobm_first10`` / ``_last10`` (median frame / bare StereoBM ratio).
 Info: ``long_drive_rss_first10_mib``, ``long_drive_rss_last10_mib``,
 ``long_drive_rss_max_mib``, ``long_drive_peak_rss_mib`` (the process's peak so far),
-``long_drive_frames``, ``long_drive_lap_frames``, ``long_drive_laps``,
+``long_drive_rss_slope_mib_per_1000`` (least-squares RSS growth over the second half of
+the drive, MiB per 1,000 frames), ``long_drive_frames``, ``long_drive_lap_frames``, ``long_drive_laps``,
 ``long_drive_input``. With ``ctx.out``: ``long_drive.json`` (every frame's figures) and
 ``long_drive.png`` (:func:`testbed.benchmarks.plots.plot_long_drive`).
 
@@ -115,10 +120,32 @@ def _window_median(values, first: bool) -> float:
     return statistics.median(part) if part else float("nan")
 
 
+def rss_slope(rss) -> float:
+    """Least-squares slope of RSS (bytes per frame) over the second half of the drive
+    (after the first allocations: numba's and the allocator's); NaN with < 4 samples."""
+    y = np.asarray(rss[len(rss) // 2:], dtype=np.float64)
+    ok = np.isfinite(y)
+    if ok.sum() < 4:
+        return float("nan")
+    return float(np.polyfit(np.flatnonzero(ok), y[ok], 1)[0])
+
+
+def _strict(rec: dict):
+    """``rec`` with NaN replaced by None (plain JSON)."""
+    if isinstance(rec, dict):
+        return {k: _strict(v) for k, v in rec.items()}
+    if isinstance(rec, list):
+        return [_strict(v) for v in rec]
+    if isinstance(rec, float) and not math.isfinite(rec):
+        return None
+    return rec
+
+
 def long_drive(n_frames: int = FRAMES, size: tuple[int, int] = SIZE, scene_name: str = SCENE,
                warm: int = WARM, bm_every: int = BM_EVERY, progress: bool = False) -> dict:
     """Drive ``n_frames`` processed frames around the loop; return every frame's
-    figures: ``frame_s`` (pipeline seconds), ``stages_s`` (per stage), ``render_s``,
+    figures: ``frame_s`` (pipeline seconds), ``cpu_s`` (the process's CPU seconds in
+    the pipeline, all threads), ``stages_s`` (per stage), ``render_s``,
     ``rss_bytes``, ``vs_stereobm`` (NaN on frames without a bare call), and ``lap_frames``,
     ``frames``, ``input``."""
     from tqdm import tqdm
@@ -145,14 +172,16 @@ def long_drive(n_frames: int = FRAMES, size: tuple[int, int] = SIZE, scene_name:
         yield from warm_frames           # the drive itself starts from frame 0
         yield from frames
 
-    rec: dict = {"frame_s": [], "render_s": [], "rss_bytes": [], "vs_stereobm": [],
+    rec: dict = {"frame_s": [], "cpu_s": [], "render_s": [], "rss_bytes": [], "vs_stereobm": [],
                  "stages_s": {k: [] for k in STAGES if k != "total"}}
     it = replay()
     for i in tqdm(range(n_frames), desc="long drive", disable=not progress, unit="frame"):
         t0 = time.perf_counter()
         f = next(it)
         t_render = time.perf_counter() - t0 if i >= len(warm_frames) else float("nan")
+        c0 = time.process_time()
         pipe.process(f)
+        cpu = time.process_time() - c0
         ratio = float("nan")
         if i % bm_every == 0:
             gl = cv2.cvtColor(f.left, cv2.COLOR_RGB2GRAY)
@@ -163,6 +192,7 @@ def long_drive(n_frames: int = FRAMES, size: tuple[int, int] = SIZE, scene_name:
         rec["frame_s"].append(pipe.stage_times["total"][-1])
         for k in rec["stages_s"]:
             rec["stages_s"][k].append(pipe.stage_times[k][-1])
+        rec["cpu_s"].append(cpu)
         rec["render_s"].append(t_render)
         rec["rss_bytes"].append(rss_bytes())
         rec["vs_stereobm"].append(ratio)
@@ -186,10 +216,15 @@ def summarise(ctx, rec: dict) -> None:
     ctx.time("long_drive_render", statistics.median(v for v in rec["render_s"] if math.isfinite(v))
              if any(math.isfinite(v) for v in rec["render_s"]) else float("nan"))
     ctx.ratio("long_drive_time_last_vs_first", t1 / t0)
+    c0, c1 = _window_median(rec["cpu_s"], True), _window_median(rec["cpu_s"], False)
+    ctx.time("long_drive_cpu_first10", c0)
+    ctx.time("long_drive_cpu_last10", c1)
+    ctx.ratio("long_drive_cpu_last_vs_first", c1 / c0)
     ctx.ratio("long_drive_rss_last_vs_first", m1 / m0)
     ctx.ratio("long_drive_vs_stereobm_first10", _window_median(bm, True))
     ctx.ratio("long_drive_vs_stereobm_last10", _window_median(bm, False))
     mib = 2.0 ** 20
+    ctx.info["long_drive_rss_slope_mib_per_1000"] = round(rss_slope(rss) * 1000 / mib, 3)
     ctx.info["long_drive_rss_first10_mib"] = round(m0 / mib, 1)
     ctx.info["long_drive_rss_last10_mib"] = round(m1 / mib, 1)
     ctx.info["long_drive_rss_max_mib"] = round(max(rss) / mib, 1)
@@ -207,5 +242,5 @@ def run(ctx) -> None:
     if ctx.out is not None:
         from testbed.benchmarks.plots import plot_long_drive
 
-        (ctx.out / "long_drive.json").write_text(json.dumps(rec))
+        (ctx.out / "long_drive.json").write_text(json.dumps(_strict(rec), allow_nan=False))
         plot_long_drive(rec, ctx.out / "long_drive.png")

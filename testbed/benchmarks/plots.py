@@ -66,27 +66,37 @@ def plot_scale(records: dict, path: str | Path) -> Path:
 
 
 def plot_long_drive(records: dict, path: str | Path) -> Path:
-    """Per-frame time (ms, with a running median) and RSS (MiB) over the drive's
-    processed frames, the first and last 10 % shaded. Returns the written path."""
+    """Three panels over the drive's processed frames: per-frame time (ms, with a
+    running median), the frame time over bare StereoBM on the same pair (the frames
+    that have one; a view of the trend that machine load moves less) and RSS (MiB);
+    the first and last 10 % shaded, lap boundaries dotted. Returns the written path."""
     from scipy.ndimage import median_filter
 
     plt = _pyplot()
     t = np.asarray(records["frame_s"], dtype=float) * 1e3
     rss = np.asarray(records["rss_bytes"], dtype=float) / 2**20
+    bm = np.array([np.nan if v is None else v for v in records["vs_stereobm"]], dtype=float)
     n = len(t)
     k = np.arange(n)
     win = max(1, n // 100)
-    run_med = median_filter(t, size=win, mode="nearest")
-    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    fig, (ax0, ax1, ax2) = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
     ax0.plot(k, t, ".", ms=1.5, color="tab:blue", alpha=0.4, label="frame")
-    ax0.plot(k, run_med, color="tab:blue", lw=1.2, label=f"running median ({win} frames)")
+    ax0.plot(k, median_filter(t, size=win, mode="nearest"), color="tab:blue", lw=1.2,
+             label=f"running median ({win} frames)")
     ax0.set_ylabel("ms per frame")
     ax0.set_ylim(0, float(np.percentile(t, 99.5)) * 1.2)
-    ax1.plot(k, rss, color="tab:green")
-    ax1.set_ylabel("RSS, MiB")
-    ax1.set_xlabel("processed frame")
+    kb = np.flatnonzero(np.isfinite(bm))
+    if kb.size:
+        ax1.plot(kb, bm[kb], ".", ms=1.5, color="tab:purple", alpha=0.4)
+        ax1.plot(kb, median_filter(bm[kb], size=max(1, kb.size // 100), mode="nearest"),
+                 color="tab:purple", lw=1.2)
+        ax1.set_ylim(0, float(np.percentile(bm[kb], 99.5)) * 1.2)
+    ax1.set_ylabel("frame / bare StereoBM")
+    ax2.plot(k, rss, color="tab:green")
+    ax2.set_ylabel("RSS, MiB")
+    ax2.set_xlabel("processed frame")
     tenth = max(1, n // 10)
-    for ax in (ax0, ax1):
+    for ax in (ax0, ax1, ax2):
         ax.axvspan(0, tenth, color="grey", alpha=0.15)
         ax.axvspan(n - tenth, n, color="grey", alpha=0.15)
         for lap in range(records["lap_frames"], n, records["lap_frames"]):

@@ -13,6 +13,14 @@ import pytest
 from testbed.benchmarks import BenchContext, run_all
 
 
+def test_rss_slope_is_the_second_half_trend():
+    from testbed.benchmarks.bench_long_drive import rss_slope
+
+    rss = [100.0] * 50 + [100.0 + 2.0 * i for i in range(50)]
+    assert rss_slope(rss) == pytest.approx(2.0)
+    assert rss_slope([1.0, 2.0]) != rss_slope([1.0, 2.0])           # NaN: too few samples
+
+
 def test_loop_plan_is_a_closed_loop_of_the_scene_drive():
     from scenes import library
     from testbed.benchmarks.bench_long_drive import loop_plan
@@ -40,19 +48,22 @@ def test_tiny_long_drive_reports_its_keys():
 
     rec = long_drive(30, size=(160, 120), warm=2, bm_every=1)
     assert rec["frames"] == 30 and rec["lap_frames"] > 30
-    for key in ("frame_s", "render_s", "rss_bytes", "vs_stereobm"):
+    for key in ("frame_s", "cpu_s", "render_s", "rss_bytes", "vs_stereobm"):
         assert len(rec[key]) == 30
     assert all(len(v) == 30 for v in rec["stages_s"].values())
     assert all(t > 0 for t in rec["frame_s"])
     assert all(math.isfinite(m) and m > 0 for m in rec["rss_bytes"])
     ctx = BenchContext()
     summarise(ctx, rec)
-    for key in ("long_drive_frame_first10", "long_drive_frame_last10", "long_drive_render"):
+    for key in ("long_drive_frame_first10", "long_drive_frame_last10", "long_drive_render",
+                "long_drive_cpu_first10", "long_drive_cpu_last10"):
         assert math.isfinite(ctx.times_s[key]) and ctx.times_s[key] > 0
     for key in ("long_drive_time_last_vs_first", "long_drive_rss_last_vs_first",
+                "long_drive_cpu_last_vs_first",
                 "long_drive_vs_stereobm_first10", "long_drive_vs_stereobm_last10"):
         assert math.isfinite(ctx.ratios[key]) and ctx.ratios[key] > 0
     assert ctx.info["long_drive_frames"] == 30
+    assert math.isfinite(ctx.info["long_drive_rss_slope_mib_per_1000"])
     assert ctx.info["long_drive_rss_max_mib"] >= ctx.info["long_drive_rss_first10_mib"] > 0
     # the kernel's high-water mark is updated lazily: close to, not always above, the
     # last /proc/self/statm sample
@@ -71,5 +82,6 @@ def test_cli_bench_out_writes_the_long_drive_records(tmp_path, monkeypatch, caps
     ctx = run_all(select=["long-drive"], quick=True, progress=False, out=tmp_path / "o")
     assert ctx.info["long_drive_frames"] == 30
     assert (tmp_path / "o" / "long_drive.png").stat().st_size > 0
-    rec = json.loads((tmp_path / "o" / "long_drive.json").read_text())
+    rec = json.loads((tmp_path / "o" / "long_drive.json").read_text())  # plain JSON
     assert len(rec["frame_s"]) == len(rec["rss_bytes"]) == 30
+    assert rec["render_s"][0] is None           # the warm-up frame's render is not timed

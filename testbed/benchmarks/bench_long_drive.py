@@ -26,7 +26,10 @@ frame over the first and last 10 % of the processed frames), ``long_drive_render
 other jobs on the machine change less than wall time); ratios
 ``long_drive_time_last_vs_first`` (last over first, 1 = flat),
 ``long_drive_cpu_last_vs_first``, ``long_drive_rss_last_vs_first`` (median RSS, last
-over first 10 %),
+over first 10 %), ``long_drive_time_last10_vs_lap1`` / ``long_drive_cpu_last10_vs_lap1``
+(the last 10 % against the same lap positions in the first lap: the same stretch of
+route, where the first and last 10 % are different stretches; NaN on drives shorter than
+that needs),
 ``long_drive_vs_stereobm_first10`` / ``_last10`` (median frame / bare StereoBM ratio).
 Info: ``long_drive_rss_first10_mib``, ``long_drive_rss_last10_mib``,
 ``long_drive_rss_max_mib``, ``long_drive_peak_rss_mib`` (the process's peak so far),
@@ -206,6 +209,22 @@ def long_drive(n_frames: int = FRAMES, size: tuple[int, int] = SIZE, scene_name:
     return rec
 
 
+def same_place_ratio(values, lap: int) -> float:
+    """Median of ``values`` over the last 10 % of the frames over their median over the
+    same lap positions in the first lap (the same stretch of route, seen by a young
+    model then and an old one now); NaN when the drive is shorter than two laps' worth
+    of those positions."""
+    n = len(values)
+    last = np.arange(n - max(1, n // 10), n)
+    first = last % lap
+    keep = first < last - lap + 1           # a position already driven in an earlier lap
+    if keep.sum() < 1:
+        return float("nan")
+    a = [values[i] for i in last[keep] if math.isfinite(values[i])]
+    b = [values[i] for i in first[keep] if math.isfinite(values[i])]
+    return statistics.median(a) / statistics.median(b) if a and b else float("nan")
+
+
 def summarise(ctx, rec: dict) -> None:
     """Record the first/last 10 % figures of a :func:`long_drive` into ``ctx``."""
     t, rss, bm = rec["frame_s"], rec["rss_bytes"], rec["vs_stereobm"]
@@ -220,6 +239,8 @@ def summarise(ctx, rec: dict) -> None:
     ctx.time("long_drive_cpu_first10", c0)
     ctx.time("long_drive_cpu_last10", c1)
     ctx.ratio("long_drive_cpu_last_vs_first", c1 / c0)
+    ctx.ratio("long_drive_time_last10_vs_lap1", same_place_ratio(t, rec["lap_frames"]))
+    ctx.ratio("long_drive_cpu_last10_vs_lap1", same_place_ratio(rec["cpu_s"], rec["lap_frames"]))
     ctx.ratio("long_drive_rss_last_vs_first", m1 / m0)
     ctx.ratio("long_drive_vs_stereobm_first10", _window_median(bm, True))
     ctx.ratio("long_drive_vs_stereobm_last10", _window_median(bm, False))

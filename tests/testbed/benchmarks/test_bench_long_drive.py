@@ -21,6 +21,17 @@ def test_rss_slope_is_the_second_half_trend():
     assert rss_slope([1.0, 2.0]) != rss_slope([1.0, 2.0])           # NaN: too few samples
 
 
+def test_same_place_ratio_compares_the_same_lap_positions():
+    from testbed.benchmarks.bench_long_drive import same_place_ratio
+
+    lap = 10
+    # cost depends on the lap position only, plus 1 per lap: the last 10 % (frames
+    # 90-99, positions 0-9 of lap 9) against lap 1's positions 0-9
+    values = [float(k % lap) + 1.0 + k // lap for k in range(100)]
+    assert same_place_ratio(values, lap) == pytest.approx((4.5 + 10.0) / (4.5 + 1.0))
+    assert same_place_ratio(values[:15], 50) != same_place_ratio(values[:15], 50)  # NaN
+
+
 def test_loop_plan_is_a_closed_loop_of_the_scene_drive():
     from scenes import library
     from testbed.benchmarks.bench_long_drive import loop_plan

@@ -17,6 +17,17 @@ seeded by the scene seed, exact robot poses from the simulator (pose model "exac
 scoring within the 4 m planning radius. The stopping distance uses the scene robot's
 speed, deceleration and radius and a latency of one *processed* frame
 (``stride / fps``) unless the robot sets ``latency``.
+
+Sensor methods (:data:`safetymap.registry.SENSOR_METHODS`, e.g. ``laser+lpm``): a
+method whose pipeline declares ``needs_scan`` gets each frame's planar laser scan too
+(:class:`sim.laser.PlanarLaser`, the scene's ``laser`` mount, range noise seeded by
+:func:`sim.laser.scan_rng` ``(seed, k)``, as :func:`sim.frame.frames` does); no other
+method's frames carry one, so stereo results and task keys are as before. The scoring
+is the same for every method: same stopping distance, same planning radius, and the
+same in-view rule, the *camera's* view (:func:`~safetymap.evaluation.hazards.cells_in_view`
+with the rendered depth), also for the laser, whose 180 deg scan sees more than the
+camera: "seen" / "detected" mean "while the camera could see it", and the miss rule
+(a hazard cell inside the stopping distance labelled safe) needs no view at all.
 """
 
 from __future__ import annotations
@@ -34,6 +45,8 @@ import numpy as np
 #: Bump when a change makes old results.jsonl records incomparable (part of task keys).
 BENCH_VERSION = 1
 POSE_MODEL = "exact"
+#: The in-view rule of the hazard scorer, for every method (see the module docstring).
+IN_VIEW_RULE = "camera"
 
 
 @dataclass(frozen=True)
@@ -79,6 +92,56 @@ def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | Non
              "settings": asdict(settings)} for seed in s.seeds(split)]
 
 
+def needs_scan(pipe) -> bool:
+    """Whether a method's pipeline needs the planar laser's scan in its frames (its
+    ``needs_scan`` attribute: True for the sensor methods that read ``frame.scan``)."""
+    return bool(getattr(pipe, "needs_scan", False))
+
+
+def frame_laser(pipe, scene):
+    """The scene's :class:`sim.laser.PlanarLaser` when ``pipe`` needs scans
+    (:func:`needs_scan`), else None (stereo methods: no laser, nothing cast)."""
+    if not needs_scan(pipe):
+        return None
+    from sim.laser import PlanarLaser
+
+    return PlanarLaser(scene)
+
+
+def bench_frame(plan, k: int, renderer, *, seed: int, pixel_sigma: float, laser=None):
+    """Frame ``k`` of a drive plan as the benchmark feeds it to a method.
+
+    The stereo pair with image noise of ``pixel_sigma`` grey levels seeded by
+    :func:`sim.frame.frame_rng` ``(seed, k)``, the depth and exact disparity, the
+    simulator's pose (pose model exact); with a ``laser``
+    (:class:`sim.laser.PlanarLaser`) also its scan at the robot's pose, range noise
+    seeded by :func:`sim.laser.scan_rng` ``(seed, k)`` (the streams of
+    :func:`sim.frame.render_plan`, so a frame here equals that frame there).
+
+    Returns
+    -------
+    sim.Frame
+        ``scan`` is None without a laser.
+    """
+    from safetygrid.camera import depth_to_disparity
+    from sim.frame import Frame, add_image_noise, frame_rng
+
+    intr = renderer.intrinsics
+    T = plan.T_world_camera[k]
+    left, right, depth = renderer.render(T)
+    rng = frame_rng(seed, k)
+    scan = None
+    if laser is not None:
+        from sim.laser import scan_rng
+
+        scan = laser.scan(plan.poses[k], rng=scan_rng(seed, k))
+    return Frame(left=add_image_noise(left, pixel_sigma, rng),
+                 right=add_image_noise(right, pixel_sigma, rng), depth=depth,
+                 disparity=depth_to_disparity(depth, intr), pose=plan.poses[k].copy(),
+                 T_world_camera=T.copy(), intrinsics=intr,
+                 stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k, scan=scan)
+
+
 def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     """Drive one scene of a task and score it (module-level: runs on any back end).
 
@@ -87,16 +150,17 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     dict
         ``scene``, ``seed``, ``frames`` (processed), ``frames_scored``,
         ``stop_distance`` (m), ``hazards`` (one :func:`summarize_track` dict per
-        instance) and, with cell metrics, ``cells`` (summed §8 counts) and
-        ``cell_rates``. No wall-clock times (results must not depend on the back end).
+        instance), with cell metrics ``cells`` (summed §8 counts) and
+        ``cell_rates``, and for a method that scans (:func:`needs_scan`) ``laser``
+        (the mount and beam settings used). No wall-clock times (results must not
+        depend on the back end).
     """
     import scenes
-    from safetygrid.camera import depth_to_disparity
     from safetymap.evaluation.hazards import HazardScorer, cells_in_view
     from safetymap.evaluation.metrics import rates_from_counts, score_frame
     from safetymap.presets import build_pipeline
     from scenes.hazards import hazard_instances, stopping_distance
-    from sim.frame import Frame, add_image_noise, frame_rng, noise_settings
+    from sim.frame import noise_settings
     from sim.render import StereoRenderer
     from sim.robot import plan_drive
 
@@ -110,6 +174,7 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     pipe = build_pipeline(task["method"], scene=scene, params=task["params"])
     plan = plan_drive(scene, gt=model.map())
     seed, sigma = noise_settings(scene, None, None)
+    scanner = frame_laser(pipe, scene)
     renderer = StereoRenderer(scene, st.width, st.height)
     intr = renderer.intrinsics
     view_pts = [np.concatenate([np.repeat(h.xy[:, None, :], h.view_z.shape[1], axis=1),
@@ -119,14 +184,9 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     processed = scored = 0
     try:
         for k in range(0, n, st.stride):
-            T = plan.T_world_camera[k]
-            left, right, depth = renderer.render(T)
-            rng = frame_rng(seed, k)
-            frame = Frame(left=add_image_noise(left, sigma, rng),
-                          right=add_image_noise(right, sigma, rng), depth=depth,
-                          disparity=depth_to_disparity(depth, intr), pose=plan.poses[k].copy(),
-                          T_world_camera=T.copy(), intrinsics=intr,
-                          stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k)
+            frame = bench_frame(plan, k, renderer, seed=seed, pixel_sigma=sigma,
+                                laser=scanner)
+            T, depth = frame.T_world_camera, frame.depth
             est = pipe.process(frame)
             processed += 1
             if frame.stationary:
@@ -148,6 +208,8 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
         "frames_scored": scored, "stop_distance": stop,
         "hazards": scorer.summaries(st.detect_share),
     }
+    if scanner is not None:
+        out["laser"] = asdict(scanner.config)
     if counts is not None:
         out["cells"] = counts
         out["cell_rates"] = rates_from_counts(counts)
@@ -194,7 +256,9 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
         ``suite, split, method, preset, params, settings, pose_model, commit (given,
         else the current one), scenes, frames``; ``classes`` and ``appearances`` (:func:`class_table`, per class /
         appearance plus ``"all"``); ``cells`` (pooled §8 rates and the mean / std over
-        scenes) when cell metrics were on.
+        scenes) when cell metrics were on; ``in_view`` (the in-view rule,
+        :data:`IN_VIEW_RULE`) and, for a method that scans, ``laser`` (its settings;
+        a list when scenes differ).
     """
     from safetymap.evaluation.hazards import class_table
     from safetymap.evaluation.metrics import mean_std, rates_from_counts
@@ -208,9 +272,13 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
         "commit": commit if commit is not None else git_commit(), "scenes": len(results),
         "frames": int(sum(r["frames"] for r in results)),
         "stop_distance_m": sorted({round(float(r["stop_distance"]), 4) for r in results}),
+        "in_view": IN_VIEW_RULE,
         "classes": class_table(hz, by="cls"),
         "appearances": class_table(hz, by="appearance"),
     }
+    lasers = [r["laser"] for r in results if r.get("laser")]
+    if lasers:
+        out["laser"] = lasers[0] if all(x == lasers[0] for x in lasers) else lasers
     cells = [r for r in results if r.get("cells")]
     if cells:
         tot = dict.fromkeys(cells[0]["cells"], 0)
@@ -253,6 +321,14 @@ def class_markdown(summary: dict[str, Any]) -> str:
                 _m(v["misses_per_instance"]),
                 "–" if v.get("missed_tolerant") is None else str(v["missed_tolerant"])]) + " |")
     text = head + "\n".join(lines) + "\n"
+    if summary.get("laser"):
+        las = summary["laser"]
+        las = las if isinstance(las, dict) else las[0]
+        text += (f"\nLaser (planar, `sim.laser`): {las['height']:.2f} m high, "
+                 f"{las['fov_deg']:g} deg field of view every {las['resolution_deg']:g} deg, "
+                 f"range {las['min_range']:g}-{las['max_range']:g} m, noise sigma "
+                 f"{las['range_sigma']:g} m. In view (seen / detected) = in the camera's "
+                 "view, as for every method; misses need no view.\n")
     if "cells" in summary:
         p, o = summary["cells"]["pooled"], summary["cells"]["over_scenes"]
         text += (f"\nCell-level (SPEC §8, per-frame GT in the planning radius): FN "
@@ -349,6 +425,7 @@ def run_benchmark(suite: str, split: str, method: str, *, params: dict[str, Any]
     return summary
 
 
-__all__ = ["BENCH_VERSION", "POSE_MODEL", "BenchSettings", "class_markdown", "detection_plot",
-           "git_commit", "leaderboard_markdown", "make_tasks", "run_benchmark", "run_scene",
+__all__ = ["BENCH_VERSION", "IN_VIEW_RULE", "POSE_MODEL", "BenchSettings", "bench_frame",
+           "class_markdown", "detection_plot", "frame_laser", "git_commit",
+           "leaderboard_markdown", "make_tasks", "needs_scan", "run_benchmark", "run_scene",
            "summarize"]

@@ -19,7 +19,8 @@ class BenchmarkInputError(InputError):
 def register(sub) -> None:
     p = sub.add_parser(
         "benchmark", help="a method over a split of a scene suite, hazard-level metrics",
-        description="Run METHOD (STEREO+MODEL+ANALYSIS[@PRESET], e.g. cs+og+pf@paper) over "
+        description="Run METHOD (STEREO+MODEL+ANALYSIS[@PRESET], e.g. cs+og+pf@paper, or "
+                    "a sensor method, laser+lpm) over "
                     "a split of a benchmark suite; writes results.jsonl (resumable), "
                     "summary.json, table.md (per hazard class) and detection_distance.png "
                     "into --out; --compare adds methods and writes leaderboard.md. Tune on "
@@ -30,7 +31,8 @@ def register(sub) -> None:
                    help="print each split's size and its scenes per hazard class, and exit")
     p.add_argument("--split", default=None, help="split (tune, test, mini-tune, mini-test)")
     p.add_argument("--method", default="cs+og+pf",
-                   help="STEREO+MODEL+ANALYSIS[@PRESET] (default cs+og+pf)")
+                   help="STEREO+MODEL+ANALYSIS[@PRESET] or a sensor method such as "
+                        "laser+lpm (its frames then carry the laser scan; default cs+og+pf)")
     p.add_argument("--param", action="append", metavar="K=V", default=[],
                    help="method parameter, repeatable (overrides the preset's)")
     p.add_argument("--compare", nargs="+", default=[], metavar="M2",

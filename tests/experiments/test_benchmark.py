@@ -29,6 +29,8 @@ def test_run_benchmark_writes_outputs_and_tables(tmp_path):
     s = bm.summarize(recs, suite=SUITE, split="mini-test", method="exact+og+pf@paper",
                      params={"decr": -1}, settings=settings)
     assert s["preset"] == "paper" and s["scenes"] == 2 and s["pose_model"] == "exact"
+    assert s["in_view"] == "camera" and "laser" not in s  # stereo: no laser
+    assert all("laser" not in r["result"] for r in recs)
     assert s["frames"] == sum(r["result"]["frames"] for r in recs) == 12
     assert s["stop_distance_m"] == [pytest.approx(0.25 + 0.5 + 0.3)]  # latency 5 / 5 fps
     n = sum(len(r["result"]["hazards"]) for r in recs)
@@ -130,3 +132,82 @@ def test_cli_compare_writes_leaderboard(tmp_path, capsys, monkeypatch):
         assert s["scenes"] == 3 and s["split"] == "mini-test"
         assert (tmp_path / d / "table.md").is_file()
         assert (tmp_path / d / "detection_distance.png").is_file()
+
+
+def test_stereo_task_keys_unchanged_by_sensor_support():
+    """Giving sensor methods their laser scans changed no stereo task: the key of the
+    cs+og+pf test-split task of seed 2000 is the one its results.jsonl records carry
+    (computed before the change), so resumed stereo runs keep their records."""
+    from experiments.runner import task_key
+
+    task = bm.make_tasks(SUITE, "test", "cs+og+pf", {}, bm.BenchSettings())[0]
+    assert task["seed"] == 2000 and task_key(task) == "cb4346f2fa6475f8"
+    laser = bm.make_tasks(SUITE, "test", "laser+lpm", {}, bm.BenchSettings())[0]
+    assert laser["method"] == "laser+lpm" and task_key(laser) != task_key(task)
+
+
+def test_laser_scan_only_for_sensor_methods():
+    """A sensor method's frames carry the planar laser scan, a stereo method's none; the
+    benchmark's frame equals :func:`sim.frame.frames`' (images, pose and scan)."""
+    import numpy as np
+
+    import scenes
+    from safetymap.presets import build_pipeline
+    from sim.frame import frames, noise_settings
+    from sim.laser import PlanarLaser
+    from sim.render import StereoRenderer
+    from sim.robot import plan_drive
+
+    scene = scenes.suite(SUITE).scene(scenes.suite(SUITE).seeds("mini-tune")[0])
+    laser_pipe = build_pipeline("laser+lpm", scene=scene)
+    stereo_pipe = build_pipeline("exact+og+pf", scene=scene)
+    assert bm.needs_scan(laser_pipe) and not bm.needs_scan(stereo_pipe)
+    assert isinstance(bm.frame_laser(laser_pipe, scene), PlanarLaser)
+    assert bm.frame_laser(stereo_pipe, scene) is None
+    plan = plan_drive(scene, gt=scenes.GroundTruthModel(scene).map())
+    seed, sigma = noise_settings(scene, None, None)
+    renderer = StereoRenderer(scene, 80, 60)
+    try:
+        with_scan = bm.bench_frame(plan, 3, renderer, seed=seed, pixel_sigma=sigma,
+                                   laser=bm.frame_laser(laser_pipe, scene))
+        without = bm.bench_frame(plan, 3, renderer, seed=seed, pixel_sigma=sigma,
+                                 laser=bm.frame_laser(stereo_pipe, scene))
+    finally:
+        renderer.close()
+    assert without.scan is None and with_scan.scan is not None
+    assert len(with_scan.scan.ranges) == 361 and np.isfinite(with_scan.scan.ranges).any()
+    assert np.array_equal(with_scan.left, without.left)  # the laser changed no image
+    ref = list(frames(scene, frames=4, width=80, height=60))[3]
+    assert np.array_equal(with_scan.left, ref.left) and np.allclose(with_scan.pose, ref.pose)
+    assert np.array_equal(with_scan.scan.ranges, ref.scan.ranges, equal_nan=True)
+
+
+@pytest.mark.slow
+def test_laser_lpm_benchmark_task(tmp_path):
+    """laser+lpm runs as a benchmark method on real rendered frames of a mini-tune
+    scene and is scored like the stereo methods (same stopping distance)."""
+    import scenes
+    from scenes.hazards import hazard_instances
+    from sim.laser import laser_config
+
+    settings = bm.BenchSettings(width=96, height=72, stride=5, frames=30, cell_metrics=True)
+    tasks = bm.make_tasks(SUITE, "mini-tune", "laser+lpm", {}, settings)
+    stereo = bm.make_tasks(SUITE, "mini-tune", "exact+og+th", {}, settings)
+    recs = run_tasks(bm.run_scene, tasks[:1], tmp_path / "laser", progress=False)
+    r = recs[0]["result"]
+    ref = bm.run_scene(stereo[0])
+    scene = scenes.suite(SUITE).scene(tasks[0]["seed"])
+    assert r["frames"] == ref["frames"] == 6 and r["stop_distance"] == ref["stop_distance"]
+    assert len(r["hazards"]) == len(hazard_instances(scene)) >= 1
+    assert [h["id"] for h in r["hazards"]] == [h["id"] for h in ref["hazards"]]
+    from dataclasses import asdict
+
+    assert r["laser"] == asdict(laser_config(scene)) and "laser" not in ref
+    # hazard cells came within the planning radius and were scored
+    c = [h["counts"] for h in r["hazards"]]
+    assert sum(x["fn"] + x["tp"] for x in c) > 0
+    assert any(h["encountered"] for h in r["hazards"])
+    s = bm.summarize(recs, suite=SUITE, split="mini-tune", method="laser+lpm", params={},
+                     settings=settings)
+    assert s["laser"]["height"] == 0.3 and s["classes"]["all"]["instances"] == len(c)
+    assert "Laser (planar" in bm.class_markdown(s) and "cells" in s

@@ -126,10 +126,15 @@ def test_an_opening_narrower_than_the_robot_is_no_gateway():
 def test_a_corridor_at_any_yaw_is_a_path(yaw, width):
     t = local_topology(arms_map([yaw, yaw + 180.0], width=width), center=(0.0, 0.0))
     assert t.place_type == "path"
-    got = sorted(math.degrees(g.bearing) % 360 for g in t.gateways)
-    want = sorted([yaw % 360, (yaw + 180) % 360])
-    for a, b in zip(got, want, strict=True):
-        assert abs(((a - b) + 180) % 360 - 180) < 4
+    got = [math.degrees(g.bearing) % 360 for g in t.gateways]
+    want = [yaw % 360, (yaw + 180) % 360]
+    assert len(got) == 2
+
+    def gap(a, b):  # circular difference, degrees (sorting fails across 0/360)
+        return abs(((a - b) + 180) % 360 - 180)
+
+    assert all(min(gap(a, b) for a in got) < 4 for b in want)
+    assert all(min(gap(a, b) for b in want) < 4 for a in got)
 
 
 def test_place_type_rules():

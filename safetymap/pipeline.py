@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Iterable, Iterator
 from typing import Any
 
@@ -48,6 +49,8 @@ PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_ra
                                     "map_resolution", "footprint")
 
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "total")
+#: How many frames of stage times a pipeline keeps (:attr:`Pipeline.stage_times`).
+STAGE_HISTORY = 100_000
 
 #: The constructor parameters a step that declares ``needs = {"camera_mount"}`` gets
 #: from the scene's camera mount when the user did not set them (SS/ES horizontal
@@ -111,9 +114,10 @@ class Pipeline:
 
     Attributes
     ----------
-    stage_times : dict of str -> list of float
+    stage_times : dict of str -> deque of float
         Seconds per processed frame for ``stereo``, ``readings``, ``model``,
-        ``analysis`` and ``total``.
+        ``analysis`` and ``total``: the last :data:`STAGE_HISTORY` frames (a robot
+        that runs for hours keeps a bounded record).
     last_disparity : (H, W) float32 ndarray or None
         Disparity of the last processed frame (NaN: no reading).
 
@@ -177,7 +181,7 @@ class Pipeline:
         self.needs_covariances = "covariances" in needs
         self.needs_colors = "colors" in needs
         self.needs_pixels = "pixels" in needs
-        self.stage_times: dict[str, list[float]] = {k: [] for k in STAGES}
+        self.stage_times: dict[str, deque] = {k: deque(maxlen=STAGE_HISTORY) for k in STAGES}
         self.last_disparity: np.ndarray | None = None
         self.last_voxels = None
 
@@ -255,7 +259,7 @@ class Pipeline:
         reset = getattr(self.model, "reset", None)
         if callable(reset):
             reset()
-        self.stage_times = {k: [] for k in STAGES}
+        self.stage_times = {k: deque(maxlen=STAGE_HISTORY) for k in STAGES}
         self.last_disparity = None
         self.last_voxels = None
 
@@ -349,6 +353,7 @@ class Pipeline:
             yield frame, self.process(frame)
 
     def mean_stage_times(self) -> dict[str, float]:
-        """Mean seconds per frame of each stage (NaN before the first frame)."""
+        """Mean seconds per frame of each stage over the last :data:`STAGE_HISTORY`
+        frames (NaN before the first frame)."""
         return {k: (float(np.mean(v)) if v else float("nan"))
                 for k, v in self.stage_times.items()}

@@ -239,8 +239,8 @@ def class_markdown(summary: dict[str, Any]) -> str:
             f"pose model {summary['pose_model']}, commit {summary.get('commit')}; stopping "
             f"distance {', '.join(f'{v:.2f}' for v in summary['stop_distance_m'])} m.\n\n")
     cols = ["group", "instances", "seen", "detected", "FN %", "FP %", "drop-off recall %",
-            "det. dist. median m", "det. dist. p5 m", "missed", "misses / instance",
-            "missed ±1 cell"]
+            "drop-off recall 3 m %", "det. dist. median m", "det. dist. p5 m", "missed",
+            "misses / instance", "missed ±1 cell"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for key, label in (("classes", ""), ("appearances", "appearance: ")):
         for g, v in summary[key].items():
@@ -249,7 +249,8 @@ def class_markdown(summary: dict[str, Any]) -> str:
             lines.append("| " + " | ".join([
                 f"{label}{g}", str(v["instances"]), str(v["encountered"]), str(v["detected"]),
                 _pct(v["fn_rate"]), _pct(v["fp_rate"]), _pct(v["dropoff_recall"]),
-                _m(v["detection_median_m"]), _m(v["detection_p5_m"]), str(v["missed"]),
+                _pct(v.get("dropoff_recall_3m")), _m(v["detection_median_m"]),
+                _m(v["detection_p5_m"]), str(v["missed"]),
                 _m(v["misses_per_instance"]),
                 "–" if v.get("missed_tolerant") is None else str(v["missed_tolerant"])]) + " |")
     text = head + "\n".join(lines) + "\n"
@@ -269,7 +270,7 @@ def leaderboard_markdown(summaries: Sequence[dict[str, Any]]) -> str:
     classes = sorted({c for s in summaries for c in s["classes"] if c != "all"})
     cols = (["method", "misses / instance", "misses / instance ±1 cell", "FN %", "FP %",
              "drop-off recall %",
-             "det. median m", "det. p5 m", "cell FN %", "cell FP %"]
+             "drop-off recall 3 m %", "det. median m", "det. p5 m", "cell FN %", "cell FP %"]
             + [f"missed {c}" for c in classes])
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for s in sorted(summaries, key=lambda s: (s["classes"]["all"]["misses_per_instance"] or 0)):
@@ -277,7 +278,8 @@ def leaderboard_markdown(summaries: Sequence[dict[str, Any]]) -> str:
         cp = s.get("cells", {}).get("pooled", {})
         row = [s["method"], _m(a["misses_per_instance"]),
                _m(a.get("misses_per_instance_tolerant")), _pct(a["fn_rate"]), _pct(a["fp_rate"]),
-               _pct(a["dropoff_recall"]), _m(a["detection_median_m"]), _m(a["detection_p5_m"]),
+               _pct(a["dropoff_recall"]), _pct(a.get("dropoff_recall_3m")),
+               _m(a["detection_median_m"]), _m(a["detection_p5_m"]),
                _pct(cp.get("fn_rate")), _pct(cp.get("fp_rate"))]
         for c in classes:
             v = s["classes"].get(c)

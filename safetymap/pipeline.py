@@ -177,6 +177,14 @@ class Pipeline:
         self.needs_covariances = "covariances" in needs
         self.needs_colors = "colors" in needs
         self.needs_pixels = "pixels" in needs
+        # the analysis's free-space record (safetymap.model.free_space), on the model's
+        # lattice; only for models with one (OG)
+        self.free_space = None
+        if "free_space" in step_needs(analysis) and all(
+                hasattr(model, a) for a in ("resolution", "shape", "z_min", "origin")):
+            from safetymap.model.free_space import FreeSpaceColumns
+
+            self.free_space = FreeSpaceColumns.like(model)
         self.stage_times: dict[str, list[float]] = {k: [] for k in STAGES}
         self.last_disparity: np.ndarray | None = None
         self.last_voxels = None
@@ -258,6 +266,8 @@ class Pipeline:
         self.stage_times = {k: [] for k in STAGES}
         self.last_disparity = None
         self.last_voxels = None
+        if self.free_space is not None:
+            self.free_space.reset()
 
     def window(self, xy) -> GridSpec:
         """The output map's grid around robot position ``xy`` (metres, world)."""
@@ -316,8 +326,17 @@ class Pipeline:
             insert_ground(footprint_points(pose, self.limits.radius, self.lattice),
                           stationary=readings.stationary)
         voxels = self.model.occupied()
+        grid = self.window(pose[:2])
+        extra = {}
+        if self.free_space is not None:
+            self.free_space.align(self.model.origin)
+            self.free_space.insert(readings, bf=float(intr.baseline * intr.fx),
+                                   ground_z=float(pose[2]), center=pose[:2],
+                                   max_distance=float(getattr(self.analysis,
+                                                              "free_space_radius", np.inf)))
+            extra["free_space"] = self.free_space.snapshot(grid)
         t3 = time.perf_counter()
-        smap = self.analysis(voxels, pose, self.window(pose[:2]), self.limits)
+        smap = self.analysis(voxels, pose, grid, self.limits, **extra)
         t4 = time.perf_counter()
         smap.pose = pose.copy()
         smap.method = self.method

@@ -112,6 +112,8 @@ NEEDS: dict[str, str] = {
     "pixels": "the pixel (r, c) of every reading (FrameReadings.pixels)",
     "camera_mount": "the constructor parameters camera_height (m) and camera_pitch "
                     "(rad), filled in from the scene's camera mount unless given",
+    "free_space": "an analysis: the per-column free-space record on its grid "
+                  "(safetymap.model.free_space.FreeSpaceMap), passed as free_space=",
 }
 
 

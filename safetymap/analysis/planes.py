@@ -20,9 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from safetygrid import (
+    DROP_OFF,
     INCLINED,
     LEVEL,
     NON_GROUND,
+    POTENTIAL_DROP_OFF,
     UNEXAMINED,
     UNKNOWN,
     GridSpec,
@@ -48,6 +50,7 @@ from safetymap.analysis.common import (
 )
 from safetymap.analysis.dropoffs import drop_off_flags
 from safetymap.analysis.edge_support import point_offsets, unsupported_edge_cells
+from safetymap.analysis.free_space_edges import free_space_flags
 from safetymap.analysis.frontier import apply_far_frontier, far_frontier, lower_ground_near
 from safetymap.analysis.height_map import height_map
 from safetymap.analysis.islands import remove_islands as _remove_islands
@@ -374,6 +377,21 @@ class PlaneAnalysis:
         Extension (on by default): Algorithm 1's second start cell beyond the camera's
         blind zone when the robot's own cell has data (docs/analysis.md "Footprint
         and the blind zone"); False: the dissertation's single start segment.
+    free_space_edges : bool
+        Extension: drop-off edges from free-space evidence
+        (:mod:`safetymap.analysis.free_space_edges`): a safe cell whose surface has
+        rays passing below it minus ``h_T`` in its own column or in non-ground cells
+        within ``free_reach`` is a DROP_OFF edge. Needs the pipeline's free-space
+        record (``needs`` then holds ``"free_space"``).
+    free_min_frames : int
+        Frames with such a ray for a column to count.
+    free_depth : float, m
+        How far below ``h - h_T`` rays are looked for.
+    free_reach : float, m
+        Radius around a safe cell searched for non-ground cells with such rays.
+    free_potential : bool
+        With ``free_space_edges``: occlusion edges (rays grazing past a frontier cell
+        through the band just below its surface) are POTENTIAL_DROP_OFF.
 
     References
     ----------
@@ -398,7 +416,10 @@ class PlaneAnalysis:
                  frontier_radius: float = 2.0, frontier_evidence: bool = True,
                  frontier_cone: float = np.pi / 3, frontier_inclined: bool = False,
                  edge_support: bool = True, edge_min_offset: float = 0.25,
-                 edge_passes: int = 2, gap_seeds: bool = True) -> None:
+                 edge_passes: int = 2, gap_seeds: bool = True,
+                 free_space_edges: bool = False, free_min_frames: int = 2,
+                 free_depth: float = 0.3, free_reach: float = 0.3,
+                 free_potential: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -430,6 +451,23 @@ class PlaneAnalysis:
         if self.edge_min_offset >= 0.5:
             raise AnalysisInputError(f"edge_min_offset: must be < 0.5 cell, got {edge_min_offset!r}")
         self.edge_passes = check_count("edge_passes", edge_passes, minimum=1)
+        self.free_space_edges = check_bool("free_space_edges", free_space_edges)
+        self.free_min_frames = check_count("free_min_frames", free_min_frames, minimum=1)
+        self.free_depth = check_positive("free_depth", free_depth)
+        self.free_reach = check_positive("free_reach", free_reach, allow_zero=True)
+        self.free_potential = check_bool("free_potential", free_potential)
+
+    @property
+    def needs(self) -> frozenset[str]:
+        """``{"free_space"}`` when a free-space rule is on (:data:`safetymap.registry.NEEDS`)."""
+        return frozenset({"free_space"}) if self.free_space_edges else frozenset()
+
+    @property
+    def free_space_radius(self) -> float:
+        """Metres around the robot whose columns the free-space rule reads (the
+        planning radius, the reach and one cell's diagonal): the pipeline records
+        free space only there."""
+        return self.planning_radius + self.free_reach + 0.15
 
     def resolved(self, limits: RobotLimits) -> dict:
         """All parameters with the robot-limit defaults filled in (radians, metres)."""
@@ -452,10 +490,13 @@ class PlaneAnalysis:
             "frontier_inclined": self.frontier_inclined,
             "edge_support": self.edge_support, "edge_min_offset": self.edge_min_offset,
             "edge_passes": self.edge_passes, "gap_seeds": self.gap_seeds,
+            "free_space_edges": self.free_space_edges,
+            "free_min_frames": self.free_min_frames, "free_depth": self.free_depth,
+            "free_reach": self.free_reach, "free_potential": self.free_potential,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
-                 limits: RobotLimits | None = None) -> SafetyMap:
+                 limits: RobotLimits | None = None, *, free_space=None) -> SafetyMap:
         """Label ``grid`` from ``voxels`` for a robot at ``pose``.
 
         Parameters
@@ -469,6 +510,9 @@ class PlaneAnalysis:
         limits : RobotLimits, optional
             Robot height, ``max_step`` (h_T), ``max_slope`` (theta_max),
             ``level_slope`` (theta_T); defaults :class:`RobotLimits()`.
+        free_space : safetymap.model.free_space.FreeSpaceMap, optional
+            Free-space counts on ``grid`` (used by ``free_space_edges``; without it
+            that rule does nothing).
 
         Returns
         -------
@@ -550,6 +594,13 @@ class PlaneAnalysis:
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
                                potential=self.potential_drop_offs,
                                potential_radius=self.potential_radius, theta_max=p["theta_max"])
+        if self.free_space_edges and free_space is not None:
+            ff = free_space_flags(labels, measured, free_space, h_T=p["h_T"],
+                                  min_frames=self.free_min_frames, depth=self.free_depth,
+                                  reach=self.free_reach, potential=self.free_potential)
+            # a free-space drop-off overrides a potential flag of criterion 2
+            flags = np.where(ff & DROP_OFF, (flags & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF,
+                             np.where(flags == 0, ff, flags)).astype(np.uint8)
         labels = labels | flags
 
         planes = []

@@ -31,7 +31,11 @@ centre to cell centres, metres):
   hazard cells labelled safe, **TP** = labelled unsafe (``fn_rate = FN / (FN + TP)``);
   **FP** = zone cells (GT safe, near the hazard) labelled unsafe, **TN** = labelled safe
   (``fp_rate = FP / (FP + TN)``); **drop-off recall** = the hazard's GT DROP_OFF cells
-  labelled unsafe over all of them (classified or not), as SPEC §8.
+  labelled unsafe over all of them (classified or not), as SPEC §8; **drop-off recall
+  within 3 m** (issue 17's acceptance figure) = the same over the hazard's GT DROP_OFF
+  cells within ``dropoff_radius`` (3 m) of the robot that have been in view in this or
+  an earlier frame (a camera cannot label a cell it never saw; cells seen once and
+  remembered by the model count in every later frame).
 
 The cell-level FN / FP of SPEC §8 count only NON_GROUND as unsafe and GT DROP_OFF cells
 as safe; here a hazard's DROP_OFF cells are unsafe and flags count as "unsafe", since
@@ -54,6 +58,13 @@ from safetygrid.labels import INCLINED, LABEL_MASK, LEVEL, NON_GROUND, UNKNOWN
 DETECT_SHARE = 0.5
 
 _FLAGS = DROP_OFF | POTENTIAL_DROP_OFF
+
+#: Per-instance counts summed over frames (see the module docstring).
+COUNT_KEYS = ("fn", "tp", "fp", "tn", "dropoff_gt", "dropoff_hit", "dropoff_seen_3m",
+              "dropoff_hit_3m")
+
+#: Radius (m) of the "drop-off recall within 3 m" figure.
+DROPOFF_RADIUS = 3.0
 
 
 def labelled_unsafe(labels) -> np.ndarray:
@@ -167,8 +178,8 @@ class HazardTrack:
     n_view_unsafe: list = field(default_factory=list)
     n_near_safe: list = field(default_factory=list)
     n_near_safe_tolerant: list = field(default_factory=list)
-    counts: dict = field(default_factory=lambda: dict.fromkeys(
-        ("fn", "tp", "fp", "tn", "dropoff_gt", "dropoff_hit"), 0))
+    counts: dict = field(default_factory=lambda: dict.fromkeys(COUNT_KEYS, 0))
+    seen: np.ndarray | None = None
 
     def share(self) -> np.ndarray:
         """In-view share per frame (NaN where nothing was in view)."""
@@ -199,10 +210,13 @@ class HazardScorer:
         such a cell too; the choice is that margin, not a figure tuned on any split.
         ``n_near_safe`` is always the literal rule, ``n_near_safe_tolerant`` the
         tolerant one (equal to it for ``tolerance=0``).
+    dropoff_radius : float, metres
+        Radius of the drop-off recall within 3 m (cells seen so far).
     """
 
     def __init__(self, instances: Sequence[Any], grid: GridSpec, *, radius: float = 4.0,
-                 stop_distance: float, tolerance: int = 1) -> None:
+                 stop_distance: float, tolerance: int = 1,
+                 dropoff_radius: float = DROPOFF_RADIUS) -> None:
         if not (math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be > 0, got {radius}")
         if not (math.isfinite(stop_distance) and stop_distance > 0):
@@ -218,6 +232,7 @@ class HazardScorer:
         self.grid = grid
         self.radius = float(radius)
         self.stop_distance = float(stop_distance)
+        self.dropoff_radius = float(dropoff_radius)
         self.tracks = [HazardTrack(h.id, h.cls, h.variant, h.appearance, int(len(h.cells)),
                                    int(np.count_nonzero(h.dropoff)))
                        for h in self.instances]
@@ -260,6 +275,12 @@ class HazardScorer:
                 dro = near & np.asarray(h.dropoff, dtype=bool)
                 c["dropoff_gt"] += int(dro.sum())
                 c["dropoff_hit"] += int((dro & bad).sum())
+                if tr.seen is None:
+                    tr.seen = np.zeros(cells.shape[0], dtype=bool)
+                tr.seen |= view
+                d3 = (d <= self.dropoff_radius) & np.asarray(h.dropoff, dtype=bool) & tr.seen
+                c["dropoff_seen_3m"] += int(d3.sum())
+                c["dropoff_hit_3m"] += int((d3 & bad).sum())
             else:
                 tr.dist.append(math.inf)
                 tr.n_view.append(0)
@@ -379,7 +400,8 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
     -------
     dict of str -> dict
         Per group (plus ``"all"``): ``instances``, ``encountered``, ``detected``,
-        ``fn_rate``, ``fp_rate``, ``dropoff_recall``, ``detection_median_m``,
+        ``fn_rate``, ``fp_rate``, ``dropoff_recall``, ``dropoff_recall_3m``,
+        ``detection_median_m``,
         ``detection_p5_m`` (over encountered instances; undetected ones count as 0 m),
         ``missed`` (instances), ``misses_per_instance`` (over instances with GT-unsafe
         cells), their tolerant counterparts ``missed_tolerant`` and
@@ -393,10 +415,10 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
     out = {}
     for g in sorted(groups, key=lambda k: (k == "all", k)):
         rows = groups[g]
-        c = dict.fromkeys(("fn", "tp", "fp", "tn", "dropoff_gt", "dropoff_hit"), 0)
+        c = dict.fromkeys(COUNT_KEYS, 0)
         for r in rows:
             for k in c:
-                c[k] += int(r["counts"][k])
+                c[k] += int(r["counts"].get(k, 0))   # records before issue 17 lack the 3 m keys
         enc = [r for r in rows if r["encountered"]]
         dd = np.array([r["detection_distance"] if r["detected"] else 0.0 for r in enc])
         with_cells = [r for r in rows if r["n_cells"] > 0]
@@ -410,6 +432,7 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
             "fn_rate": _ratio(c["fn"], c["fn"] + c["tp"]),
             "fp_rate": _ratio(c["fp"], c["fp"] + c["tn"]),
             "dropoff_recall": _ratio(c["dropoff_hit"], c["dropoff_gt"]),
+            "dropoff_recall_3m": _ratio(c["dropoff_hit_3m"], c["dropoff_seen_3m"]),
             "detection_median_m": float(np.median(dd)) if dd.size else float("nan"),
             "detection_p5_m": float(np.percentile(dd, 5)) if dd.size else float("nan"),
             "missed": missed,
@@ -422,6 +445,6 @@ def class_table(summaries: Iterable[dict[str, Any]], *, by: str = "cls") -> dict
     return out
 
 
-__all__ = ["DETECT_SHARE", "HazardScorer", "HazardTrack", "cells_in_view", "class_table",
+__all__ = ["COUNT_KEYS", "DETECT_SHARE", "DROPOFF_RADIUS", "HazardScorer", "HazardTrack", "cells_in_view", "class_table",
            "hazard_metrics", "labelled_safe", "labelled_unsafe", "sample_labels",
            "summarize_track"]

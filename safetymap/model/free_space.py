@@ -1,0 +1,468 @@
+"""Free-space evidence per voxel column: the heights at which stereo rays passed through
+each column without ending there (extension, issue 17; not in the dissertation).
+
+A reading is a surface point seen along a ray from the camera; everything on the ray
+before it is empty. The occupancy grid (§5.2) turns that into log-odds decrements
+per voxel, which mix with its own increments and are 10 cm coarse. For the drop-off
+tests of :mod:`safetymap.analysis.free_space_edges` the analysis needs a cleaner
+statement per cell: *did some ray pass through this column below height z?* A ray
+that passes through a column below the level a safe surface would continue at proves
+that the surface does not continue there (negative-obstacle reasoning of laser
+systems, e.g. Heckman et al. 2007, cited in the dissertation's Chapter 3).
+
+This module keeps, per column of the model's horizontal lattice and per height bin
+of ``bin_size`` (default 2 cm), the number of frames in which some ray passed through
+that column at that height. Per frame and per reading (one ray per reading's voxel and
+frame, the §5.2 rule):
+
+* the ray from the camera centre ``o`` to the reading ``p`` is walked column by column
+  (an exact 2D traversal of the xy lattice, the z range of each column's piece
+  computed from the ray's parameter at the column boundaries);
+* the last ``m = max(end_margin, range_sigmas * sigma_r)`` metres of the ray before the
+  reading are left out, ``sigma_r = disparity_sigma * r**2 / (b f)`` being the range
+  error of a reading at range ``r`` (§4.1's model, Eq. 4.5 along the ray): a reading
+  measured too far lets its ray pass *through* the true surface just before its end,
+  and that piece must not count as free space;
+* only the part of the ray below ``z_top`` (the robot's ground plus ``height_above``)
+  is walked: the tests only ask about heights near walkable surfaces, and rays start
+  1.2 m up at the camera, so this skips about half of each walk;
+* every bin the piece overlaps is counted once per frame (a per-bin frame stamp).
+
+Readings outside the model's window still contribute the part of their ray inside it
+(a drop-off's lower side is often seen beyond the window's edge). The record scrolls
+with the model (:meth:`FreeSpaceColumns.align` follows the occupancy grid's origin).
+
+Cost: one 2D walk per ray over the columns below ``z_top`` (the pipeline's
+``free_space`` timings are in docs/analysis.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from safetygrid import GridSpec, InputError
+
+__all__ = ["FreeSpaceColumns", "FreeSpaceInputError", "FreeSpaceMap"]
+
+#: Saturation of the per-bin frame counts (uint8: the tests ask for a few frames).
+_MAX_COUNT = 255
+#: Readings up to this many window widths beyond the window on each side still cast
+#: their ray (one per voxel of the extended lattice and frame).
+EXTEND = 1
+
+
+class FreeSpaceInputError(InputError):
+    """Bad free-space parameters or readings."""
+
+
+@dataclass
+class FreeSpaceMap:
+    """Snapshot of :class:`FreeSpaceColumns` on a 2D grid.
+
+    Attributes
+    ----------
+    counts : (ny, nx, B) uint8 ndarray
+        Frames in which some ray passed through cell ``[iy, ix]``'s column within
+        height bin ``b``, i.e. ``z`` in ``[z0 + b * bin_size, z0 + (b + 1) * bin_size)``
+        (0 for cells outside the record).
+    z0 : float, metres, world
+        Bottom of bin 0.
+    bin_size : float, metres
+    grid : GridSpec
+        The grid ``counts`` is on.
+    """
+
+    counts: np.ndarray
+    z0: float
+    bin_size: float
+    grid: GridSpec
+
+    def passes_below(self, level, depth: float) -> np.ndarray:
+        """Per cell, the most frames of any bin lying entirely in ``[level - depth,
+        level]`` (``level`` (ny, nx) metres, NaN gives 0): how often rays passed
+        through the column below ``level``."""
+        lv = np.asarray(level, dtype=np.float64)
+        return _below(self.counts, np.ascontiguousarray(lv), float(self.z0),
+                      float(self.bin_size), float(depth))
+
+
+@nb.njit(cache=True, nogil=True)
+def _below(counts, level, z0, bin_h, depth):  # pragma: no cover - compiled
+    ny, nx, nbin = counts.shape
+    out = np.zeros((ny, nx), dtype=np.int64)
+    for y in range(ny):
+        for x in range(nx):
+            lv = level[y, x]
+            if not math.isfinite(lv):
+                continue
+            hi = int(math.floor((lv - z0) / bin_h + 1e-9)) - 1     # top of bin <= level
+            lo = int(math.floor((lv - depth - z0) / bin_h + 1e-9))  # bin holding level - depth
+            if lo < 0:
+                lo = 0
+            if hi > nbin - 1:
+                hi = nbin - 1
+            best = 0
+            for b in range(lo, hi + 1):
+                c = counts[y, x, b]
+                if c > best:
+                    best = c
+            out[y, x] = best
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _insert(points, o0, o1, o2, g0, g1, g2, res, nx, ny, nz, bin_h, nbin, counts, stamp,
+            vstamp, frame_id, margin0, sig_coeff, z_top, rx, ry, max_d):  # pragma: no cover
+    """Walk every reading's ray (one per voxel and frame, on the lattice extended by
+    ``EXTEND`` windows each way) and count the height bins of each column within
+    ``max_d`` of ``(rx, ry)`` it passes through (see the module docstring). Returns
+    the number of rays walked."""
+    n_rays = 0
+    zb = g2
+    ex = EXTEND * nx
+    ey = EXTEND * ny
+    wx = nx + 2 * ex
+    wy = ny + 2 * ey
+    md2 = max_d * max_d
+    for k in range(points.shape[0]):
+        p0 = points[k, 0]
+        p1 = points[k, 1]
+        p2 = points[k, 2]
+        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+            continue
+        # one ray per end voxel and frame, on the extended lattice; farther readings
+        # are dropped (their rays are far above the ground inside the window)
+        vi = math.floor((p0 - g0) / res) + ex
+        vj = math.floor((p1 - g1) / res) + ey
+        vk = math.floor((p2 - g2) / res)
+        if not (0 <= vi < wx and 0 <= vj < wy):
+            continue
+        if vk < 0:
+            vk = 0
+        if vk > nz - 1:
+            vk = nz - 1
+        lin = (int(vi) * wy + int(vj)) * nz + int(vk)
+        if vstamp[lin] == frame_id:
+            continue
+        vstamp[lin] = frame_id
+        d0 = p0 - o0
+        d1 = p1 - o1
+        d2 = p2 - o2
+        L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if L <= 1e-9:
+            continue
+        m = sig_coeff * L * L
+        if m < margin0:
+            m = margin0
+        t1 = 1.0 - m / L
+        if t1 <= 0.0:
+            continue
+        t0 = 0.0
+        if d2 < 0.0:
+            if o2 > z_top:
+                t0 = (z_top - o2) / d2
+        elif o2 >= z_top:
+            continue
+        elif d2 > 0.0:
+            tz = (z_top - o2) / d2
+            if tz < t1:
+                t1 = tz
+        if t0 >= t1:
+            continue
+        n_rays += 1
+        # 2D walk over the columns from t0 to t1
+        x = o0 + t0 * d0
+        y = o1 + t0 * d1
+        ix = int(math.floor((x - g0) / res))
+        iy = int(math.floor((y - g1) / res))
+        sx = 1 if d0 > 0 else (-1 if d0 < 0 else 0)
+        sy = 1 if d1 > 0 else (-1 if d1 < 0 else 0)
+        t = t0
+        inside_seen = False
+        for _ in range(4 * (nx + ny) + 8):
+            tx = np.inf
+            if sx != 0:
+                tx = (g0 + (ix + (1 if sx > 0 else 0)) * res - o0) / d0
+            ty = np.inf
+            if sy != 0:
+                ty = (g1 + (iy + (1 if sy > 0 else 0)) * res - o1) / d1
+            tn = tx if tx < ty else ty
+            if tn > t1:
+                tn = t1
+            if tn < t:
+                tn = t
+            inside = 0 <= ix < nx and 0 <= iy < ny
+            if inside:
+                cxm = g0 + (ix + 0.5) * res - rx
+                cym = g1 + (iy + 0.5) * res - ry
+                inside = cxm * cxm + cym * cym <= md2
+            if inside:
+                inside_seen = True
+                za = o2 + t * d2
+                zc = o2 + tn * d2
+                lo = za if za < zc else zc
+                hi = za if za > zc else zc
+                b0 = int(math.floor((lo - zb) / bin_h))
+                b1 = int(math.floor((hi - zb) / bin_h))
+                if b0 < 0:
+                    b0 = 0
+                if b1 > nbin - 1:
+                    b1 = nbin - 1
+                base = (iy * nx + ix) * nbin
+                for b in range(b0, b1 + 1):
+                    q = base + b
+                    if stamp[q] != frame_id:
+                        stamp[q] = frame_id
+                        if counts[q] < _MAX_COUNT:
+                            counts[q] += 1
+            elif inside_seen:
+                break
+            if tn >= t1:
+                break
+            # step into the next column (both axes on a tie: a corner)
+            if tx <= tn + 1e-12:
+                ix += sx
+            if ty <= tn + 1e-12:
+                iy += sy
+            t = tn
+    return n_rays
+
+
+class FreeSpaceColumns:
+    """Per-column, per-height-bin counts of frames in which rays passed through.
+
+    Parameters
+    ----------
+    resolution : float, metres
+        Column (and the model's voxel) edge, 0.1 m.
+    size : (3,) floats, metres
+        Extent along x, y, z (the occupancy grid's, 10 m x 10 m x 3 m).
+    z_min : float or None, metres
+        Bottom of the vertical extent (None: the occupancy grid's default
+        ``-size[2]/2 - resolution/2``).
+    bin_size : float, metres
+        Height resolution of the record (2 cm).
+    end_margin : float, metres
+        Shortest piece of each ray before its reading that is left out (0.1 m).
+    range_sigmas : float
+        The piece left out is also at least this many range standard deviations
+        (``disparity_sigma * r**2 / (b f)``; 2).
+    disparity_sigma : float, pixels
+        Disparity error of a reading (0.5 px, SPEC §7 ``sigma_d``).
+    height_above : float, metres
+        Only the part of each ray below the robot's ground plus this is walked (0.6 m:
+        safe surfaces within the 4 m planning radius lie within 10 deg slopes, 0.7 m,
+        of the robot's ground, and the tests look below them).
+    anchor : (2,) floats, metres
+        A corner of the horizontal lattice (the occupancy grid's ``anchor``).
+
+    Notes
+    -----
+    Use :meth:`align` to follow an :class:`~safetymap.model.occupancy.OccupancyGrid`
+    (same lattice, same window), or :meth:`recenter` on its own.
+    """
+
+    name = "free_space"
+
+    def __init__(self, *, resolution: float = 0.1, size=(10.0, 10.0, 3.0),
+                 z_min: float | None = None, bin_size: float = 0.02, end_margin: float = 0.1,
+                 range_sigmas: float = 2.0, disparity_sigma: float = 0.5,
+                 height_above: float = 0.6, anchor=(0.0, 0.0)) -> None:
+        def pos(name, v, zero=False):
+            try:
+                f = float(v)
+            except (TypeError, ValueError):
+                raise FreeSpaceInputError(f"{name}: must be a number, got {v!r}") from None
+            if not math.isfinite(f) or f < 0 or (f == 0 and not zero):
+                raise FreeSpaceInputError(f"{name}: must be {'>= 0' if zero else '> 0'}, got {v!r}")
+            return f
+
+        self.resolution = pos("resolution", resolution)
+        sz = np.asarray(size, dtype=np.float64).ravel()
+        if sz.shape != (3,) or not np.all(np.isfinite(sz)) or np.any(sz <= 0):
+            raise FreeSpaceInputError(f"size: expected three lengths > 0, got {size!r}")
+        self.shape = tuple(max(1, int(round(s / self.resolution))) for s in sz)
+        if z_min is None:
+            z_min = -self.shape[2] * self.resolution / 2.0 - self.resolution / 2.0
+        self.z_min = float(z_min)
+        if not math.isfinite(self.z_min):
+            raise FreeSpaceInputError(f"z_min: must be finite, got {z_min!r}")
+        self.bin_size = pos("bin_size", bin_size)
+        self.end_margin = pos("end_margin", end_margin, zero=True)
+        self.range_sigmas = pos("range_sigmas", range_sigmas, zero=True)
+        self.disparity_sigma = pos("disparity_sigma", disparity_sigma, zero=True)
+        self.height_above = pos("height_above", height_above)
+        a = np.asarray(anchor, dtype=np.float64).ravel()
+        if a.size < 2 or not np.all(np.isfinite(a[:2])):
+            raise FreeSpaceInputError(f"anchor: expected finite (x, y), got {anchor!r}")
+        self.anchor = (float(a[0]), float(a[1]))
+        nx, ny, nz = self.shape
+        self.n_bins = max(1, int(math.ceil(nz * self.resolution / self.bin_size - 1e-9)))
+        # (ny, nx, B): rows along y, as the 2D grids
+        self._counts = np.zeros((ny, nx, self.n_bins), dtype=np.uint8)
+        self._stamp = np.zeros((ny, nx, self.n_bins), dtype=np.int32)
+        self._vstamp = np.zeros((2 * EXTEND + 1) ** 2 * nx * ny * nz, dtype=np.int32)
+        self._origin = np.array([0.0, 0.0, self.z_min])
+        self._placed = False
+        self._frame = 0
+        self.rays_walked = 0
+
+    @classmethod
+    def like(cls, model, **kwargs) -> FreeSpaceColumns:
+        """A record on the lattice of ``model`` (anything with ``resolution``,
+        ``shape`` (nx, ny, nz) and ``z_min``, e.g. an OccupancyGrid)."""
+        res = float(model.resolution)
+        size = tuple(n * res for n in model.shape)
+        return cls(resolution=res, size=size, z_min=float(model.z_min),
+                   anchor=getattr(model, "anchor", (0.0, 0.0)), **kwargs)
+
+    @property
+    def origin(self) -> np.ndarray:
+        """World position (m) of column ``(0, 0)``'s minimum corner and the bottom of
+        the vertical extent, ``(3,)``."""
+        return self._origin.copy()
+
+    # ------------------------------------------------------------------ placement
+    def align(self, origin) -> None:
+        """Move the record so that its column ``(0, 0)`` starts at ``origin[:2]``
+        (metres; a whole number of columns from the current placement, e.g. the
+        occupancy grid's ``origin`` after its ``recenter``), keeping every column
+        that stays inside."""
+        o = np.asarray(origin, dtype=np.float64).ravel()
+        if o.size < 2 or not np.all(np.isfinite(o[:2])):
+            raise FreeSpaceInputError(f"origin: expected finite (x, y), got {origin!r}")
+        new = np.array([o[0], o[1], self.z_min])
+        if not self._placed:
+            self._origin = new
+            self._placed = True
+            return
+        s = np.round((new[:2] - self._origin[:2]) / self.resolution).astype(int)
+        if s[0] == 0 and s[1] == 0:
+            self._origin = new
+            return
+        nx, ny, _ = self.shape
+        if abs(s[0]) >= nx or abs(s[1]) >= ny:
+            self._counts[...] = 0
+        else:
+            _shift(self._counts, 1, int(s[0]))
+            _shift(self._counts, 0, int(s[1]))
+        # stamps hold earlier frame numbers only: no reset needed
+        self._origin = new
+
+    def recenter(self, xy) -> None:
+        """Centre the record on world ``xy`` (m), snapped to the lattice (as
+        :meth:`OccupancyGrid.recenter`)."""
+        half = 0.5 * np.array(self.shape[:2]) * self.resolution
+        anc = np.array(self.anchor)
+        k = np.round((np.asarray(xy, dtype=np.float64)[:2] - half - anc) / self.resolution)
+        self.align(anc + k * self.resolution)
+
+    def reset(self) -> None:
+        """Forget every count (the placement is kept)."""
+        self._counts[...] = 0
+        self._stamp[...] = 0
+        self._vstamp[...] = 0
+        self._frame = 0
+        self.rays_walked = 0
+
+    # ------------------------------------------------------------------ update
+    def insert(self, readings, *, bf: float | None = None, ground_z: float = 0.0,
+               center=None, max_distance: float = np.inf) -> int:
+        """Add one frame's rays.
+
+        Parameters
+        ----------
+        readings : FrameReadings
+            ``points`` (N, 3) metres, world; ``origin`` the camera centre.
+            Stationary frames are skipped (no new evidence, §5.2).
+        bf : float, pixels * metres, optional
+            Baseline times focal length, for the range error; None: only
+            ``end_margin`` is left out.
+        ground_z : float, metres
+            The robot's ground contact height (rays are walked below
+            ``ground_z + height_above``).
+        center : (2,) float, metres, optional
+            With ``max_distance``: only columns whose centre is within
+            ``max_distance`` of ``center`` (the robot; the planning radius plus the
+            analysis's reach) are counted. Default: the camera's xy.
+        max_distance : float, metres
+            Default: every column of the window.
+
+        Returns
+        -------
+        int
+            Rays walked.
+        """
+        if getattr(readings, "stationary", False):
+            return 0
+        pts = np.asarray(readings.points, dtype=np.float64).reshape(-1, 3)
+        o = np.asarray(readings.origin, dtype=np.float64).ravel()
+        if o.shape != (3,) or not np.all(np.isfinite(o)):
+            raise FreeSpaceInputError("readings.origin: expected a finite (3,)")
+        if not self._placed:
+            self.recenter(o[:2])
+        self._frame += 1
+        if self._frame >= 2**31 - 1:
+            self._stamp[...] = 0
+            self._vstamp[...] = 0
+            self._frame = 1
+        coeff = 0.0
+        if bf is not None and float(bf) > 0:
+            coeff = self.range_sigmas * self.disparity_sigma / float(bf)
+        nx, ny, nz = self.shape
+        g = self._origin
+        c = o[:2] if center is None else np.asarray(center, dtype=np.float64).ravel()[:2]
+        n = _insert(np.ascontiguousarray(pts), float(o[0]), float(o[1]), float(o[2]),
+                    float(g[0]), float(g[1]), float(g[2]), self.resolution, nx, ny, nz,
+                    self.bin_size, self.n_bins, self._counts.reshape(-1),
+                    self._stamp.reshape(-1), self._vstamp, np.int32(self._frame),
+                    self.end_margin, coeff, float(ground_z) + self.height_above,
+                    float(c[0]), float(c[1]), float(max_distance))
+        self.rays_walked += int(n)
+        return int(n)
+
+    # ------------------------------------------------------------------ queries
+    def counts(self) -> np.ndarray:
+        """Read-only view of the counts, ``(ny, nx, B)`` uint8 indexed ``[v, u, b]``
+        (rows along y, as the 2D grids)."""
+        v = self._counts.view()
+        v.flags.writeable = False
+        return v
+
+    def snapshot(self, grid: GridSpec) -> FreeSpaceMap:
+        """The counts on ``grid`` (a window of the same lattice), ``(ny, nx, B)``."""
+        if not isinstance(grid, GridSpec):
+            raise FreeSpaceInputError(f"grid: expected a GridSpec, got {type(grid).__name__}")
+        out = np.zeros((grid.ny, grid.nx, self.n_bins), dtype=np.uint8)
+        if self._placed:
+            res = self.resolution
+            du = int(round((grid.origin[0] - self._origin[0]) / res))
+            dv = int(round((grid.origin[1] - self._origin[1]) / res))
+            nx, ny, _ = self.shape
+            x0, x1 = max(0, -du), min(grid.nx, nx - du)
+            y0, y1 = max(0, -dv), min(grid.ny, ny - dv)
+            if x1 > x0 and y1 > y0:
+                out[y0:y1, x0:x1] = self._counts[y0 + dv:y1 + dv, x0 + du:x1 + du]
+        return FreeSpaceMap(out, float(self.z_min), self.bin_size, grid)
+
+
+def _shift(a: np.ndarray, axis: int, s: int) -> None:
+    """In place: ``a_new[i] = a_old[i + s]`` along ``axis``; uncovered entries 0."""
+    n = a.shape[axis]
+    idx = [slice(None)] * a.ndim
+    src = list(idx)
+    if s > 0:
+        idx[axis] = slice(0, n - s)
+        src[axis] = slice(s, n)
+        a[tuple(idx)] = a[tuple(src)]
+        idx[axis] = slice(n - s, n)
+    else:
+        idx[axis] = slice(-s, n)
+        src[axis] = slice(0, n + s)
+        a[tuple(idx)] = a[tuple(src)]
+        idx[axis] = slice(0, -s)
+    a[tuple(idx)] = 0

@@ -47,7 +47,7 @@ __all__ = ["free_space_flags"]
 
 def free_space_flags(labels: np.ndarray, height: np.ndarray, free, *, h_T: float,
                      min_frames: int = 2, depth: float = 0.3, reach: float = 0.3,
-                     potential: bool = True) -> np.ndarray:
+                     potential: bool = True, safe_neighbours: bool = True) -> np.ndarray:
     """``DROP_OFF`` / ``POTENTIAL_DROP_OFF`` flags from free-space evidence.
 
     Parameters
@@ -68,6 +68,10 @@ def free_space_flags(labels: np.ndarray, height: np.ndarray, free, *, h_T: float
         Radius around a safe cell within which non-ground cells are examined.
     potential : bool
         Also flag occlusion edges (``POTENTIAL_DROP_OFF``).
+    safe_neighbours : bool
+        Also count the rays below ``h - h_T`` in the columns of the cell's *safe*
+        8-neighbours (a neighbour whose surface covers only part of its cell: the edge
+        runs through it, and this cell is the edge's higher side).
 
     Returns
     -------
@@ -84,7 +88,7 @@ def free_space_flags(labels: np.ndarray, height: np.ndarray, free, *, h_T: float
     drop, pot = _flags(np.ascontiguousarray(base), np.ascontiguousarray(h),
                        np.ascontiguousarray(safe), counts, float(free.z0),
                        float(free.bin_size), float(h_T), float(depth), int(min_frames), r,
-                       bool(potential), LEVEL, INCLINED, UNKNOWN)
+                       bool(potential), bool(safe_neighbours), LEVEL, INCLINED, UNKNOWN)
     out = np.zeros(base.shape, dtype=np.uint8)
     out[pot] = POTENTIAL_DROP_OFF
     out[drop] = DROP_OFF
@@ -111,7 +115,7 @@ def _max_count(counts, y, x, lo_z, hi_z, z0, bin_h):  # pragma: no cover - compi
 
 @nb.njit(cache=True, nogil=True)
 def _flags(base, h, safe, counts, z0, bin_h, h_T, depth, min_frames, r, potential,
-           level, inclined, unknown):  # pragma: no cover - compiled
+           nbr_safe, level, inclined, unknown):  # pragma: no cover - compiled
     ny, nx = base.shape
     drop = np.zeros((ny, nx), dtype=np.bool_)
     pot = np.zeros((ny, nx), dtype=np.bool_)
@@ -145,8 +149,8 @@ def _flags(base, h, safe, counts, z0, bin_h, h_T, depth, min_frames, r, potentia
                     if dy * dy + dx * dx > r2:
                         continue
                     b = base[yy, xx]
-                    if b == level or b == inclined:
-                        continue          # safe ground there: judged on its own
+                    if (b == level or b == inclined) and (dy * dy + dx * dx > 2 or not nbr_safe):
+                        continue          # safe ground farther away: judged on its own
                     if _max_count(counts, yy, xx, top - depth, top, z0, bin_h) >= min_frames:
                         found_drop = True
                         break

@@ -49,6 +49,7 @@ from safetymap.analysis.common import (
     shifted_pairs,
 )
 from safetymap.analysis.dropoffs import drop_off_flags
+from safetymap.analysis.edge_cells import edge_cells, points_below
 from safetymap.analysis.edge_support import point_offsets, unsupported_edge_cells
 from safetymap.analysis.free_space_edges import free_space_flags
 from safetymap.analysis.frontier import apply_far_frontier, far_frontier, lower_ground_near
@@ -392,6 +393,20 @@ class PlaneAnalysis:
     free_potential : bool
         With ``free_space_edges``: occlusion edges (rays grazing past a frontier cell
         through the band just below its surface) are POTENTIAL_DROP_OFF.
+    free_safe_neighbours : bool
+        With ``free_space_edges``: such rays in a *safe* 8-neighbour's column count
+        too (an edge running through the neighbour cell).
+    edge_cells : bool
+        Extension: cells a drop-off edge runs through (:mod:`safetymap.analysis.edge_cells`):
+        a safe cell whose column also holds a lower surface (``edge_cell_points``
+        points lower than its top by more than ``h_T``, or free-space rays below that)
+        is NON_GROUND when its top surface covers less than half of it (offset above
+        ``edge_cell_offset`` cells; its safe neighbours at the top's level get
+        DROP_OFF), else DROP_OFF.
+    edge_cell_points : int
+        Lower points that show a lower surface in the column.
+    edge_cell_offset : float, cells
+        Top-surface offset above which the top covers less than half the cell.
 
     References
     ----------
@@ -419,7 +434,9 @@ class PlaneAnalysis:
                  edge_passes: int = 2, gap_seeds: bool = True,
                  free_space_edges: bool = False, free_min_frames: int = 2,
                  free_depth: float = 0.3, free_reach: float = 0.3,
-                 free_potential: bool = True) -> None:
+                 free_potential: bool = True, free_safe_neighbours: bool = True,
+                 edge_cells: bool = False, edge_cell_points: int = 2,
+                 edge_cell_offset: float = 0.25) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -456,6 +473,12 @@ class PlaneAnalysis:
         self.free_depth = check_positive("free_depth", free_depth)
         self.free_reach = check_positive("free_reach", free_reach, allow_zero=True)
         self.free_potential = check_bool("free_potential", free_potential)
+        self.free_safe_neighbours = check_bool("free_safe_neighbours", free_safe_neighbours)
+        self.edge_cells = check_bool("edge_cells", edge_cells)
+        self.edge_cell_points = check_count("edge_cell_points", edge_cell_points, minimum=1)
+        self.edge_cell_offset = check_positive("edge_cell_offset", edge_cell_offset)
+        if self.edge_cell_offset >= 0.5:
+            raise AnalysisInputError(f"edge_cell_offset: must be < 0.5 cell, got {edge_cell_offset!r}")
 
     @property
     def needs(self) -> frozenset[str]:
@@ -493,6 +516,9 @@ class PlaneAnalysis:
             "free_space_edges": self.free_space_edges,
             "free_min_frames": self.free_min_frames, "free_depth": self.free_depth,
             "free_reach": self.free_reach, "free_potential": self.free_potential,
+            "free_safe_neighbours": self.free_safe_neighbours,
+            "edge_cells": self.edge_cells, "edge_cell_points": self.edge_cell_points,
+            "edge_cell_offset": self.edge_cell_offset,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -565,9 +591,10 @@ class PlaneAnalysis:
             height[safe_cells] = plane_h[safe_cells]
             slope[on_plane] = fits.slope[sid][on_plane]
 
-        if self.edge_support:
+        if self.edge_support or self.edge_cells:
             dx, dy, _ = point_offsets(vox.points, hm.point_cell, hm.surface_z, grid,
                                       depth=hm.voxel_size)
+        if self.edge_support:
             bare = unsupported_edge_cells(labels, dx, dy, min_offset=self.edge_min_offset,
                                           passes=self.edge_passes)
             labels[bare] = UNKNOWN
@@ -591,16 +618,32 @@ class PlaneAnalysis:
                                           robot_xy=pose[:2], cone=self.frontier_cone)
             labels = apply_far_frontier(labels, band)
             height[band] = np.nan
+        edge_drop = None
+        if self.edge_cells:
+            fb = None
+            if self.free_space_edges and free_space is not None:
+                fb = free_space.passes_below(measured - p["h_T"], self.free_depth)
+            lower, edge_drop = edge_cells(
+                labels, measured, points_below(vox.points, hm.point_cell, measured, h_T=p["h_T"]),
+                dx, dy, h_T=p["h_T"], min_points=self.edge_cell_points,
+                min_offset=self.edge_cell_offset, free_below=fb,
+                min_frames=self.free_min_frames)
+            labels[lower] = NON_GROUND
+            height[lower] = np.nan
+            edge_drop &= ~lower
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
                                potential=self.potential_drop_offs,
                                potential_radius=self.potential_radius, theta_max=p["theta_max"])
         if self.free_space_edges and free_space is not None:
             ff = free_space_flags(labels, measured, free_space, h_T=p["h_T"],
                                   min_frames=self.free_min_frames, depth=self.free_depth,
-                                  reach=self.free_reach, potential=self.free_potential)
+                                  reach=self.free_reach, potential=self.free_potential,
+                                  safe_neighbours=self.free_safe_neighbours)
             # a free-space drop-off overrides a potential flag of criterion 2
             flags = np.where(ff & DROP_OFF, (flags & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF,
                              np.where(flags == 0, ff, flags)).astype(np.uint8)
+        if edge_drop is not None:
+            flags[edge_drop] = (flags[edge_drop] & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF
         labels = labels | flags
 
         planes = []

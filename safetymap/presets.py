@@ -163,6 +163,24 @@ AUDIT: dict[str, dict[str, str]] = {
            "edge_support": _X, "edge_min_offset": _X, "edge_passes": _X, "gap_seeds": _X},
 }
 
+# ---- issue 17 (free space, edge cells): extensions, all off by default and in paper
+EXTENSIONS += (
+    Extension("pf", "free_space_edges", False, False,
+              "drop-off edges (and occlusion edges) from the rays' free-space evidence"),
+    Extension("pf", "edge_cells", False, False,
+              "safe cells a drop-off edge runs through: NON_GROUND or DROP_OFF"),
+)
+SUBPARAMETERS.update({
+    "free_min_frames": ("pf", "free_space_edges"), "free_depth": ("pf", "free_space_edges"),
+    "free_reach": ("pf", "free_space_edges"), "free_potential": ("pf", "free_space_edges"),
+    "free_safe_neighbours": ("pf", "free_space_edges"),
+    "edge_cell_points": ("pf", "edge_cells"), "edge_cell_offset": ("pf", "edge_cells"),
+})
+AUDIT["pf"].update(dict.fromkeys(
+    ("free_space_edges", "free_min_frames", "free_depth", "free_reach", "free_potential",
+     "free_safe_neighbours", "edge_cells", "edge_cell_points", "edge_cell_offset"), _X))
+# ---- end issue 17
+
 #: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time
 #: version (§8.5, :mod:`safetymap.realtime`), as ``(component, parameter, value)``;
 #: a method gets those of the components it uses.

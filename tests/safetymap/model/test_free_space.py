@@ -1,0 +1,164 @@
+"""The per-column free-space record (safetymap.model.free_space): rays walked column by
+column, the end margin left out, counts once per frame, scrolling with the model."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from safetygrid import GridSpec
+from safetymap.model.base import FrameReadings
+from safetymap.model.free_space import FreeSpaceColumns, FreeSpaceInputError
+from safetymap.model.occupancy import OccupancyGrid
+
+GRID = GridSpec((-5.0, -5.0), 0.1, (100, 100))
+
+
+def _record(**kw):
+    fs = FreeSpaceColumns(resolution=0.1, size=(10.0, 10.0, 3.0), **kw)
+    fs.align((-5.0, -5.0))
+    return fs
+
+
+def _ray(fs, origin, point, index=0):
+    return fs.insert(FrameReadings(points=np.array([point], dtype=np.float64),
+                                   origin=np.array(origin, dtype=np.float64), index=index))
+
+
+def _col(fs, x, y):
+    iy, ix = GRID.world_to_cell(np.array([[x, y]]))
+    return fs.snapshot(GRID).counts[iy[0], ix[0]]
+
+
+def _bins(fs, z_lo, z_hi):
+    lo = int(math.floor((z_lo - fs.z_min) / fs.bin_size))
+    hi = int(math.floor((z_hi - fs.z_min) / fs.bin_size))
+    return lo, hi
+
+
+def test_one_ray_counts_the_heights_it_passes_in_each_column():
+    fs = _record(end_margin=0.1, range_sigmas=0.0, height_above=0.8)
+    # camera 1.2 m up at x = 0.05, reading on the floor 2 m ahead: z = 1.2 (1 - t)
+    assert _ray(fs, (0.05, 0.05, 1.2), (2.05, 0.05, 0.0)) == 1
+    # column x in [1.0, 1.1): the ray is at z = 1.2 - 0.6 (x - 0.05) = 0.63 .. 0.57
+    c = _col(fs, 1.05, 0.05)
+    lo, hi = _bins(fs, 0.57, 0.63)
+    assert c[lo + 1:hi].min() == 1
+    assert c[:lo - 1].sum() == 0 and c[hi + 2:].sum() == 0
+    # column x in [1.5, 1.6): z 0.33 .. 0.27
+    c = _col(fs, 1.55, 0.05)
+    lo, hi = _bins(fs, 0.27, 0.33)
+    assert c[lo + 1:hi].min() == 1 and c[:lo - 1].sum() == 0 and c[hi + 2:].sum() == 0
+    # above ground + height_above (0.8 m) nothing is walked: column x in [0.5, 0.6), z ~ 0.9
+    assert _col(fs, 0.55, 0.05).sum() == 0
+    # the last 0.1 m of the ray (|d| = 2.33 m, so t > 0.957: x > 1.96) is left out
+    assert _col(fs, 2.05, 0.05).sum() == 0
+    assert _col(fs, 1.85, 0.05).sum() > 0
+    # beside the ray: nothing
+    assert _col(fs, 1.05, 0.25).sum() == 0
+
+
+def test_counts_are_frames_not_rays_and_stationary_frames_are_skipped():
+    fs = _record(range_sigmas=0.0)
+    # two rays (two end voxels) through overlapping bins of column (1.05, 0.05)
+    pts = np.array([[2.05, 0.05, 0.0], [2.05, 0.05, 0.1]])
+    fr = FrameReadings(points=pts, origin=np.array([0.05, 0.05, 1.2]), index=0)
+    assert fs.insert(fr) == 2
+    # one bin of one column is counted at most once per frame whatever the rays
+    assert _col(fs, 1.05, 0.05).max() == 1
+    fs.insert(FrameReadings(points=pts, origin=np.array([0.05, 0.05, 1.2]), index=1,
+                            stationary=True))
+    assert _col(fs, 1.05, 0.05).max() == 1
+    fs.insert(FrameReadings(points=pts, origin=np.array([0.05, 0.05, 1.2]), index=2))
+    assert _col(fs, 1.05, 0.05).max() == 2
+    fs.reset()
+    assert fs.snapshot(GRID).counts.sum() == 0
+
+
+def test_range_error_margin_grows_with_range():
+    near = _record(end_margin=0.0, range_sigmas=2.0, disparity_sigma=0.5)
+    # bf = 20 px m: sigma_r = 0.5 * r^2 / 20 at r = 3.23 m is 0.26 m; 2 sigma = 0.52 m
+    near.insert(FrameReadings(points=np.array([[3.05, 0.05, 0.0]]),
+                              origin=np.array([0.05, 0.05, 1.2]), index=0), bf=20.0)
+    assert _col(near, 2.75, 0.05).sum() == 0          # within 0.52 m of the reading
+    assert _col(near, 2.35, 0.05).sum() > 0
+
+
+def test_passes_below_reads_the_band_under_a_level():
+    fs = _record(range_sigmas=0.0)
+    _ray(fs, (0.05, 0.05, 1.2), (2.05, 0.05, 0.0))
+    snap = fs.snapshot(GRID)
+    level = np.full((GRID.ny, GRID.nx), np.nan)
+    iy, ix = GRID.world_to_cell(np.array([[1.55, 0.05]]))
+    level[iy[0], ix[0]] = 0.45              # the ray is at 0.27 .. 0.33 there
+    assert snap.passes_below(level, 0.3)[iy[0], ix[0]] == 1
+    level[iy[0], ix[0]] = 0.25              # below the ray: nothing passed below it
+    assert snap.passes_below(level, 0.3)[iy[0], ix[0]] == 0
+    level[iy[0], ix[0]] = 0.80              # band [0.5, 0.8]: above the ray
+    assert snap.passes_below(level, 0.3)[iy[0], ix[0]] == 0
+    assert snap.passes_below(np.full_like(level, np.nan), 0.3).sum() == 0
+
+
+def test_align_scrolls_the_counts_with_the_model():
+    og = OccupancyGrid(resolution=0.1, size=(10.0, 10.0, 3.0))
+    og.recenter((0.0, 0.0))
+    fs = FreeSpaceColumns.like(og)
+    fs.align(og.origin)
+    _ray(fs, (0.05, 0.05, 1.2), (2.05, 0.05, 0.0))
+    before = _col(fs, 1.05, 0.05).copy()
+    og.recenter((1.0, 0.5))
+    fs.align(og.origin)
+    snap = fs.snapshot(GridSpec((-4.0, -4.5), 0.1, (100, 100)))
+    iy, ix = snap.grid.world_to_cell(np.array([[1.05, 0.05]]))
+    assert np.array_equal(snap.counts[iy[0], ix[0]], before)
+
+
+@pytest.mark.parametrize("kw", [{"resolution": 0}, {"bin_size": -1}, {"size": (1, 2)},
+                                {"end_margin": float("nan")}, {"anchor": (0.0,)},
+                                {"z_min": float("inf")}, {"height_above": "high"}])
+def test_bad_parameters_are_input_errors(kw):
+    with pytest.raises(FreeSpaceInputError):
+        FreeSpaceColumns(**kw)
+
+
+def test_bad_origin_is_an_input_error():
+    fs = _record()
+    with pytest.raises(FreeSpaceInputError, match="origin"):
+        fs.insert(FrameReadings(points=np.zeros((1, 3)), origin=np.array([np.nan, 0, 0])))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-4.0, 4.0), st.floats(-4.0, 4.0), st.floats(-0.5, 0.5),
+       st.floats(-4.0, 4.0), st.floats(-4.0, 4.0))
+def test_no_count_above_the_ray_or_outside_its_columns(ox, oy, pz, px, py):
+    """Property: every counted bin lies in a column the ray's xy segment crosses, at a
+    height the ray has in that column (within one bin)."""
+    fs = _record(end_margin=0.0, range_sigmas=0.0, height_above=2.0)
+    o = np.array([ox, oy, 1.2])
+    p = np.array([px, py, pz])
+    _ray(fs, o, p)
+    c = fs.snapshot(GRID).counts
+    iy, ix, ib = np.nonzero(c)
+    if iy.size == 0:
+        return
+    cx0 = GRID.origin[0] + ix * 0.1
+    cy0 = GRID.origin[1] + iy * 0.1
+    d = p - o
+    for k in range(iy.size):
+        # the ray's parameter range inside the column
+        ts = []
+        for axis, c0 in ((0, cx0[k]), (1, cy0[k])):
+            if abs(d[axis]) < 1e-12:
+                assert c0 - 1e-9 <= o[axis] <= c0 + 0.1 + 1e-9
+                ts.append((0.0, 1.0))
+            else:
+                a, b = (c0 - o[axis]) / d[axis], (c0 + 0.1 - o[axis]) / d[axis]
+                ts.append((min(a, b), max(a, b)))
+        t0 = max(0.0, ts[0][0], ts[1][0])
+        t1 = min(1.0, ts[0][1], ts[1][1])
+        assert t0 <= t1 + 1e-9
+        z_lo = fs.z_min + ib[k] * fs.bin_size
+        za, zb = sorted((o[2] + t0 * d[2], o[2] + t1 * d[2]))
+        assert za - fs.bin_size - 1e-9 <= z_lo <= zb + 1e-9

@@ -114,8 +114,8 @@ def _edge_misses(smap, gt):
 @pytest.mark.parametrize("method", ["cs+og+pf", "exact+og+pf"])
 def test_pit_rim_and_first_tread_are_not_level(method):
     import scenes
-    from scenes.spec import scene_from_dict
     from safetymap.presets import build_pipeline
+    from scenes.spec import scene_from_dict
     from sim import frames as render
 
     scene = scene_from_dict(_pit_and_stairs(20.0))

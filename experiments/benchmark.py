@@ -14,7 +14,12 @@ depth, :func:`~safetymap.evaluation.hazards.cells_in_view`), and, unless
 Protocol (the defaults; docs/benchmark.md): the scene camera's frame rate (5 fps in
 ``urban-hazards-v1``), every frame processed (``stride`` 1), the whole drive, image noise
 seeded by the scene seed, exact robot poses from the simulator (pose model "exact"),
-scoring within the 4 m planning radius. The stopping distance uses the scene robot's
+scoring within the 4 m planning radius. With ``odometry`` (``--odometry``; issue 17) the
+pipeline is given each frame as the robot believes it (:meth:`sim.frame.Frame.estimated`:
+pose and camera pose from dead reckoning with :mod:`sim.odometry`'s documented drift,
+1 % of distance and 0.5 deg/m, signs drawn from the scene seed), so the footprint and
+every reading land where the robot thinks they are; scoring stays in the true world
+frame (pose model "odometry"). The stopping distance uses the scene robot's
 speed, deceleration and radius and a latency of one *processed* frame
 (``stride / fps``) unless the robot sets ``latency``.
 """
@@ -34,6 +39,8 @@ import numpy as np
 #: Bump when a change makes old results.jsonl records incomparable (part of task keys).
 BENCH_VERSION = 1
 POSE_MODEL = "exact"
+#: Pose model of ``BenchSettings(odometry=True)``.
+POSE_MODEL_ODOMETRY = "odometry (1 % of distance, 0.5 deg/m)"
 
 
 @dataclass(frozen=True)
@@ -55,6 +62,9 @@ class BenchSettings:
         about a third of the time at 320x240).
     detect_share : float
         In-view share above which a hazard counts as labelled unsafe.
+    odometry : bool
+        Run the pipeline on the robot's estimated poses (:mod:`sim.odometry` defaults)
+        instead of the simulator's exact ones (issue 17).
     """
 
     width: int = 320
@@ -64,6 +74,19 @@ class BenchSettings:
     radius: float = 4.0
     cell_metrics: bool = True
     detect_share: float = 0.5
+    odometry: bool = False
+
+    def key(self) -> dict[str, Any]:
+        """The settings as stored in task keys (``odometry`` only when on, so the keys
+        of runs before the option existed are unchanged)."""
+        d = asdict(self)
+        if not d["odometry"]:
+            del d["odometry"]
+        return d
+
+    @property
+    def pose_model(self) -> str:
+        return POSE_MODEL_ODOMETRY if self.odometry else POSE_MODEL
 
 
 def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | None = None,
@@ -76,7 +99,7 @@ def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | Non
     resolve(method, params)  # fail early on a bad method / preset
     return [{"bench": BENCH_VERSION, "suite": suite, "split": split, "seed": int(seed),
              "method": method_label(method), "params": dict(params or {}),
-             "settings": asdict(settings)} for seed in s.seeds(split)]
+             "settings": settings.key()} for seed in s.seeds(split)]
 
 
 def run_scene(task: dict[str, Any]) -> dict[str, Any]:
@@ -96,7 +119,7 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     from safetymap.evaluation.metrics import rates_from_counts, score_frame
     from safetymap.presets import build_pipeline
     from scenes.hazards import hazard_instances, stopping_distance
-    from sim.frame import Frame, add_image_noise, frame_rng, noise_settings
+    from sim.frame import Frame, add_image_noise, drive_estimates, frame_rng, noise_settings
     from sim.render import StereoRenderer
     from sim.robot import plan_drive
 
@@ -109,6 +132,7 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     scorer = HazardScorer(instances, model.grid, radius=st.radius, stop_distance=stop)
     pipe = build_pipeline(task["method"], scene=scene, params=task["params"])
     plan = plan_drive(scene, gt=model.map())
+    estimates = drive_estimates(plan, True, int(task["seed"])) if st.odometry else None
     seed, sigma = noise_settings(scene, None, None)
     renderer = StereoRenderer(scene, st.width, st.height)
     intr = renderer.intrinsics
@@ -126,8 +150,9 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
                           right=add_image_noise(right, sigma, rng), depth=depth,
                           disparity=depth_to_disparity(depth, intr), pose=plan.poses[k].copy(),
                           T_world_camera=T.copy(), intrinsics=intr,
-                          stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k)
-            est = pipe.process(frame)
+                          stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k,
+                          pose_estimate=None if estimates is None else estimates[k].copy())
+            est = pipe.process(frame.estimated())
             processed += 1
             if frame.stationary:
                 continue
@@ -204,7 +229,7 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
     hz = [h for r in results for h in r["hazards"]]
     out: dict[str, Any] = {
         "suite": suite, "split": split, "method": method, "preset": split_preset(method)[1],
-        "params": params, "settings": asdict(settings), "pose_model": POSE_MODEL,
+        "params": params, "settings": asdict(settings), "pose_model": settings.pose_model,
         "commit": commit if commit is not None else git_commit(), "scenes": len(results),
         "frames": int(sum(r["frames"] for r in results)),
         "stop_distance_m": sorted({round(float(r["stop_distance"]), 4) for r in results}),

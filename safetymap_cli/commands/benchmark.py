@@ -1,6 +1,6 @@
 """``safetymap benchmark SUITE --split S --method M [--param k=v ...] [--size WxH]
 [--stride K] [--frames N] [--backend local|process|ray] [--address ADDR] [--workers N]
-[--out DIR] [--compare M2 ...] [--no-cell-metrics]`` and ``safetymap benchmark [SUITE]
+[--out DIR] [--compare M2 ...] [--odometry] [--no-cell-metrics]`` and ``safetymap benchmark [SUITE]
 --list`` (issue 15): a method over a split of a benchmark suite, with hazard-level
 metrics (docs/benchmark.md)."""
 
@@ -41,6 +41,9 @@ def register(sub) -> None:
                    help="process every K-th camera frame (default 1: all)")
     p.add_argument("--frames", type=int, default=None,
                    help="only the first N camera frames of each drive")
+    p.add_argument("--odometry", action="store_true",
+                   help="run the pipeline on the robot's odometry estimate (1 %% of distance, "
+                        "0.5 deg/m drift, sim.odometry) instead of the exact poses")
     p.add_argument("--no-cell-metrics", action="store_true",
                    help="skip the cell-level SPEC §8 scoring (one GT flood fill per frame)")
     p.add_argument("--backend", default="local", choices=("local", "process", "ray"),
@@ -99,14 +102,15 @@ def _run(args) -> int:
     width, height = parse_size(args.size)
     params = parse_params(args.param)
     settings = BenchSettings(width=width, height=height, stride=args.stride,
-                             frames=args.frames, cell_metrics=not args.no_cell_metrics)
+                             frames=args.frames, cell_metrics=not args.no_cell_metrics,
+                             odometry=args.odometry)
     methods = [args.method] + list(args.compare)
     root = Path(args.out) if args.out else Path("benchmark_out") / args.suite / args.split
     summaries = []
     for m in methods:
         label = method_label(m)
         out = root if (args.out and len(methods) == 1) else \
-            root / f"{_slug(label)}-{width}x{height}"
+            root / f"{_slug(label)}-{width}x{height}{'-odometry' if args.odometry else ''}"
         s = run_benchmark(args.suite, args.split, m, params=params, settings=settings,
                           out_dir=out, backend=args.backend, workers=args.workers,
                           address=args.address, progress=not args.no_progress)

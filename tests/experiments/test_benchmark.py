@@ -130,3 +130,20 @@ def test_cli_compare_writes_leaderboard(tmp_path, capsys, monkeypatch):
         assert s["scenes"] == 3 and s["split"] == "mini-test"
         assert (tmp_path / d / "table.md").is_file()
         assert (tmp_path / d / "detection_distance.png").is_file()
+
+
+@pytest.mark.slow
+def test_odometry_pose_model_drives_the_pipeline_on_the_estimate():
+    """``odometry=True`` (issue 17): the task key is unchanged without it, the summary
+    names the pose model, and the maps come from the drifting estimate (different
+    records from the exact run of the same scene)."""
+    exact = bm.make_tasks(SUITE, "mini-tune", "exact+og+pf", None, TINY)[0]
+    odo_settings = bm.BenchSettings(**{**bm.asdict(TINY), "odometry": True})
+    odo = bm.make_tasks(SUITE, "mini-tune", "exact+og+pf", None, odo_settings)[0]
+    assert "odometry" not in exact["settings"] and odo["settings"]["odometry"] is True
+    a, b = bm.run_scene(exact), bm.run_scene(odo)
+    assert a["frames"] == b["frames"]
+    assert json.dumps(a["hazards"], sort_keys=True) != json.dumps(b["hazards"], sort_keys=True)
+    s = bm.summarize([{"result": b}], suite=SUITE, split="mini-tune", method="exact+og+pf",
+                     params={}, settings=odo_settings)
+    assert s["pose_model"] == bm.POSE_MODEL_ODOMETRY and s["settings"]["odometry"] is True

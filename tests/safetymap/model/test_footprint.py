@@ -132,3 +132,38 @@ def test_pipeline_footprint_flag(footprint):
     assert p.footprint is footprint and p.params["footprint"] is footprint
     with pytest.raises(InputError, match="footprint"):
         Pipeline.from_method("cs+og+pf", params={"footprint": "no"})
+
+
+@pytest.mark.slow
+def test_footprint_goes_under_the_pose_the_robot_estimates():
+    """Issue 17: with odometry drift the pipeline is given ``frame.estimated()`` and the
+    footprint lands under the estimated pose, not the simulator's true one."""
+    from safetymap.pipeline import Pipeline
+    from scenes.spec import scene_from_dict
+    from sim import frames as render
+
+    scene = scene_from_dict({
+        "format": "safetymap-scene/1", "name": "straight", "seed": 2,
+        "bounds": [-4.0, -4.0, 10.0, 4.0], "floor": {"height": 0.0, "material": "plain"},
+        "robot": {"start": [-2.0, 0.0, 0.0], "route": [[3.0, 0.0]], "speed": 0.5},
+        "camera": {"height": 1.2, "pitch_deg": -20.0, "hfov_deg": 45.0, "width": 160,
+                   "height_px": 120, "baseline": 0.09, "fps": 5}})
+    drift = {"distance_error": 0.05, "heading_drift_deg_per_m": 8.0}
+    frames = list(render(scene, width=160, height=120, odometry=drift, laser=False))
+    last = frames[-1]
+    assert np.hypot(*(last.pose_estimate[:2] - last.pose[:2])) > 0.7   # several cells
+    pipe = Pipeline.from_method("cs+og+pf", scene=scene)
+    for f in frames:
+        smap = pipe.process(f.estimated())
+    assert np.allclose(smap.pose, last.pose_estimate)
+    occ = pipe.model.occupied_mask()
+
+    def ground(xy):
+        c = pipe.model.voxel_index(np.array([[xy[0], xy[1], 0.0]]))[0]
+        return bool(occ[tuple(c)])
+
+    # the plain floor gives no stereo readings: the ground in the model is the
+    # footprint's, along the estimated track and not under the true pose
+    assert ground(last.pose_estimate[:2])
+    assert ground(frames[len(frames) // 2].pose_estimate[:2])
+    assert not ground(last.pose[:2])

@@ -185,6 +185,10 @@ class Pipeline:
             from safetymap.model.free_space import FreeSpaceColumns
 
             self.free_space = FreeSpaceColumns.like(model)
+        # weak voxel evidence for the overhang rule (safetymap.analysis.overhangs); only
+        # for models that keep log-odds (OG)
+        self.needs_evidence = ("weak_voxels" in step_needs(analysis)
+                               and callable(getattr(model, "evidence_centers", None)))
         self.stage_times: dict[str, list[float]] = {k: [] for k in STAGES}
         self.last_disparity: np.ndarray | None = None
         self.last_voxels = None
@@ -335,6 +339,9 @@ class Pipeline:
                                    max_distance=float(getattr(self.analysis,
                                                               "free_space_radius", np.inf)))
             extra["free_space"] = self.free_space.snapshot(grid)
+        if self.needs_evidence:
+            extra["weak_voxels"] = self.model.evidence_centers(
+                float(self.analysis.overhang_log_odds))
         t3 = time.perf_counter()
         smap = self.analysis(voxels, pose, grid, self.limits, **extra)
         t4 = time.perf_counter()

@@ -169,16 +169,23 @@ EXTENSIONS += (
               "drop-off edges (and occlusion edges) from the rays' free-space evidence"),
     Extension("pf", "edge_cells", False, False,
               "safe cells a drop-off edge runs through: NON_GROUND or DROP_OFF"),
+    Extension("pf", "overhang_evidence", False, False,
+              "safe cells under weak (below-threshold) voxel evidence are NON_GROUND"),
 )
 SUBPARAMETERS.update({
     "free_min_frames": ("pf", "free_space_edges"), "free_depth": ("pf", "free_space_edges"),
     "free_reach": ("pf", "free_space_edges"), "free_potential": ("pf", "free_space_edges"),
     "free_safe_neighbours": ("pf", "free_space_edges"),
     "edge_cell_points": ("pf", "edge_cells"), "edge_cell_offset": ("pf", "edge_cells"),
+    "overhang_log_odds": ("pf", "overhang_evidence"),
+    "overhang_min_height": ("pf", "overhang_evidence"),
+    "overhang_min_voxels": ("pf", "overhang_evidence"),
 })
 AUDIT["pf"].update(dict.fromkeys(
     ("free_space_edges", "free_min_frames", "free_depth", "free_reach", "free_potential",
-     "free_safe_neighbours", "edge_cells", "edge_cell_points", "edge_cell_offset"), _X))
+     "free_safe_neighbours", "edge_cells", "edge_cell_points", "edge_cell_offset",
+     "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels"),
+    _X))
 # ---- end issue 17
 
 #: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time

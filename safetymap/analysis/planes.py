@@ -55,6 +55,7 @@ from safetymap.analysis.free_space_edges import free_space_flags
 from safetymap.analysis.frontier import apply_far_frontier, far_frontier, lower_ground_near
 from safetymap.analysis.height_map import height_map
 from safetymap.analysis.islands import remove_islands as _remove_islands
+from safetymap.analysis.overhangs import overhang_cells
 from safetymap.analysis.plane_fit import PlaneFits, fit_planes
 from safetymap.analysis.segments import traversable_segments
 from safetymap.analysis.traversability import traversability_labels
@@ -407,6 +408,19 @@ class PlaneAnalysis:
         Lower points that show a lower surface in the column.
     edge_cell_offset : float, cells
         Top-surface offset above which the top covers less than half the cell.
+    overhang_evidence : bool
+        Extension: overhangs from thin evidence (:mod:`safetymap.analysis.overhangs`):
+        a safe cell with at least ``overhang_min_voxels`` model voxels of log-odds
+        ``>= overhang_log_odds`` (below the occupancy threshold too) between
+        ``overhang_min_height`` above its surface and the robot's height is
+        NON_GROUND. Needs the model's weak evidence (``needs`` then holds
+        ``"weak_voxels"``; OG only).
+    overhang_log_odds : float
+        Log-odds of weak evidence (10: one frame's ``incr1``).
+    overhang_min_height : float, m
+        Bottom of the band above the cell's surface.
+    overhang_min_voxels : int
+        Weak voxels in the band that make the cell NON_GROUND.
 
     References
     ----------
@@ -436,7 +450,9 @@ class PlaneAnalysis:
                  free_depth: float = 0.3, free_reach: float = 0.3,
                  free_potential: bool = True, free_safe_neighbours: bool = True,
                  edge_cells: bool = False, edge_cell_points: int = 2,
-                 edge_cell_offset: float = 0.25) -> None:
+                 edge_cell_offset: float = 0.25, overhang_evidence: bool = False,
+                 overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
+                 overhang_min_voxels: int = 1) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -479,11 +495,17 @@ class PlaneAnalysis:
         self.edge_cell_offset = check_positive("edge_cell_offset", edge_cell_offset)
         if self.edge_cell_offset >= 0.5:
             raise AnalysisInputError(f"edge_cell_offset: must be < 0.5 cell, got {edge_cell_offset!r}")
+        self.overhang_evidence = check_bool("overhang_evidence", overhang_evidence)
+        self.overhang_log_odds = check_positive("overhang_log_odds", overhang_log_odds)
+        self.overhang_min_height = check_positive("overhang_min_height", overhang_min_height)
+        self.overhang_min_voxels = check_count("overhang_min_voxels", overhang_min_voxels,
+                                               minimum=1)
 
     @property
     def needs(self) -> frozenset[str]:
         """``{"free_space"}`` when a free-space rule is on (:data:`safetymap.registry.NEEDS`)."""
-        return frozenset({"free_space"}) if self.free_space_edges else frozenset()
+        return frozenset({"free_space"} if self.free_space_edges else ()) | frozenset(
+            {"weak_voxels"} if self.overhang_evidence else ())
 
     @property
     def free_space_radius(self) -> float:
@@ -519,10 +541,15 @@ class PlaneAnalysis:
             "free_safe_neighbours": self.free_safe_neighbours,
             "edge_cells": self.edge_cells, "edge_cell_points": self.edge_cell_points,
             "edge_cell_offset": self.edge_cell_offset,
+            "overhang_evidence": self.overhang_evidence,
+            "overhang_log_odds": self.overhang_log_odds,
+            "overhang_min_height": self.overhang_min_height,
+            "overhang_min_voxels": self.overhang_min_voxels,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
-                 limits: RobotLimits | None = None, *, free_space=None) -> SafetyMap:
+                 limits: RobotLimits | None = None, *, free_space=None,
+                 weak_voxels=None) -> SafetyMap:
         """Label ``grid`` from ``voxels`` for a robot at ``pose``.
 
         Parameters
@@ -539,6 +566,9 @@ class PlaneAnalysis:
         free_space : safetymap.model.free_space.FreeSpaceMap, optional
             Free-space counts on ``grid`` (used by ``free_space_edges``; without it
             that rule does nothing).
+        weak_voxels : (M, 3) float ndarray, optional, metres, world
+            Centres of the model's voxels with weak evidence (used by
+            ``overhang_evidence``; without it that rule does nothing).
 
         Returns
         -------
@@ -631,6 +661,15 @@ class PlaneAnalysis:
             labels[lower] = NON_GROUND
             height[lower] = np.nan
             edge_drop &= ~lower
+        if self.overhang_evidence and weak_voxels is not None:
+            over = overhang_cells(weak_voxels, grid, labels, measured,
+                                  max_z=float(pose[2]) + limits.height,
+                                  min_height=self.overhang_min_height,
+                                  min_voxels=self.overhang_min_voxels)
+            labels[over] = NON_GROUND
+            height[over] = np.nan
+            if edge_drop is not None:
+                edge_drop &= ~over
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
                                potential=self.potential_drop_offs,
                                potential_radius=self.potential_radius, theta_max=p["theta_max"])

@@ -437,6 +437,16 @@ class OccupancyGrid:
                                         float(self.threshold), self.split_surfaces)] = True
         return mask
 
+    def evidence_centers(self, min_log_odds: float) -> np.ndarray:
+        """World centres ``(M, 3)`` (m) of the voxels whose log-odds reached
+        ``min_log_odds`` (> 0; below ``threshold`` too: weak evidence, e.g. a thin
+        surface seen in few frames; used by :mod:`safetymap.analysis.overhangs`)."""
+        lv = float(min_log_odds)
+        if not (math.isfinite(lv) and lv > 0):
+            raise OccupancyInputError(f"min_log_odds: must be > 0, got {min_log_odds!r}")
+        idx = np.argwhere(self._log_odds >= lv)
+        return self.voxel_centers(idx) if len(idx) else np.zeros((0, 3))
+
     def free_mask(self, free_threshold: float = 0.0) -> np.ndarray:
         """``(nx, ny, nz)`` bool: log-odds below ``free_threshold`` (seen through)."""
         return self._log_odds < free_threshold

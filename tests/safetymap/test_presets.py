@@ -71,7 +71,7 @@ def test_paper_pipeline_has_every_extension_off(method):
                     "tr": default.analysis}[e.component]
             assert getattr(comp, e.param) == e.default
     if method in ("cs+og+pf", "exact+og+pf"):
-        assert n == 13
+        assert n == 14
 
 
 def test_preset_strings_and_overrides():

@@ -144,3 +144,20 @@ def test_landing_edge_with_lower_side_never_in_view_gets_drop_off(landing_frames
     assert rows >= 10 and hit >= 0.8 * rows, (rows, hit)
     assert far == 0
     assert maps[True].params["free_space_edges"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["cs+og+pf", "exact+og+pf"])
+def test_flat_floor_to_the_sensing_horizon_gets_no_flag(method):
+    """The same drive without the well: the far edge of the view is a sensing horizon
+    (no rays beyond it), not an occlusion edge; no DROP_OFF and no POTENTIAL_DROP_OFF
+    in any frame."""
+    from scenes.spec import scene_from_dict
+    from safetymap.presets import build_pipeline
+    from sim import frames as render
+
+    scene = scene_from_dict({**LANDING, "objects": []})
+    pipe = build_pipeline(method, scene=scene, params={"free_space_edges": True})
+    for f in render(scene, width=320, height=240):
+        smap = pipe.process(f)
+        assert not (smap.labels & (DROP_OFF | POTENTIAL_DROP_OFF)).any(), f.index

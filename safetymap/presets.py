@@ -177,13 +177,15 @@ SUBPARAMETERS.update({
     "free_reach": ("pf", "free_space_edges"), "free_potential": ("pf", "free_space_edges"),
     "free_safe_neighbours": ("pf", "free_space_edges"),
     "edge_cell_points": ("pf", "edge_cells"), "edge_cell_offset": ("pf", "edge_cells"),
+    "edge_cell_share": ("pf", "edge_cells"), "edge_cell_depth": ("pf", "edge_cells"),
     "overhang_log_odds": ("pf", "overhang_evidence"),
     "overhang_min_height": ("pf", "overhang_evidence"),
     "overhang_min_voxels": ("pf", "overhang_evidence"),
 })
 AUDIT["pf"].update(dict.fromkeys(
     ("free_space_edges", "free_min_frames", "free_depth", "free_reach", "free_potential",
-     "free_safe_neighbours", "edge_cells", "edge_cell_points", "edge_cell_offset",
+     "free_safe_neighbours", "edge_cells", "edge_cell_points", "edge_cell_offset", "edge_cell_share",
+     "edge_cell_depth",
      "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels"),
     _X))
 # ---- end issue 17

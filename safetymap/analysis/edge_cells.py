@@ -11,9 +11,11 @@ the wrong cell or none.
 The ground truth labels a cell by the majority of its area (SPEC §5). A cell's own data
 show both parts:
 
-* **lower evidence**: the column holds at least ``min_points`` points lower than its
-  top surface by more than ``h_T``, or (with a free-space record) rays passed through
-  the column below that level in at least ``min_frames`` frames;
+* **lower evidence**: the column holds at least ``min_points`` points, and at least
+  ``min_share`` of its points, lower than its top surface by more than ``h_T`` (a
+  stray reading or two of range noise under a floor cell is not a lower surface), or
+  (with a free-space record) rays passed through the column below that level in at
+  least ``min_frames`` frames;
 * **coverage** of the upper surface: the mean offset of the top-surface points from
   the cell centre (:func:`safetymap.analysis.edge_support.point_offsets`); a surface
   covering a fraction ``f`` of the cell from one side has offset ``(1 - f) / 2``, so an
@@ -21,9 +23,9 @@ show both parts:
 
 A safe cell with lower evidence is an **edge cell**. If its upper surface covers less
 than half of it, the cell is mostly the lower side: NON_GROUND (the lower side of a
-drop-off is not reachable across it), and its safe 8-neighbours whose surface is within
-``h_T`` of its top are the edge's higher side: DROP_OFF. Otherwise the cell itself is
-the higher side: DROP_OFF.
+drop-off is not reachable across it), and its safe 8-neighbours on the top surface's
+side (the direction of the offset) whose surface is within ``h_T`` of its top are the
+edge's higher side: DROP_OFF. Otherwise the cell itself is the higher side: DROP_OFF.
 """
 
 from __future__ import annotations
@@ -62,7 +64,8 @@ def _count_below(pz, pc, sz, h_T):  # pragma: no cover - compiled
 def edge_cells(labels: np.ndarray, height: np.ndarray, n_below: np.ndarray,
                dx: np.ndarray, dy: np.ndarray, *, h_T: float, min_points: int = 2,
                min_offset: float = 0.25, free_below: np.ndarray | None = None,
-               min_frames: int = 2) -> tuple[np.ndarray, np.ndarray]:
+               min_frames: int = 2, n_points: np.ndarray | None = None,
+               min_share: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
     """Edge cells and the flags they imply.
 
     Parameters
@@ -85,6 +88,11 @@ def edge_cells(labels: np.ndarray, height: np.ndarray, n_below: np.ndarray,
         (:meth:`safetymap.model.free_space.FreeSpaceMap.passes_below`).
     min_frames : int
         Frames of ``free_below`` that make lower evidence.
+    n_points : (ny, nx) int ndarray, optional
+        Points per column (:attr:`HeightMap.n_points`); with it the lower points must
+        also be at least ``min_share`` of them.
+    min_share : float
+        Share of the column's points that must be lower.
 
     Returns
     -------
@@ -95,7 +103,10 @@ def edge_cells(labels: np.ndarray, height: np.ndarray, n_below: np.ndarray,
     base = np.asarray(labels, dtype=np.uint8) & LABEL_MASK
     h = np.asarray(height, dtype=np.float64)
     safe = ((base == LEVEL) | (base == INCLINED)) & np.isfinite(h)
-    ev = np.asarray(n_below) >= int(min_points)
+    nb = np.asarray(n_below)
+    ev = nb >= int(min_points)
+    if n_points is not None:
+        ev &= nb >= float(min_share) * np.asarray(n_points)
     if free_below is not None:
         ev |= np.asarray(free_below) >= int(min_frames)
     ev &= safe
@@ -104,13 +115,16 @@ def edge_cells(labels: np.ndarray, height: np.ndarray, n_below: np.ndarray,
     lower = ev & (off > float(min_offset))
     drop = ev & ~lower
     drop |= _next_to(np.ascontiguousarray(lower), np.ascontiguousarray(safe & ~lower),
-                     np.ascontiguousarray(h), float(h_T))
+                     np.ascontiguousarray(h), float(h_T),
+                     np.ascontiguousarray(np.nan_to_num(np.asarray(dx, dtype=np.float64))),
+                     np.ascontiguousarray(np.nan_to_num(np.asarray(dy, dtype=np.float64))))
     return lower, drop
 
 
 @nb.njit(cache=True, nogil=True)
-def _next_to(lower, safe, h, h_T):  # pragma: no cover - compiled
-    """Safe cells with an 8-neighbour in ``lower`` whose top is within ``h_T`` of theirs."""
+def _next_to(lower, safe, h, h_T, ox, oy):  # pragma: no cover - compiled
+    """Safe cells with an 8-neighbour in ``lower`` whose top is within ``h_T`` of theirs,
+    lying on the side of that neighbour's top-surface offset ``(ox, oy)``."""
     ny, nx = lower.shape
     out = np.zeros((ny, nx), dtype=np.bool_)
     for y in range(ny):
@@ -125,6 +139,8 @@ def _next_to(lower, safe, h, h_T):  # pragma: no cover - compiled
                     xx = x + dx
                     if xx < 0 or xx >= nx or (dy == 0 and dx == 0):
                         continue
-                    if lower[yy, xx] and abs(h[yy, xx] - h[y, x]) <= h_T:
+                    # from the lower cell (yy, xx) this cell lies at (-dx, -dy)
+                    if (lower[yy, xx] and abs(h[yy, xx] - h[y, x]) <= h_T
+                            and -dx * ox[yy, xx] - dy * oy[yy, xx] > 0.0):
                         out[y, x] = True
     return out

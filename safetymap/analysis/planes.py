@@ -408,6 +408,11 @@ class PlaneAnalysis:
         Lower points that show a lower surface in the column.
     edge_cell_offset : float, cells
         Top-surface offset above which the top covers less than half the cell.
+    edge_cell_share : float
+        Share of the column's points the lower points must be too.
+    edge_cell_depth : float, m
+        Lower points lie below the cell's surface by more than this (and ``h_T``):
+        CS's vertical range noise at 3-4 m is about ``h_T``.
     overhang_evidence : bool
         Extension: overhangs from thin evidence (:mod:`safetymap.analysis.overhangs`):
         a safe cell with at least ``overhang_min_voxels`` model voxels of log-odds
@@ -450,7 +455,9 @@ class PlaneAnalysis:
                  free_depth: float = 0.3, free_reach: float = 0.3,
                  free_potential: bool = True, free_safe_neighbours: bool = True,
                  edge_cells: bool = False, edge_cell_points: int = 2,
-                 edge_cell_offset: float = 0.25, overhang_evidence: bool = False,
+                 edge_cell_offset: float = 0.25, edge_cell_share: float = 0.25,
+                 edge_cell_depth: float = 0.1,
+                 overhang_evidence: bool = False,
                  overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
                  overhang_min_voxels: int = 1) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
@@ -493,6 +500,10 @@ class PlaneAnalysis:
         self.edge_cells = check_bool("edge_cells", edge_cells)
         self.edge_cell_points = check_count("edge_cell_points", edge_cell_points, minimum=1)
         self.edge_cell_offset = check_positive("edge_cell_offset", edge_cell_offset)
+        self.edge_cell_share = check_positive("edge_cell_share", edge_cell_share)
+        self.edge_cell_depth = check_positive("edge_cell_depth", edge_cell_depth)
+        if self.edge_cell_share > 1:
+            raise AnalysisInputError(f"edge_cell_share: must be <= 1, got {edge_cell_share!r}")
         if self.edge_cell_offset >= 0.5:
             raise AnalysisInputError(f"edge_cell_offset: must be < 0.5 cell, got {edge_cell_offset!r}")
         self.overhang_evidence = check_bool("overhang_evidence", overhang_evidence)
@@ -540,7 +551,8 @@ class PlaneAnalysis:
             "free_reach": self.free_reach, "free_potential": self.free_potential,
             "free_safe_neighbours": self.free_safe_neighbours,
             "edge_cells": self.edge_cells, "edge_cell_points": self.edge_cell_points,
-            "edge_cell_offset": self.edge_cell_offset,
+            "edge_cell_offset": self.edge_cell_offset, "edge_cell_share": self.edge_cell_share,
+            "edge_cell_depth": self.edge_cell_depth,
             "overhang_evidence": self.overhang_evidence,
             "overhang_log_odds": self.overhang_log_odds,
             "overhang_min_height": self.overhang_min_height,
@@ -652,12 +664,16 @@ class PlaneAnalysis:
         if self.edge_cells:
             fb = None
             if self.free_space_edges and free_space is not None:
-                fb = free_space.passes_below(measured - p["h_T"], self.free_depth)
+                fb = free_space.passes_below(height - p["h_T"], self.free_depth)
+            # lower than the cell's fitted surface (plane height on safe cells): a stray
+            # reading above a floor cell makes its measured top, not a lower surface
             lower, edge_drop = edge_cells(
-                labels, measured, points_below(vox.points, hm.point_cell, measured, h_T=p["h_T"]),
+                labels, height, points_below(vox.points, hm.point_cell, height,
+                                             h_T=max(p["h_T"], self.edge_cell_depth)),
                 dx, dy, h_T=p["h_T"], min_points=self.edge_cell_points,
                 min_offset=self.edge_cell_offset, free_below=fb,
-                min_frames=self.free_min_frames)
+                min_frames=self.free_min_frames, n_points=hm.n_points,
+                min_share=self.edge_cell_share)
             labels[lower] = NON_GROUND
             height[lower] = np.nan
             edge_drop &= ~lower

@@ -23,8 +23,8 @@ PLATFORM = {
 @pytest.mark.parametrize("params", [{}, {"free_space_edges": True, "edge_cells": True,
                                          "overhang_evidence": True}])
 def test_untextured_platform_has_no_level_cells_without_readings(params):
-    from scenes.spec import scene_from_dict
     from safetymap.presets import build_pipeline
+    from scenes.spec import scene_from_dict
     from sim import frames as render
 
     scene = scene_from_dict(PLATFORM)

@@ -152,8 +152,8 @@ def test_flat_floor_to_the_sensing_horizon_gets_no_flag(method):
     """The same drive without the well: the far edge of the view is a sensing horizon
     (no rays beyond it), not an occlusion edge; no DROP_OFF and no POTENTIAL_DROP_OFF
     in any frame."""
-    from scenes.spec import scene_from_dict
     from safetymap.presets import build_pipeline
+    from scenes.spec import scene_from_dict
     from sim import frames as render
 
     scene = scene_from_dict({**LANDING, "objects": []})

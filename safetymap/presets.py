@@ -163,9 +163,10 @@ AUDIT: dict[str, dict[str, str]] = {
            "edge_support": _X, "edge_min_offset": _X, "edge_passes": _X, "gap_seeds": _X},
 }
 
-# ---- issue 17 (free space, edge cells): extensions, all off by default and in paper
+# ---- issue 17 (free space, edge cells, overhangs): extensions, off in paper;
+# free_space_edges on by default (measurement in PlaneAnalysis and docs/analysis.md)
 EXTENSIONS += (
-    Extension("pf", "free_space_edges", False, False,
+    Extension("pf", "free_space_edges", False, True,
               "drop-off edges (and occlusion edges) from the rays' free-space evidence"),
     Extension("pf", "edge_cells", False, False,
               "safe cells a drop-off edge runs through: NON_GROUND or DROP_OFF"),

@@ -384,7 +384,13 @@ class PlaneAnalysis:
         (:mod:`safetymap.analysis.free_space_edges`): a safe cell whose surface has
         rays passing below it minus ``h_T`` in its own column or in non-ground cells
         within ``free_reach`` is a DROP_OFF edge. Needs the pipeline's free-space
-        record (``needs`` then holds ``"free_space"``).
+        record (``needs`` then holds ``"free_space"``). On by default (``False`` is
+        the dissertation's; off in ``paper``), chosen on ``urban-hazards-v1`` /
+        ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
+        code of commit 9443e96: misses per instance 0.481 -> 0.385 (within 1 cell:
+        0.288 -> 0.212), hazard FN 26.0 -> 23.0 %, hazard FP 15.7 -> 18.4 %,
+        drop-off recall within 3 m 37.0 -> 44.8 %; cell-level §8 FN / FP unchanged
+        (31.9 / 6.7 %: the rule only adds flags).
     free_min_frames : int
         Frames with such a ray for a column to count.
     free_depth : float, m
@@ -451,7 +457,7 @@ class PlaneAnalysis:
                  frontier_cone: float = np.pi / 3, frontier_inclined: bool = False,
                  edge_support: bool = True, edge_min_offset: float = 0.25,
                  edge_passes: int = 2, gap_seeds: bool = True,
-                 free_space_edges: bool = False, free_min_frames: int = 2,
+                 free_space_edges: bool = True, free_min_frames: int = 2,
                  free_depth: float = 0.3, free_reach: float = 0.3,
                  free_potential: bool = True, free_safe_neighbours: bool = True,
                  edge_cells: bool = False, edge_cell_points: int = 2,

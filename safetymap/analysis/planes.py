@@ -404,7 +404,11 @@ class PlaneAnalysis:
         With ``free_space_edges``: such rays in a *safe* 8-neighbour's column count
         too (an edge running through the neighbour cell).
     edge_cells : bool
-        Extension: cells a drop-off edge runs through (:mod:`safetymap.analysis.edge_cells`):
+        Extension (off by default: on ``urban-hazards-v1`` / ``mini-tune``, 320x240,
+        exact poses, commit 9443e96, it left the misses per instance unchanged,
+        0.481 / 0.288 within 1 cell alone and 0.385 / 0.212 with the free-space rule,
+        while raising hazard FP 15.7 -> 16.3 % and 18.4 -> 19.0 %): cells a drop-off
+        edge runs through (:mod:`safetymap.analysis.edge_cells`):
         a safe cell whose column also holds a lower surface (``edge_cell_points``
         points lower than its top by more than ``h_T``, or free-space rays below that)
         is NON_GROUND when its top surface covers less than half of it (offset above
@@ -425,7 +429,13 @@ class PlaneAnalysis:
         ``>= overhang_log_odds`` (below the occupancy threshold too) between
         ``overhang_min_height`` above its surface and the robot's height is
         NON_GROUND. Needs the model's weak evidence (``needs`` then holds
-        ``"weak_voxels"``; OG only).
+        ``"weak_voxels"``; OG only). On by default (off in ``paper``), chosen on
+        ``urban-hazards-v1`` / ``mini-tune`` (20 scenes), cs+og+pf default, 320x240,
+        exact poses, stride 1, code of commit 9443e96 (free-space rule off in both
+        runs): misses per instance 0.481 -> 0.462 (within 1 cell: 0.288 -> 0.269),
+        hazard FN 26.0 -> 25.5 %, hazard FP 15.7 -> 15.9 %, overhang class FN
+        30.8 -> 25.3 % (FP 6.1 -> 7.1 %), cell-level §8 FN 31.9 -> 31.4 %, FP
+        6.7 -> 7.0 %.
     overhang_log_odds : float
         Log-odds of weak evidence (10: one frame's ``incr1``).
     overhang_min_height : float, m
@@ -463,7 +473,7 @@ class PlaneAnalysis:
                  edge_cells: bool = False, edge_cell_points: int = 2,
                  edge_cell_offset: float = 0.25, edge_cell_share: float = 0.25,
                  edge_cell_depth: float = 0.1,
-                 overhang_evidence: bool = False,
+                 overhang_evidence: bool = True,
                  overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
                  overhang_min_voxels: int = 1) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)

@@ -58,9 +58,9 @@ def test_evidence_centers_include_voxels_below_the_occupancy_threshold():
 def test_plane_analysis_declares_the_weak_voxel_need():
     from safetymap.analysis.planes import PlaneAnalysis
 
-    assert "weak_voxels" not in PlaneAnalysis().needs
-    pa = PlaneAnalysis(overhang_evidence=True, free_space_edges=True)
-    assert pa.needs == {"weak_voxels", "free_space"}
+    assert PlaneAnalysis().needs == {"weak_voxels", "free_space"}     # both on by default
+    assert PlaneAnalysis(overhang_evidence=False, free_space_edges=False).needs == set()
+    assert PlaneAnalysis(overhang_evidence=False).needs == {"free_space"}
     with pytest.raises(InputError, match="overhang_min_voxels"):
         PlaneAnalysis(overhang_min_voxels=0)
 

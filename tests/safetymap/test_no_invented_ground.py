@@ -20,7 +20,8 @@ PLATFORM = {
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("params", [{}, {"free_space_edges": True, "edge_cells": True,
+@pytest.mark.parametrize("params", [{"free_space_edges": False, "overhang_evidence": False},
+                                    {}, {"free_space_edges": True, "edge_cells": True,
                                          "overhang_evidence": True}])
 def test_untextured_platform_has_no_level_cells_without_readings(params):
     from safetymap.presets import build_pipeline

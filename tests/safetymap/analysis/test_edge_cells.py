@@ -128,7 +128,8 @@ def test_pit_rim_and_first_tread_are_not_level(method):
     frames = list(render(scene, width=320, height=240))
     gt = scenes.GroundTruthModel(scene).map(center=frames[-1].pose[:2], radius=4.0)
     res = {}
-    for name, params in (("off", {}), ("on", {"free_space_edges": True, "edge_cells": True})):
+    for name, params in (("off", {"free_space_edges": False, "edge_cells": False}),
+                         ("on", {"free_space_edges": True, "edge_cells": True})):
         pipe = build_pipeline(method, scene=scene, params=params)
         for f in frames:
             smap = pipe.process(f)

@@ -437,7 +437,10 @@ class PlaneAnalysis:
         30.8 -> 25.3 % (FP 6.1 -> 7.1 %), cell-level §8 FN 31.9 -> 31.4 %, FP
         6.7 -> 7.0 %.
     overhang_log_odds : float
-        Log-odds of weak evidence (10: one frame's ``incr1``).
+        Log-odds of weak evidence (10: one frame's ``incr1``; on ``mini-tune`` as
+        above, with the free-space rule on, commit b735499: misses per instance 0.365
+        / 0.192 within 1 cell at 10, 0.385 / 0.192 at 20, 0.385 / 0.212 with the rule
+        off).
     overhang_min_height : float, m
         Bottom of the band above the cell's surface.
     overhang_min_voxels : int

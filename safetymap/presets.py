@@ -164,14 +164,14 @@ AUDIT: dict[str, dict[str, str]] = {
 }
 
 # ---- issue 17 (free space, edge cells, overhangs): extensions, off in paper;
-# free_space_edges and overhang_evidence on by default, edge_cells off (measurements in
+# free_space_edges on by default, edge_cells and overhang_evidence off (measurements in
 # PlaneAnalysis and docs/analysis.md)
 EXTENSIONS += (
     Extension("pf", "free_space_edges", False, True,
               "drop-off edges (and occlusion edges) from the rays' free-space evidence"),
     Extension("pf", "edge_cells", False, False,
               "safe cells a drop-off edge runs through: NON_GROUND or DROP_OFF"),
-    Extension("pf", "overhang_evidence", False, True,
+    Extension("pf", "overhang_evidence", False, False,
               "safe cells under weak (below-threshold) voxel evidence are NON_GROUND"),
 )
 SUBPARAMETERS.update({

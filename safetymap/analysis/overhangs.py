@@ -13,8 +13,9 @@ This rule reads the model's *weak* evidence: voxels whose log-odds reached
 ``min_log_odds`` (default 10, one frame's ``incr1``) but perhaps not the occupancy
 threshold (:meth:`safetymap.model.occupancy.OccupancyGrid.evidence_centers`). A safe
 cell (LEVEL / INCLINED) with at least ``min_voxels`` such voxels in its column between
-``min_height`` above its surface and the robot's height above the robot's ground (the
-height map's own cut, higher voxels overhang harmlessly) becomes NON_GROUND.
+``min_height`` and the robot's height above *its* surface (what the robot standing on
+that cell would touch; also below the height map's own cut, the robot's ground plus
+its height) becomes NON_GROUND.
 
 Cost: one pass over the weak voxels (numba), O(M).
 """
@@ -33,8 +34,8 @@ __all__ = ["overhang_cells"]
 
 
 def overhang_cells(centers: np.ndarray, grid: GridSpec, labels: np.ndarray,
-                   height: np.ndarray, *, max_z: float, min_height: float = 0.2,
-                   min_voxels: int = 1) -> np.ndarray:
+                   height: np.ndarray, *, max_z: float, robot_height: float = np.inf,
+                   min_height: float = 0.2, min_voxels: int = 1) -> np.ndarray:
     """Safe cells with weak evidence overhead.
 
     Parameters
@@ -48,8 +49,10 @@ def overhang_cells(centers: np.ndarray, grid: GridSpec, labels: np.ndarray,
     height : (ny, nx) float ndarray, metres, world z
         Surface height of each cell (NaN none).
     max_z : float, metres, world z
-        Top of the band: the robot's ground plus its height (voxel centres at or above
-        it overhang harmlessly).
+        The height map's cut: the robot's ground plus its height (voxel centres at or
+        above it are never counted).
+    robot_height : float, metres
+        Top of the band above each cell's surface (the robot's height).
     min_height : float, metres
         Bottom of the band above the cell's surface (lower voxels are the surface's
         own readings or a step the other rules judge).
@@ -67,12 +70,13 @@ def overhang_cells(centers: np.ndarray, grid: GridSpec, labels: np.ndarray,
     safe = ((base == LEVEL) | (base == INCLINED)) & np.isfinite(h)
     counts = _count(np.ascontiguousarray(c), np.ascontiguousarray(safe),
                     np.ascontiguousarray(h), float(grid.origin[0]), float(grid.origin[1]),
-                    float(grid.resolution), float(max_z), float(min_height))
+                    float(grid.resolution), float(max_z), float(min_height),
+                    float(robot_height))
     return counts >= int(min_voxels)
 
 
 @nb.njit(cache=True, nogil=True)
-def _count(c, safe, h, ox, oy, res, max_z, min_h):  # pragma: no cover - compiled
+def _count(c, safe, h, ox, oy, res, max_z, min_h, top_h):  # pragma: no cover - compiled
     ny, nx = safe.shape
     out = np.zeros((ny, nx), dtype=np.int64)
     for k in range(c.shape[0]):
@@ -81,6 +85,7 @@ def _count(c, safe, h, ox, oy, res, max_z, min_h):  # pragma: no cover - compile
             continue
         ix = int(math.floor((c[k, 0] - ox) / res))
         iy = int(math.floor((c[k, 1] - oy) / res))
-        if 0 <= ix < nx and 0 <= iy < ny and safe[iy, ix] and z >= h[iy, ix] + min_h:
+        if (0 <= ix < nx and 0 <= iy < ny and safe[iy, ix] and z >= h[iy, ix] + min_h
+                and z < h[iy, ix] + top_h):
             out[iy, ix] += 1
     return out

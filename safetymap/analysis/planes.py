@@ -427,15 +427,18 @@ class PlaneAnalysis:
         Extension: overhangs from thin evidence (:mod:`safetymap.analysis.overhangs`):
         a safe cell with at least ``overhang_min_voxels`` model voxels of log-odds
         ``>= overhang_log_odds`` (below the occupancy threshold too) between
-        ``overhang_min_height`` above its surface and the robot's height is
+        ``overhang_min_height`` and the robot's height above its surface is
         NON_GROUND. Needs the model's weak evidence (``needs`` then holds
-        ``"weak_voxels"``; OG only). On by default (off in ``paper``), chosen on
-        ``urban-hazards-v1`` / ``mini-tune`` (20 scenes), cs+og+pf default, 320x240,
-        exact poses, stride 1, code of commit 9443e96 (free-space rule off in both
-        runs): misses per instance 0.481 -> 0.462 (within 1 cell: 0.288 -> 0.269),
-        hazard FN 26.0 -> 25.5 %, hazard FP 15.7 -> 15.9 %, overhang class FN
-        30.8 -> 25.3 % (FP 6.1 -> 7.1 %), cell-level §8 FN 31.9 -> 31.4 %, FP
-        6.7 -> 7.0 %.
+        ``"weak_voxels"``; OG only). Off by default. On ``urban-hazards-v1`` /
+        ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
+        it lowered the misses (commit 9443e96, free-space rule off in both runs:
+        misses per instance 0.481 -> 0.462, within 1 cell 0.288 -> 0.269, hazard FN
+        26.0 -> 25.5 %, FP 15.7 -> 15.9 %; commit b735499, free-space rule on:
+        0.385 -> 0.365, 0.212 -> 0.192, FP 18.4 -> 18.6 %), but on by default it
+        breaks the issue-5 acceptance test on aces-ramp (CS: INCLINED share of the
+        classified ramp cells 0.802 -> 0.781, below the test's 0.8; 8 ramp cells under
+        stray weak voxels; ``overhang_min_voxels=2`` 0.799, log-odds 20 0.792), so it
+        stays off (the test is not loosened).
     overhang_log_odds : float
         Log-odds of weak evidence (10: one frame's ``incr1``; on ``mini-tune`` as
         above, with the free-space rule on, commit b735499: misses per instance 0.365
@@ -476,7 +479,7 @@ class PlaneAnalysis:
                  edge_cells: bool = False, edge_cell_points: int = 2,
                  edge_cell_offset: float = 0.25, edge_cell_share: float = 0.25,
                  edge_cell_depth: float = 0.1,
-                 overhang_evidence: bool = True,
+                 overhang_evidence: bool = False,
                  overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
                  overhang_min_voxels: int = 1) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
@@ -699,6 +702,7 @@ class PlaneAnalysis:
         if self.overhang_evidence and weak_voxels is not None:
             over = overhang_cells(weak_voxels, grid, labels, measured,
                                   max_z=float(pose[2]) + limits.height,
+                                  robot_height=limits.height,
                                   min_height=self.overhang_min_height,
                                   min_voxels=self.overhang_min_voxels)
             labels[over] = NON_GROUND

@@ -35,6 +35,13 @@ def test_weak_voxels_in_the_band_make_safe_cells_non_ground():
     # the band follows the cell's surface: ground 0.6 m up, voxel at 0.7 is its own
     h[0, 1] = 0.6
     assert not overhang_cells(c, G, lab, h, max_z=1.4, min_height=0.2)[0, 1]
+    # ... and its top too: a cell 0.6 m down, a voxel 1.0 m above it at z = 0.4 is in
+    # the band of a 1.4 m robot, one 1.5 m above it at z = 0.9 is not
+    h[0, 1] = -0.6
+    c2 = np.array([[0.15, 0.05, 0.4], [0.25, 0.05, 0.9]])
+    h[0, 2] = -0.6
+    got = overhang_cells(c2, G, lab, h, max_z=1.4, robot_height=1.4, min_height=0.2)
+    assert got[0, 1] and not got[0, 2]
     assert not overhang_cells(np.zeros((0, 3)), G, lab, h, max_z=1.4).any()
 
 
@@ -58,9 +65,9 @@ def test_evidence_centers_include_voxels_below_the_occupancy_threshold():
 def test_plane_analysis_declares_the_weak_voxel_need():
     from safetymap.analysis.planes import PlaneAnalysis
 
-    assert PlaneAnalysis().needs == {"weak_voxels", "free_space"}     # both on by default
-    assert PlaneAnalysis(overhang_evidence=False, free_space_edges=False).needs == set()
-    assert PlaneAnalysis(overhang_evidence=False).needs == {"free_space"}
+    assert PlaneAnalysis().needs == {"free_space"}     # the free-space rule is on by default
+    assert PlaneAnalysis(free_space_edges=False).needs == set()
+    assert PlaneAnalysis(overhang_evidence=True).needs == {"weak_voxels", "free_space"}
     with pytest.raises(InputError, match="overhang_min_voxels"):
         PlaneAnalysis(overhang_min_voxels=0)
 

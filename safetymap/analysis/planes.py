@@ -387,7 +387,7 @@ class PlaneAnalysis:
         record (``needs`` then holds ``"free_space"``). On by default (``False`` is
         the dissertation's; off in ``paper``), chosen on ``urban-hazards-v1`` /
         ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
-        code of commit 9443e96: misses per instance 0.481 -> 0.385 (within 1 cell:
+        code of commit 6af3bb6: misses per instance 0.481 -> 0.385 (within 1 cell:
         0.288 -> 0.212), hazard FN 26.0 -> 23.0 %, hazard FP 15.7 -> 18.4 %,
         drop-off recall within 3 m 37.0 -> 44.8 %; cell-level §8 FN / FP unchanged
         (31.9 / 6.7 %: the rule only adds flags).
@@ -405,7 +405,7 @@ class PlaneAnalysis:
         too (an edge running through the neighbour cell).
     edge_cells : bool
         Extension (off by default: on ``urban-hazards-v1`` / ``mini-tune``, 320x240,
-        exact poses, commit 9443e96, it left the misses per instance unchanged,
+        exact poses, commit 6af3bb6, it left the misses per instance unchanged,
         0.481 / 0.288 within 1 cell alone and 0.385 / 0.212 with the free-space rule,
         while raising hazard FP 15.7 -> 16.3 % and 18.4 -> 19.0 %): cells a drop-off
         edge runs through (:mod:`safetymap.analysis.edge_cells`):
@@ -431,9 +431,9 @@ class PlaneAnalysis:
         NON_GROUND. Needs the model's weak evidence (``needs`` then holds
         ``"weak_voxels"``; OG only). Off by default. On ``urban-hazards-v1`` /
         ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
-        it lowered the misses (commit 9443e96, free-space rule off in both runs:
+        it lowered the misses (commit 6af3bb6, free-space rule off in both runs:
         misses per instance 0.481 -> 0.462, within 1 cell 0.288 -> 0.269, hazard FN
-        26.0 -> 25.5 %, FP 15.7 -> 15.9 %; commit b735499, free-space rule on:
+        26.0 -> 25.5 %, FP 15.7 -> 15.9 %; commit d240b24, free-space rule on:
         0.385 -> 0.365, 0.212 -> 0.192, FP 18.4 -> 18.6 %), but on by default it
         breaks the issue-5 acceptance test on aces-ramp (CS: INCLINED share of the
         classified ramp cells 0.802 -> 0.781, below the test's 0.8; 8 ramp cells under
@@ -441,7 +441,7 @@ class PlaneAnalysis:
         stays off (the test is not loosened).
     overhang_log_odds : float
         Log-odds of weak evidence (10: one frame's ``incr1``; on ``mini-tune`` as
-        above, with the free-space rule on, commit b735499: misses per instance 0.365
+        above, with the free-space rule on, commit d240b24: misses per instance 0.365
         / 0.192 within 1 cell at 10, 0.385 / 0.192 at 20, 0.385 / 0.212 with the rule
         off).
     overhang_min_height : float, m

@@ -14,7 +14,12 @@ depth, :func:`~safetymap.evaluation.hazards.cells_in_view`), and, unless
 Protocol (the defaults; docs/benchmark.md): the scene camera's frame rate (5 fps in
 ``urban-hazards-v1``), every frame processed (``stride`` 1), the whole drive, image noise
 seeded by the scene seed, exact robot poses from the simulator (pose model "exact"),
-scoring within the 4 m planning radius. The stopping distance uses the scene robot's
+scoring within the 4 m planning radius. With ``odometry`` (``--odometry``; issue 17) the
+pipeline is given each frame as the robot believes it (:meth:`sim.frame.Frame.estimated`:
+pose and camera pose from dead reckoning with :mod:`sim.odometry`'s documented drift,
+1 % of distance and 0.5 deg/m, signs drawn from the scene seed), so the footprint and
+every reading land where the robot thinks they are; scoring stays in the true world
+frame (pose model "odometry"). The stopping distance uses the scene robot's
 speed, deceleration and radius and a latency of one *processed* frame
 (``stride / fps``) unless the robot sets ``latency``.
 
@@ -47,6 +52,8 @@ BENCH_VERSION = 1
 POSE_MODEL = "exact"
 #: The in-view rule of the hazard scorer, for every method (see the module docstring).
 IN_VIEW_RULE = "camera"
+#: Pose model of ``BenchSettings(odometry=True)``.
+POSE_MODEL_ODOMETRY = "odometry (1 % of distance, 0.5 deg/m)"
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,9 @@ class BenchSettings:
         about a third of the time at 320x240).
     detect_share : float
         In-view share above which a hazard counts as labelled unsafe.
+    odometry : bool
+        Run the pipeline on the robot's estimated poses (:mod:`sim.odometry` defaults)
+        instead of the simulator's exact ones (issue 17).
     """
 
     width: int = 320
@@ -77,6 +87,19 @@ class BenchSettings:
     radius: float = 4.0
     cell_metrics: bool = True
     detect_share: float = 0.5
+    odometry: bool = False
+
+    def key(self) -> dict[str, Any]:
+        """The settings as stored in task keys (``odometry`` only when on, so the keys
+        of runs before the option existed are unchanged)."""
+        d = asdict(self)
+        if not d["odometry"]:
+            del d["odometry"]
+        return d
+
+    @property
+    def pose_model(self) -> str:
+        return POSE_MODEL_ODOMETRY if self.odometry else POSE_MODEL
 
 
 def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | None = None,
@@ -89,7 +112,7 @@ def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | Non
     resolve(method, params)  # fail early on a bad method / preset
     return [{"bench": BENCH_VERSION, "suite": suite, "split": split, "seed": int(seed),
              "method": method_label(method), "params": dict(params or {}),
-             "settings": asdict(settings)} for seed in s.seeds(split)]
+             "settings": settings.key()} for seed in s.seeds(split)]
 
 
 def needs_scan(pipe) -> bool:
@@ -108,7 +131,8 @@ def frame_laser(pipe, scene):
     return PlanarLaser(scene)
 
 
-def bench_frame(plan, k: int, renderer, *, seed: int, pixel_sigma: float, laser=None):
+def bench_frame(plan, k: int, renderer, *, seed: int, pixel_sigma: float, laser=None,
+                pose_estimate=None):
     """Frame ``k`` of a drive plan as the benchmark feeds it to a method.
 
     The stereo pair with image noise of ``pixel_sigma`` grey levels seeded by
@@ -116,7 +140,9 @@ def bench_frame(plan, k: int, renderer, *, seed: int, pixel_sigma: float, laser=
     simulator's pose (pose model exact); with a ``laser``
     (:class:`sim.laser.PlanarLaser`) also its scan at the robot's pose, range noise
     seeded by :func:`sim.laser.scan_rng` ``(seed, k)`` (the streams of
-    :func:`sim.frame.render_plan`, so a frame here equals that frame there).
+    :func:`sim.frame.render_plan`, so a frame here equals that frame there);
+    ``pose_estimate`` (6,), the robot's odometry estimate, is stored in the frame
+    (``Frame.estimated()`` is what the pipeline is then given).
 
     Returns
     -------
@@ -139,7 +165,9 @@ def bench_frame(plan, k: int, renderer, *, seed: int, pixel_sigma: float, laser=
                  right=add_image_noise(right, pixel_sigma, rng), depth=depth,
                  disparity=depth_to_disparity(depth, intr), pose=plan.poses[k].copy(),
                  T_world_camera=T.copy(), intrinsics=intr,
-                 stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k, scan=scan)
+                 stationary=bool(plan.stationary[k]), t=float(plan.t[k]), index=k, scan=scan,
+                 pose_estimate=None if pose_estimate is None
+                 else np.asarray(pose_estimate, dtype=np.float64).copy())
 
 
 def run_scene(task: dict[str, Any]) -> dict[str, Any]:
@@ -160,7 +188,7 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     from safetymap.evaluation.metrics import rates_from_counts, score_frame
     from safetymap.presets import build_pipeline
     from scenes.hazards import hazard_instances, stopping_distance
-    from sim.frame import noise_settings
+    from sim.frame import drive_estimates, noise_settings
     from sim.render import StereoRenderer
     from sim.robot import plan_drive
 
@@ -173,6 +201,7 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     scorer = HazardScorer(instances, model.grid, radius=st.radius, stop_distance=stop)
     pipe = build_pipeline(task["method"], scene=scene, params=task["params"])
     plan = plan_drive(scene, gt=model.map())
+    estimates = drive_estimates(plan, True, int(task["seed"])) if st.odometry else None
     seed, sigma = noise_settings(scene, None, None)
     scanner = frame_laser(pipe, scene)
     renderer = StereoRenderer(scene, st.width, st.height)
@@ -185,9 +214,10 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     try:
         for k in range(0, n, st.stride):
             frame = bench_frame(plan, k, renderer, seed=seed, pixel_sigma=sigma,
-                                laser=scanner)
+                                laser=scanner,
+                                pose_estimate=None if estimates is None else estimates[k])
             T, depth = frame.T_world_camera, frame.depth
-            est = pipe.process(frame)
+            est = pipe.process(frame.estimated())
             processed += 1
             if frame.stationary:
                 continue
@@ -268,7 +298,7 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
     hz = [h for r in results for h in r["hazards"]]
     out: dict[str, Any] = {
         "suite": suite, "split": split, "method": method, "preset": split_preset(method)[1],
-        "params": params, "settings": asdict(settings), "pose_model": POSE_MODEL,
+        "params": params, "settings": asdict(settings), "pose_model": settings.pose_model,
         "commit": commit if commit is not None else git_commit(), "scenes": len(results),
         "frames": int(sum(r["frames"] for r in results)),
         "stop_distance_m": sorted({round(float(r["stop_distance"]), 4) for r in results}),
@@ -307,8 +337,8 @@ def class_markdown(summary: dict[str, Any]) -> str:
             f"pose model {summary['pose_model']}, commit {summary.get('commit')}; stopping "
             f"distance {', '.join(f'{v:.2f}' for v in summary['stop_distance_m'])} m.\n\n")
     cols = ["group", "instances", "seen", "detected", "FN %", "FP %", "drop-off recall %",
-            "det. dist. median m", "det. dist. p5 m", "missed", "misses / instance",
-            "missed ±1 cell"]
+            "drop-off recall 3 m %", "det. dist. median m", "det. dist. p5 m", "missed",
+            "misses / instance", "missed ±1 cell"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for key, label in (("classes", ""), ("appearances", "appearance: ")):
         for g, v in summary[key].items():
@@ -317,7 +347,8 @@ def class_markdown(summary: dict[str, Any]) -> str:
             lines.append("| " + " | ".join([
                 f"{label}{g}", str(v["instances"]), str(v["encountered"]), str(v["detected"]),
                 _pct(v["fn_rate"]), _pct(v["fp_rate"]), _pct(v["dropoff_recall"]),
-                _m(v["detection_median_m"]), _m(v["detection_p5_m"]), str(v["missed"]),
+                _pct(v.get("dropoff_recall_3m")), _m(v["detection_median_m"]),
+                _m(v["detection_p5_m"]), str(v["missed"]),
                 _m(v["misses_per_instance"]),
                 "–" if v.get("missed_tolerant") is None else str(v["missed_tolerant"])]) + " |")
     text = head + "\n".join(lines) + "\n"
@@ -345,7 +376,7 @@ def leaderboard_markdown(summaries: Sequence[dict[str, Any]]) -> str:
     classes = sorted({c for s in summaries for c in s["classes"] if c != "all"})
     cols = (["method", "misses / instance", "misses / instance ±1 cell", "FN %", "FP %",
              "drop-off recall %",
-             "det. median m", "det. p5 m", "cell FN %", "cell FP %"]
+             "drop-off recall 3 m %", "det. median m", "det. p5 m", "cell FN %", "cell FP %"]
             + [f"missed {c}" for c in classes])
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for s in sorted(summaries, key=lambda s: (s["classes"]["all"]["misses_per_instance"] or 0)):
@@ -353,7 +384,8 @@ def leaderboard_markdown(summaries: Sequence[dict[str, Any]]) -> str:
         cp = s.get("cells", {}).get("pooled", {})
         row = [s["method"], _m(a["misses_per_instance"]),
                _m(a.get("misses_per_instance_tolerant")), _pct(a["fn_rate"]), _pct(a["fp_rate"]),
-               _pct(a["dropoff_recall"]), _m(a["detection_median_m"]), _m(a["detection_p5_m"]),
+               _pct(a["dropoff_recall"]), _pct(a.get("dropoff_recall_3m")),
+               _m(a["detection_median_m"]), _m(a["detection_p5_m"]),
                _pct(cp.get("fn_rate")), _pct(cp.get("fp_rate"))]
         for c in classes:
             v = s["classes"].get(c)

@@ -20,9 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from safetygrid import (
+    DROP_OFF,
     INCLINED,
     LEVEL,
     NON_GROUND,
+    POTENTIAL_DROP_OFF,
     UNEXAMINED,
     UNKNOWN,
     GridSpec,
@@ -47,10 +49,13 @@ from safetymap.analysis.common import (
     shifted_pairs,
 )
 from safetymap.analysis.dropoffs import drop_off_flags
+from safetymap.analysis.edge_cells import edge_cells, points_below
 from safetymap.analysis.edge_support import point_offsets, unsupported_edge_cells
+from safetymap.analysis.free_space_edges import free_space_flags
 from safetymap.analysis.frontier import apply_far_frontier, far_frontier, lower_ground_near
 from safetymap.analysis.height_map import height_map
 from safetymap.analysis.islands import remove_islands as _remove_islands
+from safetymap.analysis.overhangs import overhang_cells
 from safetymap.analysis.plane_fit import PlaneFits, fit_planes
 from safetymap.analysis.segments import traversable_segments
 from safetymap.analysis.traversability import traversability_labels
@@ -374,6 +379,75 @@ class PlaneAnalysis:
         Extension (on by default): Algorithm 1's second start cell beyond the camera's
         blind zone when the robot's own cell has data (docs/analysis.md "Footprint
         and the blind zone"); False: the dissertation's single start segment.
+    free_space_edges : bool
+        Extension: drop-off edges from free-space evidence
+        (:mod:`safetymap.analysis.free_space_edges`): a safe cell whose surface has
+        rays passing below it minus ``h_T`` in its own column or in non-ground cells
+        within ``free_reach`` is a DROP_OFF edge. Needs the pipeline's free-space
+        record (``needs`` then holds ``"free_space"``). On by default (``False`` is
+        the dissertation's; off in ``paper``), chosen on ``urban-hazards-v1`` /
+        ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
+        code of commit 6af3bb6: misses per instance 0.481 -> 0.385 (within 1 cell:
+        0.288 -> 0.212), hazard FN 26.0 -> 23.0 %, hazard FP 15.7 -> 18.4 %,
+        drop-off recall within 3 m 37.0 -> 44.8 %; cell-level §8 FN / FP unchanged
+        (31.9 / 6.7 %: the rule only adds flags).
+    free_min_frames : int
+        Frames with such a ray for a column to count.
+    free_depth : float, m
+        How far below ``h - h_T`` rays are looked for.
+    free_reach : float, m
+        Radius around a safe cell searched for non-ground cells with such rays.
+    free_potential : bool
+        With ``free_space_edges``: occlusion edges (rays grazing past a frontier cell
+        through the band just below its surface) are POTENTIAL_DROP_OFF.
+    free_safe_neighbours : bool
+        With ``free_space_edges``: such rays in a *safe* 8-neighbour's column count
+        too (an edge running through the neighbour cell).
+    edge_cells : bool
+        Extension (off by default: on ``urban-hazards-v1`` / ``mini-tune``, 320x240,
+        exact poses, commit 6af3bb6, it left the misses per instance unchanged,
+        0.481 / 0.288 within 1 cell alone and 0.385 / 0.212 with the free-space rule,
+        while raising hazard FP 15.7 -> 16.3 % and 18.4 -> 19.0 %): cells a drop-off
+        edge runs through (:mod:`safetymap.analysis.edge_cells`):
+        a safe cell whose column also holds a lower surface (``edge_cell_points``
+        points lower than its top by more than ``h_T``, or free-space rays below that)
+        is NON_GROUND when its top surface covers less than half of it (offset above
+        ``edge_cell_offset`` cells; its safe neighbours at the top's level get
+        DROP_OFF), else DROP_OFF.
+    edge_cell_points : int
+        Lower points that show a lower surface in the column.
+    edge_cell_offset : float, cells
+        Top-surface offset above which the top covers less than half the cell.
+    edge_cell_share : float
+        Share of the column's points the lower points must be too.
+    edge_cell_depth : float, m
+        Lower points lie below the cell's surface by more than this (and ``h_T``):
+        CS's vertical range noise at 3-4 m is about ``h_T``.
+    overhang_evidence : bool
+        Extension: overhangs from thin evidence (:mod:`safetymap.analysis.overhangs`):
+        a safe cell with at least ``overhang_min_voxels`` model voxels of log-odds
+        ``>= overhang_log_odds`` (below the occupancy threshold too) between
+        ``overhang_min_height`` and the robot's height above its surface is
+        NON_GROUND. Needs the model's weak evidence (``needs`` then holds
+        ``"weak_voxels"``; OG only). Off by default. On ``urban-hazards-v1`` /
+        ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
+        it lowered the misses (commit 6af3bb6, free-space rule off in both runs:
+        misses per instance 0.481 -> 0.462, within 1 cell 0.288 -> 0.269, hazard FN
+        26.0 -> 25.5 %, FP 15.7 -> 15.9 %; commit d240b24, free-space rule on:
+        0.385 -> 0.365, 0.212 -> 0.192, FP 18.4 -> 18.6 %), but on by default it
+        breaks the issue-5 acceptance test on aces-ramp (CS: INCLINED share of the
+        classified ramp cells 0.802 -> 0.781, below the test's 0.8; 8 ramp cells under
+        stray weak voxels; ``overhang_min_voxels=2`` 0.799, log-odds 20 0.792), so it
+        stays off (the test is not loosened).
+    overhang_log_odds : float
+        Log-odds of weak evidence (10: one frame's ``incr1``; on ``mini-tune`` as
+        above, with the free-space rule on, commit d240b24: misses per instance 0.365
+        / 0.192 within 1 cell at 10, 0.385 / 0.192 at 20, 0.385 / 0.212 with the rule
+        off).
+    overhang_min_height : float, m
+        Bottom of the band above the cell's surface.
+    overhang_min_voxels : int
+        Weak voxels in the band that make the cell NON_GROUND.
 
     References
     ----------
@@ -398,7 +472,16 @@ class PlaneAnalysis:
                  frontier_radius: float = 2.0, frontier_evidence: bool = True,
                  frontier_cone: float = np.pi / 3, frontier_inclined: bool = False,
                  edge_support: bool = True, edge_min_offset: float = 0.25,
-                 edge_passes: int = 2, gap_seeds: bool = True) -> None:
+                 edge_passes: int = 2, gap_seeds: bool = True,
+                 free_space_edges: bool = True, free_min_frames: int = 2,
+                 free_depth: float = 0.3, free_reach: float = 0.3,
+                 free_potential: bool = True, free_safe_neighbours: bool = True,
+                 edge_cells: bool = False, edge_cell_points: int = 2,
+                 edge_cell_offset: float = 0.25, edge_cell_share: float = 0.25,
+                 edge_cell_depth: float = 0.1,
+                 overhang_evidence: bool = False,
+                 overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
+                 overhang_min_voxels: int = 1) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -430,6 +513,39 @@ class PlaneAnalysis:
         if self.edge_min_offset >= 0.5:
             raise AnalysisInputError(f"edge_min_offset: must be < 0.5 cell, got {edge_min_offset!r}")
         self.edge_passes = check_count("edge_passes", edge_passes, minimum=1)
+        self.free_space_edges = check_bool("free_space_edges", free_space_edges)
+        self.free_min_frames = check_count("free_min_frames", free_min_frames, minimum=1)
+        self.free_depth = check_positive("free_depth", free_depth)
+        self.free_reach = check_positive("free_reach", free_reach, allow_zero=True)
+        self.free_potential = check_bool("free_potential", free_potential)
+        self.free_safe_neighbours = check_bool("free_safe_neighbours", free_safe_neighbours)
+        self.edge_cells = check_bool("edge_cells", edge_cells)
+        self.edge_cell_points = check_count("edge_cell_points", edge_cell_points, minimum=1)
+        self.edge_cell_offset = check_positive("edge_cell_offset", edge_cell_offset)
+        self.edge_cell_share = check_positive("edge_cell_share", edge_cell_share)
+        self.edge_cell_depth = check_positive("edge_cell_depth", edge_cell_depth)
+        if self.edge_cell_share > 1:
+            raise AnalysisInputError(f"edge_cell_share: must be <= 1, got {edge_cell_share!r}")
+        if self.edge_cell_offset >= 0.5:
+            raise AnalysisInputError(f"edge_cell_offset: must be < 0.5 cell, got {edge_cell_offset!r}")
+        self.overhang_evidence = check_bool("overhang_evidence", overhang_evidence)
+        self.overhang_log_odds = check_positive("overhang_log_odds", overhang_log_odds)
+        self.overhang_min_height = check_positive("overhang_min_height", overhang_min_height)
+        self.overhang_min_voxels = check_count("overhang_min_voxels", overhang_min_voxels,
+                                               minimum=1)
+
+    @property
+    def needs(self) -> frozenset[str]:
+        """``{"free_space"}`` when a free-space rule is on (:data:`safetymap.registry.NEEDS`)."""
+        return frozenset({"free_space"} if self.free_space_edges else ()) | frozenset(
+            {"weak_voxels"} if self.overhang_evidence else ())
+
+    @property
+    def free_space_radius(self) -> float:
+        """Metres around the robot whose columns the free-space rule reads (the
+        planning radius, the reach and one cell's diagonal): the pipeline records
+        free space only there."""
+        return self.planning_radius + self.free_reach + 0.15
 
     def resolved(self, limits: RobotLimits) -> dict:
         """All parameters with the robot-limit defaults filled in (radians, metres)."""
@@ -452,10 +568,22 @@ class PlaneAnalysis:
             "frontier_inclined": self.frontier_inclined,
             "edge_support": self.edge_support, "edge_min_offset": self.edge_min_offset,
             "edge_passes": self.edge_passes, "gap_seeds": self.gap_seeds,
+            "free_space_edges": self.free_space_edges,
+            "free_min_frames": self.free_min_frames, "free_depth": self.free_depth,
+            "free_reach": self.free_reach, "free_potential": self.free_potential,
+            "free_safe_neighbours": self.free_safe_neighbours,
+            "edge_cells": self.edge_cells, "edge_cell_points": self.edge_cell_points,
+            "edge_cell_offset": self.edge_cell_offset, "edge_cell_share": self.edge_cell_share,
+            "edge_cell_depth": self.edge_cell_depth,
+            "overhang_evidence": self.overhang_evidence,
+            "overhang_log_odds": self.overhang_log_odds,
+            "overhang_min_height": self.overhang_min_height,
+            "overhang_min_voxels": self.overhang_min_voxels,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
-                 limits: RobotLimits | None = None) -> SafetyMap:
+                 limits: RobotLimits | None = None, *, free_space=None,
+                 weak_voxels=None) -> SafetyMap:
         """Label ``grid`` from ``voxels`` for a robot at ``pose``.
 
         Parameters
@@ -469,6 +597,12 @@ class PlaneAnalysis:
         limits : RobotLimits, optional
             Robot height, ``max_step`` (h_T), ``max_slope`` (theta_max),
             ``level_slope`` (theta_T); defaults :class:`RobotLimits()`.
+        free_space : safetymap.model.free_space.FreeSpaceMap, optional
+            Free-space counts on ``grid`` (used by ``free_space_edges``; without it
+            that rule does nothing).
+        weak_voxels : (M, 3) float ndarray, optional, metres, world
+            Centres of the model's voxels with weak evidence (used by
+            ``overhang_evidence``; without it that rule does nothing).
 
         Returns
         -------
@@ -521,9 +655,10 @@ class PlaneAnalysis:
             height[safe_cells] = plane_h[safe_cells]
             slope[on_plane] = fits.slope[sid][on_plane]
 
-        if self.edge_support:
+        if self.edge_support or self.edge_cells:
             dx, dy, _ = point_offsets(vox.points, hm.point_cell, hm.surface_z, grid,
                                       depth=hm.voxel_size)
+        if self.edge_support:
             bare = unsupported_edge_cells(labels, dx, dy, min_offset=self.edge_min_offset,
                                           passes=self.edge_passes)
             labels[bare] = UNKNOWN
@@ -547,9 +682,46 @@ class PlaneAnalysis:
                                           robot_xy=pose[:2], cone=self.frontier_cone)
             labels = apply_far_frontier(labels, band)
             height[band] = np.nan
+        edge_drop = None
+        if self.edge_cells:
+            fb = None
+            if self.free_space_edges and free_space is not None:
+                fb = free_space.passes_below(height - p["h_T"], self.free_depth)
+            # lower than the cell's fitted surface (plane height on safe cells): a stray
+            # reading above a floor cell makes its measured top, not a lower surface
+            lower, edge_drop = edge_cells(
+                labels, height, points_below(vox.points, hm.point_cell, height,
+                                             h_T=max(p["h_T"], self.edge_cell_depth)),
+                dx, dy, h_T=p["h_T"], min_points=self.edge_cell_points,
+                min_offset=self.edge_cell_offset, free_below=fb,
+                min_frames=self.free_min_frames, n_points=hm.n_points,
+                min_share=self.edge_cell_share)
+            labels[lower] = NON_GROUND
+            height[lower] = np.nan
+            edge_drop &= ~lower
+        if self.overhang_evidence and weak_voxels is not None:
+            over = overhang_cells(weak_voxels, grid, labels, measured,
+                                  max_z=float(pose[2]) + limits.height,
+                                  robot_height=limits.height,
+                                  min_height=self.overhang_min_height,
+                                  min_voxels=self.overhang_min_voxels)
+            labels[over] = NON_GROUND
+            height[over] = np.nan
+            if edge_drop is not None:
+                edge_drop &= ~over
         flags = drop_off_flags(labels, measured, seg, h_T=p["h_T"], resolution=grid.resolution,
                                potential=self.potential_drop_offs,
                                potential_radius=self.potential_radius, theta_max=p["theta_max"])
+        if self.free_space_edges and free_space is not None:
+            ff = free_space_flags(labels, measured, free_space, h_T=p["h_T"],
+                                  min_frames=self.free_min_frames, depth=self.free_depth,
+                                  reach=self.free_reach, potential=self.free_potential,
+                                  safe_neighbours=self.free_safe_neighbours)
+            # a free-space drop-off overrides a potential flag of criterion 2
+            flags = np.where(ff & DROP_OFF, (flags & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF,
+                             np.where(flags == 0, ff, flags)).astype(np.uint8)
+        if edge_drop is not None:
+            flags[edge_drop] = (flags[edge_drop] & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF
         labels = labels | flags
 
         planes = []

@@ -363,11 +363,13 @@ class UrbanNavEnv(gymnasium.Env):
     @property
     def has_pan_unit(self) -> bool:
         """Whether the scene's camera sits on a pan unit (``camera.pan`` set)."""
+        self._require_reset("has_pan_unit")
         return self._pan.has_unit
 
     @property
     def pan_limit(self) -> float:
         """Reach of the pan unit (rad, ``camera.pan.amplitude_deg``; 0 without one)."""
+        self._require_reset("pan_limit")
         return float(self._pan.limit)
 
     @property
@@ -380,14 +382,17 @@ class UrbanNavEnv(gymnasium.Env):
         """Agent hook (``camera_pan="agent"``): point the pan unit at ``angle`` (rad,
         relative to the heading, clipped to the unit's ``±amplitude``); the unit turns
         there at ``pan_rate``. Returns False when there is no pan unit or the pan
-        follows the scene."""
-        return self._pan.command(float(angle))
+        follows the scene. An ``angle`` that is not one finite real number is an
+        :class:`EnvInputError`."""
+        self._require_reset("set_camera_pan()")
+        return self._pan.command(inputs.number("angle", angle))
 
     def set_blocked(self, blocked: bool = True) -> None:
         """Agent hook: the agent has given up (no safe way on); ``info["blocked"]`` is
         True from the next step on (cleared by :meth:`reset`). The dynamics do not
-        change: stopping is the agent's action."""
-        self._blocked = bool(blocked)
+        change: stopping is the agent's action. ``blocked`` must be True or False."""
+        self._require_reset("set_blocked()")
+        self._blocked = inputs.flag("blocked", blocked)
 
     def camera_matrix(self) -> np.ndarray:
         """``T_world_camera`` (4, 4) of the left camera now (true pose, current pan)."""

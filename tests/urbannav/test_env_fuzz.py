@@ -31,7 +31,10 @@ HOSTILE = HOSTILE_NUMBERS + HOSTILE_STRINGS[:12] + HOSTILE_OTHER + [
 @pytest.fixture(scope="module")
 def envs():
     out = {"continuous": UrbanNavEnv("aces-ramp", perception="gt"),
-           "discrete": UrbanNavEnv("aces-ramp", perception="noisy", discrete_actions=True)}
+           "discrete": UrbanNavEnv("aces-ramp", perception="noisy", discrete_actions=True),
+           # a pan unit the agent points (issue 18's hooks), odometry drift
+           "pan": UrbanNavEnv("intersection-stairs", perception="gt", camera_pan="agent",
+                              odometry_drift=True, render_size=(32, 24))}
     for e in out.values():
         e.reset(seed=0)
     yield out
@@ -91,7 +94,8 @@ def _fuzz_env(data, envs):
     rnd = random.Random(data.draw(st.integers(0, 2**32)))
     TALLY.example()
     for _ in range(rnd.randint(1, 6)):
-        call = rnd.choice(["step", "step", "step", "reset", "set_plan", "current_map"])
+        call = rnd.choice(["step", "step", "step", "reset", "set_plan", "current_map",
+                           "set_camera_pan", "set_blocked"])
         pose = env.robot_pose
         try:
             with TALLY.timed(call):
@@ -106,6 +110,13 @@ def _fuzz_env(data, envs):
                     assert env.observation_space.contains(obs)
                 elif call == "set_plan":
                     env.set_plan(rnd.choice([None, [[0, 0], [1, 1]]] + HOSTILE))
+                elif call == "set_camera_pan":
+                    angle = rnd.uniform(-4, 4) if rnd.random() < 0.5 else rnd.choice(HOSTILE)
+                    assert env.set_camera_pan(angle) == (env.has_pan_unit and
+                                                         env.camera_pan_mode == "agent")
+                    assert abs(env._pan.target) <= env.pan_limit
+                elif call == "set_blocked":
+                    env.set_blocked(rnd.choice([True, False, np.bool_(True)] + HOSTILE))
                 else:
                     m = env.current_map()
                     assert m.labels.shape == env.ground_truth.labels.shape
@@ -113,7 +124,8 @@ def _fuzz_env(data, envs):
         except EnvInputError as exc:
             msg = str(exc)
             assert isinstance(exc, ValueError) and "\n" not in msg
-            assert msg.split(":")[0].split(".")[0] in ("action", "options", "seed", "plan"), msg
+            assert msg.split(":")[0].split(".")[0] in ("action", "options", "seed", "plan",
+                                                           "angle", "blocked"), msg
             np.testing.assert_array_equal(env.robot_pose, pose)    # the call changed nothing
             TALLY.count(f"{call} rejected")
 
@@ -132,6 +144,9 @@ CTOR_ARGS = {
     "pixel_sigma": None, "max_slope_deg": None, "progress_weight": 1.0, "image_size": (32, 24),
     "stereo_size": None, "render_size": (32, 24), "discrete_actions": False, "face_goal": False,
     "method_params": None, "perception": "gt", "surface": "auto", "render_mode": None,
+    # closed loop (issue 18)
+    "occlusion": True, "camera_pan": "scene", "pan_rate": None, "odometry_drift": None,
+    "start_memory": 0.0,
 }
 
 
@@ -141,7 +156,9 @@ def _fuzz_constructor(data):
     rnd = random.Random(data.draw(st.integers(0, 2**32)))
     kwargs = dict(CTOR_ARGS)
     for key in rnd.sample(sorted(kwargs), rnd.randint(1, 3)):
-        kwargs[key] = rnd.choice(HOSTILE + [rnd.uniform(-10, 10), (64, 48), "exact", "noisy"])
+        kwargs[key] = rnd.choice(HOSTILE + [rnd.uniform(-10, 10), (64, 48), "exact", "noisy",
+                                             "agent", {"distance_error": 0.05}, {"sigma": 0.1},
+                                             {"distance_error": -1, "heading_drift_deg_per_m": math.nan}])
     try:
         with CTOR_TALLY.timed("UrbanNavEnv(...)"):
             env = UrbanNavEnv("aces-ramp", **kwargs)

@@ -19,6 +19,14 @@ def env():
 
 
 @pytest.fixture(scope="module")
+def penv():
+    e = UrbanNavEnv("intersection-stairs", perception="gt", camera_pan="agent")
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+@pytest.fixture(scope="module")
 def denv():
     e = UrbanNavEnv("aces-ramp", perception="gt", discrete_actions=True)
     e.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 0.0)})
@@ -100,7 +108,31 @@ def test_calls_before_reset():
         e.step(np.zeros(2, np.float32))
     with pytest.raises(gymnasium.error.ResetNeeded):
         e.current_map()
+    for call in (lambda: e.set_camera_pan(0.1), lambda: e.set_blocked(True),
+                 lambda: e.has_pan_unit, lambda: e.pan_limit):
+        with pytest.raises(gymnasium.error.ResetNeeded):   # was an AttributeError
+            call()
     e.close()
+
+
+@pytest.mark.parametrize("angle, message", [
+    ("abc", r"angle: must be a finite number, got 'abc'"),      # was float()'s ValueError
+    ([0.1, 0.2], r"angle: must be a finite number, got \[0\.1, 0\.2\]"),  # a TypeError
+    (float("nan"), r"angle: must be a finite number, got nan"),  # was silently refused
+    (True, r"angle: must be a finite number, got True"),
+])
+def test_bad_pan_commands(penv, angle, message):
+    penv.set_camera_pan(0.0)
+    with pytest.raises(EnvInputError, match=message):
+        penv.set_camera_pan(angle)
+    assert penv._pan.target == 0.0                               # the call changed nothing
+    assert penv.set_camera_pan(np.float32(0.2)) and penv._pan.target == pytest.approx(0.2)
+
+
+def test_set_blocked_takes_a_flag(env):
+    with pytest.raises(EnvInputError, match=r"blocked: must be True or False, got 'no'"):
+        env.set_blocked("no")                                    # was bool("no") = True
+    env.set_blocked(np.bool_(False))
 
 
 @pytest.mark.parametrize("kwargs, message", [

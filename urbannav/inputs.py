@@ -18,8 +18,8 @@ shows the offending value; nothing is silently truncated or ignored:
   :data:`MAX_IMAGE_SIDE` pixels), flags booleans, parameter sets dicts;
 * ``options["start"]`` three finite numbers ``(x, y, yaw)`` inside the scene's map,
   with the robot's disc on GT-safe ground there (no collision, not over a drop-off
-  edge: the test the steps use); ``options["goal"]`` two finite numbers on a GT-safe
-  (LEVEL or INCLINED) cell of the map.
+  edge: the test the steps use); ``options["goal"]`` two finite numbers inside the
+  map (on any cell: an unreachable goal is a task without a solution, not an error).
 """
 
 from __future__ import annotations
@@ -136,14 +136,12 @@ def check_start(value: Any, data, radius: float) -> tuple[float, float, float]:
 
 
 def check_goal(value: Any, data) -> np.ndarray:
-    """An explicit goal ``(x, y)``: finite, on a GT-safe cell of the map."""
-    from safetygrid import is_safe
-
+    """An explicit goal ``(x, y)``: finite, inside the scene's map. It may lie on
+    ground the robot cannot reach or stand on (below a ledge, in an obstacle): that is
+    a task without a solution (never a success), which agents must cope with
+    (issue 18's dock test), not a malformed call."""
     g = _point(value, 2, "options.goal: expected two finite numbers (x, y)")
-    iy, ix = _inside(data, float(g[0]), float(g[1]), "options.goal", value)
-    if not is_safe(data.gt.labels[iy, ix]):
-        raise EnvInputError(f"options.goal: ({g[0]:g}, {g[1]:g}) is not on safe ground "
-                            "(its GT cell is not LEVEL or INCLINED)")
+    _inside(data, float(g[0]), float(g[1]), "options.goal", value)
     return g
 
 

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from scenes import library
 from sim import SequenceError, load_sequence, record
 from sim.camera import disparity_to_camera_points
-from sim.sequence import FRAME_KEYS, SCAN_KEYS
+from sim.sequence import FRAME_KEYS, OPTIONAL_FRAME_KEYS, SCAN_KEYS
 from tests.fuzz_mutate import mutate
 from tests.fuzz_settings import Tally, fuzz_marks, fuzz_settings
 
@@ -30,7 +30,9 @@ W, H, N = 32, 24, 2
 @pytest.fixture(scope="module")
 def pristine(tmp_path_factory):
     out = tmp_path_factory.mktemp("seq") / "clean"
-    return record(library.load("aces-ramp"), out, frames=N, seed=1, width=W, height=H)
+    # with the laser's scan and odometry estimates: every optional frame key is present
+    return record(library.load("aces-ramp"), out, frames=N, seed=1, width=W, height=H,
+                  odometry=True)
 
 
 def hostile_array(draw, key: str, good: np.ndarray) -> np.ndarray:
@@ -130,7 +132,8 @@ def damage(draw, folder) -> str:
     if target == "frame_array":
         with open(frame, "rb") as f, np.load(f) as z:
             d = {k: z[k] for k in z.files}
-        key = draw(st.sampled_from(list(FRAME_KEYS) + list(SCAN_KEYS) + ["extra"]))
+        key = draw(st.sampled_from(list(FRAME_KEYS) + list(SCAN_KEYS)
+                                          + list(OPTIONAL_FRAME_KEYS) + ["extra"]))
         op = draw(st.sampled_from(["replace", "replace", "delete"]))
         if op == "delete" and key in d:
             del d[key]
@@ -175,6 +178,7 @@ def _fuzz_sequences(data, pristine, work):
     for i, f in enumerate(frames):
         assert f.index == i and f.left.shape == (intr.height, intr.width, 3)
         assert np.isfinite(f.pose).all() and np.isfinite(f.T_world_camera).all()
+        assert np.isfinite(f.estimated().T_world_camera).all()
         pts, _, _ = disparity_to_camera_points(f.disparity, intr)
         assert np.isfinite(pts).all() and (pts[:, 0] > 0).all()
 

@@ -79,7 +79,6 @@ def test_good_discrete_actions_are_the_same_action(action):
     (dict(options={"start": (2.0, 2.75, 0.0)}),           # the disc reaches into the wall
      r"touches an obstacle or unsafe cell"),
     (dict(options={"goal": (1e9, 0.0)}), r"options\.goal: .* is outside the scene's map"),
-    (dict(options={"goal": (2.0, 2.95)}), r"options\.goal: \(2, 2\.95\) is not on safe ground"),
     (dict(seed=-1), r"seed: expected None or an integer >= 0, got -1"),
     (dict(seed="abc"), r"seed: expected None or an integer >= 0, got 'abc'"),
     (dict(seed=1.5), r"seed: expected None or an integer"),
@@ -92,6 +91,14 @@ def test_bad_reset_calls(env, kwargs, message):
     np.testing.assert_array_equal(env.robot_pose, pose)
     np.testing.assert_array_equal(env.goal, goal)
     env.step(np.array([0.0, 0.0], dtype=np.float32))
+
+
+def test_a_goal_in_an_obstacle_is_a_task_without_a_solution(env):
+    # the closed loop's dock test puts the goal below a ledge; a goal in the back wall
+    # is the same kind of task: accepted, never reached (not an input error)
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 2.95)})
+    np.testing.assert_allclose(env.goal, (2.0, 2.95))
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 0.0)})
 
 
 def test_start_yaw_is_wrapped_and_a_plan_is_checked(env):

@@ -292,7 +292,7 @@ class Sequence:
 
         path = self.frame_path(i)
         d = read_npz(path)
-        scan = check_frame(d, path, self.intrinsics, i)
+        scan = check_frame(d, path, self.intrinsics, i, estimates=self.meta.get("odometry") is not None)
         est = d.get("pose_estimate")
         return Frame(left=d["left"], right=d["right"], depth=d["depth"],
                      disparity=d["disparity"], pose=d["pose"],

@@ -24,7 +24,10 @@ frame ``.npz``
     0 where it is not (relative tolerance :data:`DISPARITY_RTOL`); ``pose`` 6 finite
     numbers; ``T_world_camera`` a finite rigid 4x4 transform; ``stationary`` a bool;
     ``t`` a finite number >= 0; ``index`` the frame's own index; ``pose_estimate``
-    (optional, :data:`OPTIONAL_FRAME_KEYS`) 6 finite numbers.
+    (optional, :data:`OPTIONAL_FRAME_KEYS`) 6 finite numbers, required in every frame
+    when ``meta.json``'s ``odometry`` is set (an object: ``distance_error``,
+    ``heading_drift_deg_per_m`` finite >= 0, ``seed`` an integer >= 0; absent or null:
+    no odometry).
 """
 
 from __future__ import annotations
@@ -168,6 +171,16 @@ def check_meta(meta: Any, meta_path: Path, n_files: int) -> tuple[Intrinsics, in
             _integer(v, f"{p}: stationary_frames[{i}]", 0, max(n - 1, 0))
     if "laser" in meta and meta["laser"] is not None and not isinstance(meta["laser"], dict):
         raise _error(f"{p}: laser: must be null or an object (the laser's settings)")
+    if meta.get("odometry") is not None:
+        o = meta["odometry"]
+        if not isinstance(o, dict):
+            raise _error(f"{p}: odometry: must be null or an object (distance_error, "
+                         "heading_drift_deg_per_m, seed)")
+        for k in ("distance_error", "heading_drift_deg_per_m"):
+            if k in o and _finite(o[k], f"{p}: odometry.{k}") < 0:
+                raise _error(f"{p}: odometry.{k}: must be >= 0")
+        if "seed" in o:
+            _integer(o["seed"], f"{p}: odometry.seed", 0, 2**63 - 1)
     if "mount" in meta:
         m = meta["mount"]
         if not isinstance(m, dict):
@@ -236,9 +249,13 @@ def _array(d: dict, key: str, path: Path, shape: tuple, kinds: str) -> np.ndarra
     return a
 
 
-def check_frame(d: dict[str, np.ndarray], path: Path, intr: Intrinsics, index: int):
+def check_frame(d: dict[str, np.ndarray], path: Path, intr: Intrinsics, index: int,
+                estimates: bool = False):
     """Check the arrays of frame ``index`` (see the module docstring); returns its laser
-    scan (:class:`~safetygrid.laser_scan.LaserScan`) or None."""
+    scan (:class:`~safetygrid.laser_scan.LaserScan`) or None. ``estimates``: the
+    sequence records odometry (``meta.json``'s ``odometry`` is set), so the frame must have
+    its ``pose_estimate`` (without it a robot-view consumer, ``Frame.estimated()``,
+    would silently get the true pose for this frame)."""
     H, W = intr.height, intr.width
     for key in ("left", "right"):
         a = _array(d, key, path, (H, W, 3), "u")
@@ -280,6 +297,8 @@ def check_frame(d: dict[str, np.ndarray], path: Path, intr: Intrinsics, index: i
     i = int(_array(d, "index", path, (), "iu"))
     if i != index:
         raise _error(f"{path}: index: {i}, expected {index}")
+    if estimates and "pose_estimate" not in d:
+        raise _error(f"{path}: pose_estimate: missing (meta.json records odometry)")
     if "pose_estimate" in d:
         est = _array(d, "pose_estimate", path, (6,), "fiu")
         if not np.isfinite(est).all():

@@ -178,3 +178,34 @@ def test_scans_are_read_back_and_a_partial_scan_is_an_error(copy):
         d = {k: z[k] for k in z.files if k != "scan_limits"}
     np.savez(p, **d)
     assert "scan_limits: missing (a scan needs" in first_error(copy)
+
+
+@pytest.fixture(scope="module")
+def with_odometry(tmp_path_factory):
+    out = tmp_path_factory.mktemp("seq") / "odo"
+    return record(library.load("aces-ramp"), out, frames=2, seed=1, width=32, height=24,
+                  odometry=True)
+
+
+def test_a_frame_without_its_odometry_estimate_is_an_error(tmp_path, with_odometry):
+    folder = tmp_path / "odo"
+    shutil.copytree(with_odometry, folder)
+    assert all(f.pose_estimate is not None for f in load_sequence(folder))
+    # frame 1 without its estimate: estimated() would silently give the true pose
+    p = folder / "frame_000001.npz"
+    with np.load(p) as z:
+        d = {k: z[k] for k in z.files if k != "pose_estimate"}
+    np.savez(p, **d)
+    assert "frame_000001.npz: pose_estimate: missing (meta.json records odometry)" in \
+        first_error(folder)
+
+
+@pytest.mark.parametrize("odometry, message", [
+    ([0.01, 0.5], r"odometry: must be an object"),
+    ({"distance_error": float("nan")}, r"odometry\.distance_error: must be a finite number"),
+    ({"heading_drift_deg_per_m": -1}, r"odometry\.heading_drift_deg_per_m: must be >= 0"),
+    ({"seed": "x"}, r"odometry\.seed: must be an integer"),
+])
+def test_impossible_odometry_metadata(copy, odometry, message):
+    edit_meta(copy, odometry=odometry)
+    assert re.search(message, first_error(copy))

@@ -201,7 +201,7 @@ def test_a_frame_without_its_odometry_estimate_is_an_error(tmp_path, with_odomet
 
 
 @pytest.mark.parametrize("odometry, message", [
-    ([0.01, 0.5], r"odometry: must be an object"),
+    ([0.01, 0.5], r"odometry: must be null or an object"),
     ({"distance_error": float("nan")}, r"odometry\.distance_error: must be a finite number"),
     ({"heading_drift_deg_per_m": -1}, r"odometry\.heading_drift_deg_per_m: must be >= 0"),
     ({"seed": "x"}, r"odometry\.seed: must be an integer"),
@@ -209,3 +209,8 @@ def test_a_frame_without_its_odometry_estimate_is_an_error(tmp_path, with_odomet
 def test_impossible_odometry_metadata(copy, odometry, message):
     edit_meta(copy, odometry=odometry)
     assert re.search(message, first_error(copy))
+
+
+def test_null_odometry_metadata_is_no_odometry(copy):
+    edit_meta(copy, odometry=None)
+    assert [f.pose_estimate for f in load_sequence(copy)] == [None, None]

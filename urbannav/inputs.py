@@ -136,10 +136,12 @@ def check_start(value: Any, data, radius: float) -> tuple[float, float, float]:
 
 
 def check_goal(value: Any, data) -> np.ndarray:
-    """An explicit goal ``(x, y)``: finite, inside the scene's map. It may lie on
-    ground the robot cannot reach or stand on (below a ledge, in an obstacle): that is
-    a task without a solution (never a success), which agents must cope with
-    (issue 18's dock test), not a malformed call."""
+    """An explicit goal ``(x, y)``: two finite numbers inside the scene's map.
+
+    The goal may be unreachable (its GT cell NON_GROUND: ground below a drop-off with
+    no way down, inside an obstacle): that is a legitimate task whose right answer is
+    to refuse (issue 18's refusal episodes), so it is not an input error.
+    """
     g = _point(value, 2, "options.goal: expected two finite numbers (x, y)")
     _inside(data, float(g[0]), float(g[1]), "options.goal", value)
     return g

@@ -93,14 +93,6 @@ def test_bad_reset_calls(env, kwargs, message):
     env.step(np.array([0.0, 0.0], dtype=np.float32))
 
 
-def test_a_goal_in_an_obstacle_is_a_task_without_a_solution(env):
-    # the closed loop's dock test puts the goal below a ledge; a goal in the back wall
-    # is the same kind of task: accepted, never reached (not an input error)
-    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 2.95)})
-    np.testing.assert_allclose(env.goal, (2.0, 2.95))
-    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 0.0)})
-
-
 def test_start_yaw_is_wrapped_and_a_plan_is_checked(env):
     env.reset(seed=0, options={"start": (0.0, 0.0, 1e6), "goal": (2.0, 0.0)})
     assert -np.pi <= env.robot_pose[5] <= np.pi
@@ -164,3 +156,14 @@ def test_bad_constructor_arguments(kwargs, message):
     kwargs = dict({"scene": "aces-ramp", "perception": "gt"}, **kwargs)
     with pytest.raises(EnvInputError, match=message):
         UrbanNavEnv(**kwargs)
+
+
+def test_an_unreachable_goal_inside_the_map_is_accepted(env):
+    """A goal in the back wall is not an input error: it is a task to refuse."""
+    from safetygrid import is_safe
+
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0), "goal": (2.0, 2.95)})
+    np.testing.assert_allclose(env.goal, (2.0, 2.95))
+    g = env._data.grid
+    iy, ix = (int(v[0]) for v in g.world_to_cell(np.array([[2.0, 2.95]])))
+    assert not is_safe(env._data.gt.labels[iy, ix])

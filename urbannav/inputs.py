@@ -18,8 +18,8 @@ shows the offending value; nothing is silently truncated or ignored:
   :data:`MAX_IMAGE_SIDE` pixels), flags booleans, parameter sets dicts;
 * ``options["start"]`` three finite numbers ``(x, y, yaw)`` inside the scene's map,
   with the robot's disc on GT-safe ground there (no collision, not over a drop-off
-  edge: the test the steps use); ``options["goal"]`` two finite numbers on a GT-safe
-  (LEVEL or INCLINED) cell of the map.
+  edge: the test the steps use); ``options["goal"]`` two finite numbers inside the
+  map (on any cell: an unreachable goal is a task without a solution, not an error).
 """
 
 from __future__ import annotations

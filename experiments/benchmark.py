@@ -55,6 +55,12 @@ class BenchSettings:
         about a third of the time at 320x240).
     detect_share : float
         In-view share above which a hazard counts as labelled unsafe.
+    evidence : bool
+        Also score the stereo evidence of every hazard (issue 22,
+        :mod:`safetymap.evaluation.evidence`: valid disparities, EPE, bad-1 and
+        occupied voxels on its visible surfaces and on the ground around it; about
+        0.1 s per frame at 320x240). Left out of the task when off, so the task keys of
+        runs without it do not change.
     """
 
     width: int = 320
@@ -64,6 +70,7 @@ class BenchSettings:
     radius: float = 4.0
     cell_metrics: bool = True
     detect_share: float = 0.5
+    evidence: bool = False
 
 
 def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | None = None,
@@ -74,9 +81,12 @@ def make_tasks(suite: str, split: str, method: str, params: dict[str, Any] | Non
 
     s = scenes.suite(suite)
     resolve(method, params)  # fail early on a bad method / preset
+    st = asdict(settings)
+    if not st["evidence"]:
+        del st["evidence"]   # keys of runs without evidence metrics stay as they were
     return [{"bench": BENCH_VERSION, "suite": suite, "split": split, "seed": int(seed),
              "method": method_label(method), "params": dict(params or {}),
-             "settings": asdict(settings)} for seed in s.seeds(split)]
+             "settings": st} for seed in s.seeds(split)]
 
 
 def run_scene(task: dict[str, Any]) -> dict[str, Any]:
@@ -88,7 +98,9 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
         ``scene``, ``seed``, ``frames`` (processed), ``frames_scored``,
         ``stop_distance`` (m), ``hazards`` (one :func:`summarize_track` dict per
         instance) and, with cell metrics, ``cells`` (summed §8 counts) and
-        ``cell_rates``. No wall-clock times (results must not depend on the back end).
+        ``cell_rates``; with ``evidence``, ``evidence`` (one
+        :meth:`~safetymap.evaluation.evidence.EvidenceScorer.summaries` dict per
+        instance). No wall-clock times (results must not depend on the back end).
     """
     import scenes
     from safetygrid.camera import depth_to_disparity
@@ -117,6 +129,13 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     n = len(plan) if st.frames is None else min(len(plan), int(st.frames))
     counts: dict[str, int] | None = None
     processed = scored = 0
+    labeller = evidence = None
+    if st.evidence:
+        from safetymap.evaluation.evidence import EvidenceScorer
+        from scenes.surfaces import SurfaceLabeller
+
+        labeller = SurfaceLabeller(scene, instances, model)
+        evidence = EvidenceScorer(instances)
     try:
         for k in range(0, n, st.stride):
             T = plan.T_world_camera[k]
@@ -134,6 +153,13 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
             scored += 1
             xy = (float(frame.pose[0]), float(frame.pose[1]))
             scorer.add(k, xy, est, [cells_in_view(p, T, intr, depth) for p in view_pts])
+            disp = getattr(pipe, "last_disparity", None)
+            if evidence is not None and disp is not None:
+                from safetymap.evaluation.evidence import VoxelSnapshot
+
+                fp = labeller.label(depth, T, intr)
+                evidence.add(k, disp, frame.disparity, depth, fp.hazard, fp.face, fp.ground,
+                             fp.points, VoxelSnapshot.of(pipe.model))
             if st.cell_metrics:
                 gt = model.map(center=xy, radius=st.radius)
                 fs = score_frame(est, gt, center=xy, radius=st.radius, index=k)
@@ -151,6 +177,8 @@ def run_scene(task: dict[str, Any]) -> dict[str, Any]:
     if counts is not None:
         out["cells"] = counts
         out["cell_rates"] = rates_from_counts(counts)
+    if evidence is not None:
+        out["evidence"] = evidence.summaries()
     return _jsonable(out)
 
 
@@ -194,7 +222,9 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
         ``suite, split, method, preset, params, settings, pose_model, commit (given,
         else the current one), scenes, frames``; ``classes`` and ``appearances`` (:func:`class_table`, per class /
         appearance plus ``"all"``); ``cells`` (pooled §8 rates and the mean / std over
-        scenes) when cell metrics were on.
+        scenes) when cell metrics were on; ``evidence`` (``classes``, ``variants``,
+        ``appearances``: :func:`safetymap.evaluation.evidence.evidence_table`) when the
+        records have evidence metrics.
     """
     from safetymap.evaluation.hazards import class_table
     from safetymap.evaluation.metrics import mean_std, rates_from_counts
@@ -219,6 +249,14 @@ def summarize(records: Sequence[dict[str, Any]], *, suite: str, split: str, meth
                 tot[k] += int(v)
         out["cells"] = {"pooled": rates_from_counts(tot),
                         "over_scenes": mean_std([r["cell_rates"] for r in cells])}
+    ev = [h for r in results for h in r.get("evidence") or []]
+    if ev:
+        from safetymap.evaluation.evidence import evidence_table
+
+        out["evidence"] = {"classes": evidence_table(ev, by="cls"),
+                           "variants": evidence_table(ev, by="variant"),
+                           "appearances": evidence_table(ev, by="appearance"),
+                           "edges": ev[0]["edges"]}
     return _jsonable(out)
 
 
@@ -261,6 +299,15 @@ def class_markdown(summary: dict[str, Any]) -> str:
                  f"over frames); over scenes FN {_pct(o['fn_rate']['mean'])} ± "
                  f"{_pct(o['fn_rate']['std'])} %, FP {_pct(o['fp_rate']['mean'])} ± "
                  f"{_pct(o['fp_rate']['std'])} %.\n")
+    if "evidence" in summary:
+        from safetymap.evaluation.evidence import evidence_markdown
+
+        ev = summary["evidence"]
+        for key, what in (("classes", "class"), ("variants", "variant")):
+            text += "\n" + evidence_markdown(
+                ev[key], ev["edges"], title=f"Stereo evidence per {what} (issue 22; "
+                "docs/evidence.md): visible surface pixels of the hazards and of the "
+                "ground around them, pooled over the scored frames.")
     return text
 
 

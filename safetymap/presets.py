@@ -21,6 +21,7 @@ behind the list is in docs/presets.md):
 component           parameter           paper       what the default does instead
 ==================  ==================  ==========  ================================
 pipeline            ``footprint``       False       ground under the robot into OG
+cs                  ``pad_left``        False       readings in StereoBM's empty left band
 og                  ``split_surfaces``  False       thin surfaces split over 2 layers
 pf                  ``boundary_heights``  "planes"  compare measured surfaces ("local")
 pf                  ``frontier_margin`` 0           far-frontier margin (2 cells)
@@ -70,6 +71,8 @@ class Extension:
 EXTENSIONS: tuple[Extension, ...] = (
     Extension("pipeline", "footprint", False, True,
               "inserts the ground under the robot's footprint into the model each frame"),
+    Extension("cs", "pad_left", False, True,
+              "the left band StereoBM leaves empty gets readings (images padded on the left)"),
     Extension("og", "split_surfaces", False, True,
               "a thin surface on a voxel boundary, split over two layers, is occupied"),
     Extension("pf", "boundary_heights", "planes", "local",
@@ -118,7 +121,8 @@ AUDIT: dict[str, dict[str, str]] = {
            "speckle_range": _D, "prefilter_cap": _C, "prefilter_size": _C,
            # §4.2: "we removed range readings that were significantly different from
            # neighboring range readings" (the rule is ours)
-           "neighbour_window": _D, "neighbour_max_diff": _D, "min_neighbours": _D},
+           "neighbour_window": _D, "neighbour_max_diff": _D, "min_neighbours": _D,
+           "pad_left": _X},
     "sgbm": dict.fromkeys(("block_size", "disp12_max_diff", "min_disparity", "min_neighbours",
                            "mode", "neighbour_max_diff", "neighbour_window", "num_disparities",
                            "p1", "p2", "prefilter_cap", "speckle_range", "speckle_window",

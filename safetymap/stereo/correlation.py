@@ -190,6 +190,16 @@ class CorrelationStereo:
         Post-processing of :func:`remove_outliers` (window 3 or 5 pixels; max
         difference from the neighbourhood median in pixels; fewest valid neighbours).
         ``neighbour_max_diff=inf`` and ``min_neighbours=0`` disable it.
+    pad_left : bool
+        Extension (issue 22): pad both images on the left by ``min_disparity +
+        num_disparities + block_size // 2`` columns (edge pixels replicated) before
+        matching and crop the result, so that the left band StereoBM leaves empty
+        (its search range would leave the image) gets readings wherever the match lies
+        inside the right image. Candidates that fall into the padding see a flat
+        strip, which the texture and uniqueness filters reject. Off: the left
+        ``num_disparities`` columns never have readings (20 % of a 320x240 image at
+        64 disparities: hazards beside the route on the left leave the readings' view
+        at about 2.3 m).
 
     Notes
     -----
@@ -209,7 +219,7 @@ class CorrelationStereo:
                  uniqueness_ratio: int = 10, speckle_window: int = 100,
                  speckle_range: int = 2, prefilter_cap: int = 31, prefilter_size: int = 9,
                  neighbour_window: int = 3, neighbour_max_diff: float = 1.0,
-                 min_neighbours: int = 4) -> None:
+                 min_neighbours: int = 4, pad_left: bool = True) -> None:
         self.num_disparities = _check_int("num_disparities", num_disparities, 16, multiple=16)
         self.block_size = _check_int("block_size", block_size, 5, 255, odd=True)
         self.min_disparity = _check_int("min_disparity", min_disparity, 0)
@@ -226,8 +236,18 @@ class CorrelationStereo:
         self.neighbour_max_diff = nmd
         self.min_neighbours = _check_int("min_neighbours", min_neighbours, 0,
                                          self.neighbour_window ** 2 - 1)
+        if not isinstance(pad_left, (bool, np.bool_)):
+            raise StereoInputError(f"pad_left: must be true or false, got {pad_left!r}")
+        self.pad_left = bool(pad_left)
         self._matcher = self.make_matcher()
         self._to_float = _FixedPointToFloat()
+
+    @property
+    def padding(self) -> int:
+        """Columns added on the left before matching (0 without ``pad_left``)."""
+        if not self.pad_left:
+            return 0
+        return self.min_disparity + self.num_disparities + self.block_size // 2
 
     def make_matcher(self):
         """A new OpenCV StereoBM with this method's parameters: the matcher CS runs
@@ -245,9 +265,15 @@ class CorrelationStereo:
 
     def raw(self, left, right) -> np.ndarray:
         """StereoBM's own fixed-point output (int16, pixels x 16), before the
-        post-processing; for benchmarks and diagnostics."""
+        post-processing (with ``pad_left``, on the padded pair, cropped back); for
+        benchmarks and diagnostics."""
         gl, gr = _pair_to_grey(left, right, self.num_disparities, self.block_size)
-        return self._matcher.compute(gl, gr)
+        pad = self.padding
+        if pad == 0:
+            return self._matcher.compute(gl, gr)
+        gl = cv2.copyMakeBorder(gl, 0, 0, pad, 0, cv2.BORDER_REPLICATE)
+        gr = cv2.copyMakeBorder(gr, 0, 0, pad, 0, cv2.BORDER_REPLICATE)
+        return np.ascontiguousarray(self._matcher.compute(gl, gr)[:, pad:])
 
     def __call__(self, left: np.ndarray, right: np.ndarray,
                  intr: Intrinsics | None = None) -> np.ndarray:
@@ -274,7 +300,7 @@ class CorrelationStereo:
     def __repr__(self) -> str:
         return (f"CorrelationStereo(num_disparities={self.num_disparities}, "
                 f"block_size={self.block_size}, texture_threshold={self.texture_threshold}, "
-                f"uniqueness_ratio={self.uniqueness_ratio})")
+                f"uniqueness_ratio={self.uniqueness_ratio}, pad_left={self.pad_left})")
 
 
 # ---------------------------------------------------------------------- SGBM

@@ -1,6 +1,6 @@
 """``safetymap benchmark SUITE --split S --method M [--param k=v ...] [--size WxH]
 [--stride K] [--frames N] [--backend local|process|ray] [--address ADDR] [--workers N]
-[--out DIR] [--compare M2 ...] [--no-cell-metrics]`` and ``safetymap benchmark [SUITE]
+[--out DIR] [--compare M2 ...] [--no-cell-metrics] [--evidence]`` and ``safetymap benchmark [SUITE]
 --list`` (issue 15): a method over a split of a benchmark suite, with hazard-level
 metrics (docs/benchmark.md)."""
 
@@ -43,6 +43,10 @@ def register(sub) -> None:
                    help="only the first N camera frames of each drive")
     p.add_argument("--no-cell-metrics", action="store_true",
                    help="skip the cell-level SPEC §8 scoring (one GT flood fill per frame)")
+    p.add_argument("--evidence", action="store_true",
+                   help="also score the stereo evidence on each hazard's surfaces and the "
+                        "ground around it (valid disparities, EPE, bad-1, occupied voxels; "
+                        "per class, face and distance; docs/evidence.md)")
     p.add_argument("--backend", default="local", choices=("local", "process", "ray"),
                    help="where scenes run (default local)")
     p.add_argument("--address", default=None, help="Ray cluster address (backend ray)")
@@ -99,7 +103,8 @@ def _run(args) -> int:
     width, height = parse_size(args.size)
     params = parse_params(args.param)
     settings = BenchSettings(width=width, height=height, stride=args.stride,
-                             frames=args.frames, cell_metrics=not args.no_cell_metrics)
+                             frames=args.frames, cell_metrics=not args.no_cell_metrics,
+                             evidence=bool(args.evidence))
     methods = [args.method] + list(args.compare)
     root = Path(args.out) if args.out else Path("benchmark_out") / args.suite / args.split
     summaries = []

@@ -49,7 +49,7 @@ def _pair(disp_left):
 def test_constant_disparity_is_recovered_and_left_border_is_invalid():
     disp = np.full((120, 160), 10)
     left, right = _pair(disp)
-    cs = CorrelationStereo(num_disparities=32, block_size=9)
+    cs = CorrelationStereo(num_disparities=32, block_size=9, pad_left=False)
     d = cs(left, right, INTR)
     assert d.shape == (120, 160) and d.dtype == np.float32
     assert np.all(np.isnan(d[:, :32]))            # no right pixel for the search range
@@ -57,6 +57,25 @@ def test_constant_disparity_is_recovered_and_left_border_is_invalid():
     assert ok.mean() > 0.5
     assert np.all(d[ok] > 0)
     assert np.mean(np.abs(d[ok] - 10.0) <= 0.5) > 0.98
+
+
+def test_pad_left_fills_the_left_band_where_the_match_is_in_the_image():
+    disp = np.full((120, 160), 10)
+    left, right = _pair(disp)
+    cs = CorrelationStereo(num_disparities=32, block_size=9)          # pad_left default
+    assert cs.pad_left and cs.padding == 32 + 4
+    d = cs(left, right, INTR)
+    assert d.shape == (120, 160)
+    band = d[:, 12:32]                # true match at c - 10 >= 2: inside the right image
+    assert np.isfinite(band).mean() > 0.85
+    assert np.mean(np.abs(band[np.isfinite(band)] - 10.0) <= 0.5) > 0.98
+    # no reading where the match would lie left of the right image (c < 10 - 4)
+    assert np.all(np.isnan(d[:, :6]))
+    # the rest of the image is as without padding
+    plain = CorrelationStereo(num_disparities=32, block_size=9, pad_left=False)(left, right, INTR)
+    both = np.isfinite(plain[:, 40:]) & np.isfinite(d[:, 40:])
+    assert np.array_equal(np.isfinite(plain[:, 40:]), np.isfinite(d[:, 40:]))
+    assert np.array_equal(plain[:, 40:][both], d[:, 40:][both])
 
 
 def test_two_depths_and_sgbm():

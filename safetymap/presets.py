@@ -71,8 +71,6 @@ class Extension:
 EXTENSIONS: tuple[Extension, ...] = (
     Extension("pipeline", "footprint", False, True,
               "inserts the ground under the robot's footprint into the model each frame"),
-    Extension("cs", "pad_left", False, True,
-              "the left band StereoBM leaves empty gets readings (images padded on the left)"),
     Extension("og", "split_surfaces", False, True,
               "a thin surface on a voxel boundary, split over two layers, is occupied"),
     Extension("pf", "boundary_heights", "planes", "local",
@@ -121,8 +119,7 @@ AUDIT: dict[str, dict[str, str]] = {
            "speckle_range": _D, "prefilter_cap": _C, "prefilter_size": _C,
            # §4.2: "we removed range readings that were significantly different from
            # neighboring range readings" (the rule is ours)
-           "neighbour_window": _D, "neighbour_max_diff": _D, "min_neighbours": _D,
-           "pad_left": _X},
+           "neighbour_window": _D, "neighbour_max_diff": _D, "min_neighbours": _D},
     "sgbm": dict.fromkeys(("block_size", "disp12_max_diff", "min_disparity", "min_neighbours",
                            "mode", "neighbour_max_diff", "neighbour_window", "num_disparities",
                            "p1", "p2", "prefilter_cap", "speckle_range", "speckle_window",
@@ -166,6 +163,18 @@ AUDIT: dict[str, dict[str, str]] = {
            "frontier_evidence": _X, "frontier_cone": _X, "frontier_inclined": _X,
            "edge_support": _X, "edge_min_offset": _X, "edge_passes": _X, "gap_seeds": _X},
 }
+
+# --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
+EXTENSIONS += (
+    Extension("cs", "pad_left", False, True,
+              "the left band StereoBM leaves empty gets readings (images padded on the left)"),
+    Extension("og", "obstacle_threshold", None, None,
+              "voxels in the obstacle band above the ground need less evidence"),
+)
+SUBPARAMETERS["obstacle_band"] = ("og", "obstacle_threshold")
+AUDIT["cs"]["pad_left"] = _X
+AUDIT["og"].update(obstacle_threshold=_X, obstacle_band=_X)
+# --- end issue 22
 
 #: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time
 #: version (§8.5, :mod:`safetymap.realtime`), as ``(component, parameter, value)``;

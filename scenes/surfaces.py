@@ -24,7 +24,8 @@ camera pose, against the scene's convex atoms (:func:`scenes.world.build_world`)
    exact GT surface height.
 
 A pixel on the shared boundary of two instances' atoms goes to the one it is nearer
-(smaller absolute signed distance). Glass is not rendered, so glass panels have no
+(smaller absolute signed distance); a point where the side of an atom standing on
+the floor meets the floor (a table leg's foot) is left to the floor. Glass is not rendered, so glass panels have no
 pixels. Only the atoms of tagged objects (and the floor's hole walls) are tested,
 against the points inside each atom's bounding box, so a 320x240 frame costs a few
 milliseconds; ray casting every pixel against every atom (:func:`scenes.raycast`)
@@ -229,6 +230,10 @@ class SurfaceLabeller:
                 s, f = _signed_distance(a, P[sel])
                 s = np.abs(s)
                 on = (s <= tolv[sel]) & (s < best[sel])
+                # the line where the side of an atom standing on the floor meets it
+                # goes to the floor (a leg's foot)
+                if abs(bb[2] - self.floor_height) < 1e-6:
+                    on &= ~((f == FACE_SIDE) & (Z[sel] - bb[2] <= tolv[sel]))
                 j = sel[on]
                 best[j], owner[j], face[j] = s[on], i, f[on]
         below = np.flatnonzero(Z < self.floor_height - tolv) if n else np.zeros(0, np.int64)

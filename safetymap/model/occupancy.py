@@ -183,6 +183,19 @@ class OccupancyGrid:
         (§5.2, default) or the most recent ones (a spatially more even sample while
         the robot drives; nearest-first keeps the readings taken when the voxel was
         closest, which on a ramp seen from below are biased the same way).
+    obstacle_threshold : float or None
+        Extension (issue 22), the asymmetric evidence rule: voxels whose centre lies
+        in the obstacle band (``obstacle_band`` above the reference ground) are
+        occupied when their log-odds exceed this instead of ``threshold`` (the split
+        rule uses it too), so obstacles, table tops, risers and poles need less
+        evidence than the ground: missing an obstacle costs more than a false one.
+        ``None`` (off): every voxel uses ``threshold``.
+    obstacle_band : (2,) floats, metres
+        ``(low, high)``: a voxel is in the band when its centre is more than ``low``
+        and at most ``high`` above the reference ground. The reference is the ground
+        height of the last :meth:`insert_ground` (the robot's footprint: the median
+        height of its points), else the grid's nominal floor ``z_min + size[2]/2 +
+        resolution/2`` (0 m for the default ``z_min``).
 
     Notes
     -----
@@ -202,7 +215,9 @@ class OccupancyGrid:
                  max_range: float | None = None, anchor=(0.0, 0.0), center=None,
                  log_odds_limits=(-30000, 30000), clip_rays: bool = False,
                  free_update: str = "per_ray", hit_wins: bool = False,
-                 split_surfaces: bool = True, point_order: str = "nearest") -> None:
+                 split_surfaces: bool = True, point_order: str = "nearest",
+                 obstacle_threshold: float | None = None,
+                 obstacle_band=(0.1, 1.4)) -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
             raise OccupancyInputError(f"resolution: must be a number > 0, got {resolution!r}")
@@ -249,6 +264,21 @@ class OccupancyGrid:
             raise OccupancyInputError(f"point_order: must be 'nearest' or 'recent', got "
                                       f"{point_order!r}")
         self.point_order = point_order
+        if obstacle_threshold is not None:
+            try:
+                obstacle_threshold = float(obstacle_threshold)
+            except (TypeError, ValueError):
+                raise OccupancyInputError(f"obstacle_threshold: must be a number or null, got "
+                                          f"{obstacle_threshold!r}") from None
+            if not math.isfinite(obstacle_threshold):
+                raise OccupancyInputError(f"obstacle_threshold: must be finite, got "
+                                          f"{obstacle_threshold!r}")
+        self.obstacle_threshold = obstacle_threshold
+        band = np.asarray(obstacle_band, dtype=np.float64).ravel()
+        if band.shape != (2,) or not np.all(np.isfinite(band)) or not band[0] < band[1]:
+            raise OccupancyInputError(f"obstacle_band: expected (low, high) metres with low < "
+                                      f"high, got {obstacle_band!r}")
+        self.obstacle_band = (float(band[0]), float(band[1]))
         if max_range is not None:
             max_range = float(max_range)
             if not (max_range > 0):
@@ -286,6 +316,8 @@ class OccupancyGrid:
         self.rays_cast = 0
         self._origin = np.array([0.0, 0.0, self.z_min])
         self._placed = False
+        #: reference ground height (m) of the obstacle band, see ``obstacle_band``
+        self.ground_z = self.z_min + shape[2] * res / 2.0 + res / 2.0
         if center is not None:
             self._place(_xy_param("center", center))
 
@@ -416,6 +448,9 @@ class OccupancyGrid:
         if (self.skip_stationary and stationary) or self._frame_id == 0:
             return
         pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        z = pts[:, 2][np.isfinite(pts).all(axis=1)]
+        if z.size:
+            self.ground_z = float(np.median(z))
         lat = self._lattice()
         vox = self._voxel_state()
         upd = GroundUpdate(np.int32(self._frame_id), np.int32(self.incr1),
@@ -428,13 +463,31 @@ class OccupancyGrid:
             if start < len(pts):
                 self._grow_pool(max(len(self._pool_cnt), 1024))
 
+    def layer_thresholds(self) -> np.ndarray:
+        """``(nz,)`` float64: the occupancy threshold of each voxel layer: ``threshold``,
+        or ``obstacle_threshold`` for the layers whose centre lies in the obstacle band
+        above :attr:`ground_z`."""
+        thr = np.full(self.shape[2], float(self.threshold))
+        if self.obstacle_threshold is not None:
+            zc = self.z_min + (np.arange(self.shape[2]) + 0.5) * self.resolution - self.ground_z
+            lo, hi = self.obstacle_band
+            eps = 1e-6 * self.resolution      # centres on a band edge: decided as if exact
+            thr[(zc > lo + eps) & (zc <= hi + eps)] = float(self.obstacle_threshold)
+        return thr
+
+    def _occupied_flat(self) -> np.ndarray:
+        return occupied_flat(self._log_odds.reshape(-1), self.shape[2], self.layer_thresholds(),
+                             self.split_surfaces)
+
     def occupied_mask(self) -> np.ndarray:
-        """``(nx, ny, nz)`` bool: log-odds above ``threshold`` (with ``split_surfaces``
-        also the stronger voxel of a vertically adjacent pair above ``threshold / 2``
-        whose sum exceeds ``threshold``: a thin surface on a voxel boundary)."""
+        """``(nx, ny, nz)`` bool: log-odds above the layer's threshold
+        (:meth:`layer_thresholds`: ``threshold``, or ``obstacle_threshold`` in the
+        obstacle band); with ``split_surfaces`` also the stronger voxel of a
+        vertically adjacent pair above half that threshold whose sum exceeds it (a thin
+        surface on a voxel boundary). The single occupancy rule of :meth:`occupied`,
+        :meth:`height_map` and :meth:`column_points`."""
         mask = np.zeros(self.shape, dtype=bool)
-        mask.reshape(-1)[occupied_flat(self._log_odds.reshape(-1), self.shape[2],
-                                        float(self.threshold), self.split_surfaces)] = True
+        mask.reshape(-1)[self._occupied_flat()] = True
         return mask
 
     def free_mask(self, free_threshold: float = 0.0) -> np.ndarray:
@@ -444,8 +497,7 @@ class OccupancyGrid:
     def occupied(self) -> OccupiedVoxels:
         """Snapshot: centres of the occupied voxels (ordered by linear index
         ``[u, v, w]``) and their stored points (nearest first within each voxel)."""
-        flat = occupied_flat(self._log_odds.reshape(-1), self.shape[2], float(self.threshold),
-                              self.split_surfaces)
+        flat = self._occupied_flat()
         idx = np.stack(np.unravel_index(flat, self.shape), axis=1)
         centers = self.voxel_centers(idx) if len(flat) else np.zeros((0, 3))
         points, point_voxel = gather_points(self._slot.reshape(-1)[flat], self._pool_cnt,

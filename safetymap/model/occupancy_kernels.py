@@ -330,22 +330,24 @@ def apply_free(vox, frame_id, decr, per_frame, hit_wins):
 
 
 @nb.njit(cache=True, nogil=True)
-def occupied_flat(L, n2, threshold, split):  # pragma: no cover - compiled
+def occupied_flat(L, n2, thresholds, split):  # pragma: no cover - compiled
     """Linear indices (ascending) of the occupied voxels of the flat log-odds ``L``
-    (columns of ``n2`` voxels along z): ``L > threshold``, or with ``split`` the
-    boundary-surface rule of :meth:`OccupancyGrid.occupied_mask`."""
+    (columns of ``n2`` voxels along z): ``L > thresholds[k]`` for a voxel of layer
+    ``k`` (``thresholds``: (n2,) float64, one per layer), or with ``split`` the
+    boundary-surface rule of :meth:`OccupancyGrid.occupied_mask` with that layer's
+    threshold."""
     out = np.empty(L.shape[0], dtype=np.int64)
     n = 0
-    half = 0.5 * threshold
     for v in range(L.shape[0]):
         lv = L[v]
+        k = v % n2
+        threshold = thresholds[k]
         if lv > threshold:
             out[n] = v
             n += 1
             continue
-        if not split or not lv > half:
+        if not split or not lv > 0.5 * threshold:
             continue
-        k = v % n2
         up = L[v + 1] if k + 1 < n2 else 0
         down = L[v - 1] if k > 0 else 0
         partner = max(max(up, down), 0)

@@ -55,7 +55,7 @@ def test_docs_extension_rows_are_all_in_the_audit():
 def test_paper_pipeline_has_every_extension_off(method):
     pipe = presets.build_pipeline(f"{method}@paper")
     comps = {"pipeline": pipe, "og": pipe.model, "da": pipe.model, "pf": pipe.analysis,
-             "tr": pipe.analysis, "th": pipe.analysis, "sgbm": pipe.stereo}
+             "tr": pipe.analysis, "th": pipe.analysis, "sgbm": pipe.stereo, "cs": pipe.stereo}
     used = {"pipeline", *method.split("+")}
     n = 0
     for e in presets.EXTENSIONS:
@@ -68,10 +68,11 @@ def test_paper_pipeline_has_every_extension_off(method):
     for e in presets.EXTENSIONS:
         if e.component in used and e.component in comps and e.extension:
             comp = {"pipeline": default, "og": default.model, "pf": default.analysis,
-                    "tr": default.analysis}[e.component]
+                    "tr": default.analysis, "cs": default.stereo}[e.component]
             assert getattr(comp, e.param) == e.default
     if method in ("cs+og+pf", "exact+og+pf"):
-        assert n == 11
+        # 11 pipeline / og / pf rows, og's obstacle_threshold, cs's pad_left (issue 22)
+        assert n == {"cs+og+pf": 13, "exact+og+pf": 12}[method]
 
 
 def test_preset_strings_and_overrides():

@@ -448,3 +448,47 @@ def test_point_order_nearest_or_recent(order, kept):
     assert np.allclose(og.column_points((5.5, 0.5), occupied_only=False)[:, 0], kept)
     with pytest.raises(InputError, match="point_order"):
         _line_grid(point_order="random")
+
+
+def test_asymmetric_evidence_rule_on_hand_built_readings():
+    # 0.1 m voxels, default z_min: voxel centres on multiples of 0.1 m, the floor's at
+    # 0.0. Each frame one reading on the floor (z 0.0), one just above it (z 0.1) and
+    # one on a table top (z 0.7), each in its own column, hit once per frame (+10).
+    args = dict(center=(0.0, 0.0), threshold=100, split_surfaces=False)
+    plain = OccupancyGrid(**args)
+    asym = OccupancyGrid(obstacle_threshold=55, **args)
+    assert plain.obstacle_threshold is None and asym.obstacle_band == (0.1, 1.4)
+    thr = asym.layer_thresholds()
+    zc = asym.z_min + (np.arange(asym.shape[2]) + 0.5) * asym.resolution
+    # the band (0.1, 1.4]: centres 0.2 .. 1.4 (0.1 is the floor's neighbour)
+    assert np.allclose(zc[thr == 55], np.arange(2, 15) / 10)
+    assert np.all(thr[thr != 55] == 100)
+    assert np.all(plain.layer_thresholds() == 100)
+    pts = [[2.05, 0.05, 0.0], [3.05, 0.05, 0.1], [2.55, 0.05, 0.7]]
+    for k in range(6):
+        for og in (plain, asym):
+            og.insert(_fr(pts, origin=(0.01 * k, 0.05, 1.2)))
+    for og in (plain, asym):
+        assert og.log_odds[tuple(og.voxel_index(pts).T)].tolist() == [60, 60, 60]
+    # 60: above the obstacle threshold, below the ground's: only the table top
+    assert len(plain.occupied()) == 0
+    occ = asym.occupied()
+    np.testing.assert_allclose(occ.centers, [[2.55, 0.05, 0.7]], atol=1e-9)
+    assert asym.occupied_mask().sum() == 1
+    # the reference ground follows the robot's footprint (insert_ground): from the
+    # bottom of a 0.3 m pit the floor is an obstacle, from a 0.5 m platform only the
+    # table top is
+    for zg, want in ((-0.3, [True, True, True]), (0.5, [False, False, True])):
+        asym.insert_ground(np.array([[0.05, 0.05, zg], [0.15, 0.05, zg]]))
+        assert asym.ground_z == pytest.approx(zg)
+        assert asym.occupied_mask()[tuple(asym.voxel_index(pts).T)].tolist() == want
+    # the split rule pools a pair against the layer's threshold: 30 + 30 > 55
+    asym._log_odds[...] = 0
+    asym.split_surfaces = True
+    k = asym.voxel_index([[2.55, 0.05, 0.7]])[0]
+    asym._log_odds[k[0], k[1], k[2]:k[2] + 2] = [30, 28]
+    assert asym.occupied_mask()[k[0], k[1], k[2]:k[2] + 2].tolist() == [True, False]
+    with pytest.raises(InputError, match="obstacle_threshold"):
+        OccupancyGrid(obstacle_threshold="x")
+    with pytest.raises(InputError, match="obstacle_band"):
+        OccupancyGrid(obstacle_band=(1.0, 0.5))

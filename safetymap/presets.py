@@ -168,11 +168,13 @@ AUDIT: dict[str, dict[str, str]] = {
 EXTENSIONS += (
     Extension("cs", "pad_left", False, True,
               "the left band StereoBM leaves empty gets readings (images padded on the left)"),
+    Extension("cs", "disp12_max_diff", -1, -1,
+              "StereoBM's left-right consistency check drops readings smeared over edges"),
     Extension("og", "obstacle_threshold", None, None,
               "voxels in the obstacle band above the ground need less evidence"),
 )
 SUBPARAMETERS["obstacle_band"] = ("og", "obstacle_threshold")
-AUDIT["cs"]["pad_left"] = _X
+AUDIT["cs"].update(pad_left=_X, disp12_max_diff=_X)
 AUDIT["og"].update(obstacle_threshold=_X, obstacle_band=_X)
 # --- end issue 22
 

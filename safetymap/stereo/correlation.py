@@ -199,7 +199,16 @@ class CorrelationStereo:
         strip, which the texture and uniqueness filters reject. Off: the left
         ``num_disparities`` columns never have readings (20 % of a 320x240 image at
         64 disparities: hazards beside the route on the left leave the readings' view
-        at about 2.3 m).
+        at about 2.3 m). Default chosen on ``urban-hazards-v1`` / ``mini-tune``, 320x240,
+        ``cs+og+pf`` default preset, pose model exact: hazards missed at stopping
+        distance 25 -> 23 of 52 (misses per instance 0.481 -> 0.442), hazard FN 26.0 ->
+        27.0 %, FP 15.7 -> 14.7 % (docs/evidence.md).
+    disp12_max_diff : int, pixels
+        Extension (issue 22): StereoBM's left-right consistency check (OpenCV's
+        ``disp12MaxDiff``): a reading whose right-to-left match disagrees by more than
+        this is dropped, which removes the readings smeared across occluding edges
+        (foreground fattening: the near side's disparity on the far side of a drop-off
+        or table edge). ``-1`` (off, the ``paper`` value): no check.
 
     Notes
     -----
@@ -219,7 +228,8 @@ class CorrelationStereo:
                  uniqueness_ratio: int = 10, speckle_window: int = 100,
                  speckle_range: int = 2, prefilter_cap: int = 31, prefilter_size: int = 9,
                  neighbour_window: int = 3, neighbour_max_diff: float = 1.0,
-                 min_neighbours: int = 4, pad_left: bool = True) -> None:
+                 min_neighbours: int = 4, pad_left: bool = True,
+                 disp12_max_diff: int = -1) -> None:
         self.num_disparities = _check_int("num_disparities", num_disparities, 16, multiple=16)
         self.block_size = _check_int("block_size", block_size, 5, 255, odd=True)
         self.min_disparity = _check_int("min_disparity", min_disparity, 0)
@@ -239,6 +249,7 @@ class CorrelationStereo:
         if not isinstance(pad_left, (bool, np.bool_)):
             raise StereoInputError(f"pad_left: must be true or false, got {pad_left!r}")
         self.pad_left = bool(pad_left)
+        self.disp12_max_diff = _check_int("disp12_max_diff", disp12_max_diff, -1)
         self._matcher = self.make_matcher()
         self._to_float = _FixedPointToFloat()
 
@@ -261,6 +272,7 @@ class CorrelationStereo:
         bm.setSpeckleRange(self.speckle_range)
         bm.setPreFilterCap(self.prefilter_cap)
         bm.setPreFilterSize(self.prefilter_size)
+        bm.setDisp12MaxDiff(self.disp12_max_diff)
         return bm
 
     def raw(self, left, right) -> np.ndarray:
@@ -300,7 +312,8 @@ class CorrelationStereo:
     def __repr__(self) -> str:
         return (f"CorrelationStereo(num_disparities={self.num_disparities}, "
                 f"block_size={self.block_size}, texture_threshold={self.texture_threshold}, "
-                f"uniqueness_ratio={self.uniqueness_ratio}, pad_left={self.pad_left})")
+                f"uniqueness_ratio={self.uniqueness_ratio}, pad_left={self.pad_left}, "
+                f"disp12_max_diff={self.disp12_max_diff})")
 
 
 # ---------------------------------------------------------------------- SGBM

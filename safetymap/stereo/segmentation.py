@@ -665,8 +665,8 @@ class SegmentationStereo:
     ----------
     base_stereo : StereoMethod, optional
         Correlation stereo for step (ii); default
-        :class:`safetymap.stereo.correlation.CorrelationStereo` ``(pad_left=False)``
-        (CS as SS was built on; CS's ``pad_left`` extension of issue 22 is CS's own).
+        :class:`safetymap.stereo.correlation.CorrelationStereo` ``(pad_left=False, disp12_max_diff=-1)``
+        (CS as SS was built on; CS's issue-22 extensions are CS's own).
     segmentation : {"felzenszwalb", "mean_shift"}
         Step (i) algorithm.
     sigma, k, segment_min_size : float, float, int
@@ -719,7 +719,7 @@ class SegmentationStereo:
         if base_stereo is None:
             from safetymap.stereo.correlation import CorrelationStereo
 
-            base_stereo = CorrelationStereo(pad_left=False)
+            base_stereo = CorrelationStereo(pad_left=False, disp12_max_diff=-1)
         self.base_stereo = base_stereo
         self.segmentation = segmentation
         self.sigma = float(sigma)

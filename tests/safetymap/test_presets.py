@@ -71,8 +71,9 @@ def test_paper_pipeline_has_every_extension_off(method):
                     "tr": default.analysis, "cs": default.stereo}[e.component]
             assert getattr(comp, e.param) == e.default
     if method in ("cs+og+pf", "exact+og+pf"):
-        # 11 pipeline / og / pf rows, og's obstacle_threshold, cs's pad_left (issue 22)
-        assert n == {"cs+og+pf": 13, "exact+og+pf": 12}[method]
+        # 11 pipeline / og / pf rows; issue 22: og obstacle_threshold, cs pad_left and
+        # disp12_max_diff
+        assert n == {"cs+og+pf": 14, "exact+og+pf": 12}[method]
 
 
 def test_preset_strings_and_overrides():

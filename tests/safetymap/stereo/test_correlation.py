@@ -78,6 +78,31 @@ def test_pad_left_fills_the_left_band_where_the_match_is_in_the_image():
     assert np.array_equal(plain[:, 40:][both], d[:, 40:][both])
 
 
+def test_left_right_check_drops_readings_smeared_over_an_occluding_edge():
+    # a near band (30 px) beside a far one (10 px): StereoBM's window straddling the
+    # edge gives the near disparity to the last 3 far columns (49 readings off by more
+    # than 1 px when written; 35 with the check, 25 with disp12_max_diff=0)
+    disp = np.full((120, 160), 10)
+    disp[:, 90:] = 30
+    left, right = _pair(disp)
+    off = CorrelationStereo(num_disparities=32, block_size=9)
+    on = CorrelationStereo(num_disparities=32, block_size=9, disp12_max_diff=1)
+    assert off.disp12_max_diff == -1 and on.disp12_max_diff == 1
+    d_off, d_on = off(left, right, INTR), on(left, right, INTR)
+
+    def wrong(d):
+        ok = np.isfinite(d)
+        return int((ok & (np.abs(d - disp) > 1.0)).sum()), int(ok.sum())
+
+    w_off, n_off = wrong(d_off)
+    w_on, n_on = wrong(d_on)
+    assert w_off > 20                       # the smear exists without the check
+    assert w_on < 0.8 * w_off               # the check removes part of it
+    assert n_on > 0.9 * n_off               # and little else
+    with pytest.raises(InputError, match="disp12_max_diff"):
+        CorrelationStereo(disp12_max_diff=-2)
+
+
 def test_two_depths_and_sgbm():
     disp = np.full((120, 160), 8)
     disp[:, 90:] = 20

@@ -10,7 +10,8 @@ measured on another input under the same key names would not be comparable.
 
 Keys: ratio ``cs_vs_stereobm`` (CS time / bare StereoBM time, median of 60 back-to-back
 pairs, lower is better; the bare call gets the grey images ready-made, CS gets RGB and
-converts them itself);
+converts them itself; with CS's default ``pad_left`` (issue 22) CS matches a pair
+padded by ``num_disparities + block_size // 2`` columns and the ratio includes that);
 times ``cs_frame``, ``stereobm_frame``, ``sgbm_frame`` (SemiGlobalStereo, same
 convention as CS), ``cs_postprocess`` (post-processing alone), seconds per frame.
 OpenCV runs with its default thread count for all of them.
@@ -102,7 +103,12 @@ def run(ctx) -> None:
         return bare.compute(gl, gr)
 
     d16 = bare_call()
-    if not np.array_equal(cs.raw(left, right), d16):
+    ref = d16
+    if cs.padding:       # pad_left (issue 22): the same StereoBM on the padded pair
+        p = cs.padding
+        ref = bare.compute(cv2.copyMakeBorder(gl, 0, 0, p, 0, cv2.BORDER_REPLICATE),
+                           cv2.copyMakeBorder(gr, 0, 0, p, 0, cv2.BORDER_REPLICATE))[:, p:]
+    if not np.array_equal(cs.raw(left, right), ref):
         raise AssertionError("CS and the bare StereoBM reference disagree on the raw output")
     for _ in range(3):
         cs_call()

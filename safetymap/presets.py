@@ -23,6 +23,7 @@ component           parameter           paper       what the default does instea
 pipeline            ``footprint``       False       ground under the robot into OG
 cs                  ``pad_left``        False       readings in StereoBM's empty left band
 og                  ``split_surfaces``  False       thin surfaces split over 2 layers
+og                  ``obstacle_threshold`` None     less evidence for obstacles (50)
 pf                  ``boundary_heights``  "planes"  compare measured surfaces ("local")
 pf                  ``frontier_margin`` 0           far-frontier margin (2 cells)
 pf                  ``edge_support``    False       unsupported edge cells -> UNKNOWN
@@ -170,7 +171,7 @@ EXTENSIONS += (
               "the left band StereoBM leaves empty gets readings (images padded on the left)"),
     Extension("cs", "disp12_max_diff", -1, -1,
               "StereoBM's left-right consistency check drops readings smeared over edges"),
-    Extension("og", "obstacle_threshold", None, None,
+    Extension("og", "obstacle_threshold", None, 50,
               "voxels in the obstacle band above the ground need less evidence"),
 )
 SUBPARAMETERS["obstacle_band"] = ("og", "obstacle_threshold")

@@ -187,9 +187,16 @@ class OccupancyGrid:
         Extension (issue 22), the asymmetric evidence rule: voxels whose centre lies
         in the obstacle band (``obstacle_band`` above the reference ground) are
         occupied when their log-odds exceed this instead of ``threshold`` (the split
-        rule uses it too), so obstacles, table tops, risers and poles need less
+        rule uses it too; never more than ``threshold``: a lower ``threshold`` is
+        used for the band as well), so obstacles, table tops, risers and poles need less
         evidence than the ground: missing an obstacle costs more than a false one.
-        ``None`` (off): every voxel uses ``threshold``.
+        ``None`` (off, the ``paper`` value): every voxel uses ``threshold``. Default 50
+        (5 hits of ``incr1`` instead of 10), chosen on ``urban-hazards-v1`` /
+        ``mini-tune``, 320x240, ``cs+og+pf`` default preset, pose model exact, among
+        off / 70 / 50: hazards missed at stopping distance 23 / 23 / 23 of 52 (±1
+        cell 12 / 11 / 11), hazard FN 27.0 / 26.9 / 26.6 %, FP 14.7 / 15.0 / 15.5 %;
+        overhang FN 32.5 -> 22.4 %, thin 37.4 -> 36.2 %, curb 39.9 -> 44.7 %, ramp
+        55.8 -> 61.4 % (docs/evidence.md).
     obstacle_band : (2,) floats, metres
         ``(low, high)``: a voxel is in the band when its centre is more than ``low``
         and at most ``high`` above the reference ground. The reference is the ground
@@ -216,7 +223,7 @@ class OccupancyGrid:
                  log_odds_limits=(-30000, 30000), clip_rays: bool = False,
                  free_update: str = "per_ray", hit_wins: bool = False,
                  split_surfaces: bool = True, point_order: str = "nearest",
-                 obstacle_threshold: float | None = None,
+                 obstacle_threshold: float | None = 50,
                  obstacle_band=(0.1, 1.4)) -> None:
         res = float(resolution)
         if not (math.isfinite(res) and res > 0):
@@ -465,14 +472,15 @@ class OccupancyGrid:
 
     def layer_thresholds(self) -> np.ndarray:
         """``(nz,)`` float64: the occupancy threshold of each voxel layer: ``threshold``,
-        or ``obstacle_threshold`` for the layers whose centre lies in the obstacle band
-        above :attr:`ground_z`."""
+        or ``min(obstacle_threshold, threshold)`` for the layers whose centre lies in
+        the obstacle band above :attr:`ground_z`."""
         thr = np.full(self.shape[2], float(self.threshold))
         if self.obstacle_threshold is not None:
             zc = self.z_min + (np.arange(self.shape[2]) + 0.5) * self.resolution - self.ground_z
             lo, hi = self.obstacle_band
             eps = 1e-6 * self.resolution      # centres on a band edge: decided as if exact
-            thr[(zc > lo + eps) & (zc <= hi + eps)] = float(self.obstacle_threshold)
+            thr[(zc > lo + eps) & (zc <= hi + eps)] = min(float(self.obstacle_threshold),
+                                                          float(self.threshold))
         return thr
 
     def _occupied_flat(self) -> np.ndarray:

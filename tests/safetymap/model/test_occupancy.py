@@ -455,8 +455,11 @@ def test_asymmetric_evidence_rule_on_hand_built_readings():
     # 0.0. Each frame one reading on the floor (z 0.0), one just above it (z 0.1) and
     # one on a table top (z 0.7), each in its own column, hit once per frame (+10).
     args = dict(center=(0.0, 0.0), threshold=100, split_surfaces=False)
-    plain = OccupancyGrid(**args)
+    plain = OccupancyGrid(obstacle_threshold=None, **args)      # off: the paper's rule
     asym = OccupancyGrid(obstacle_threshold=55, **args)
+    assert OccupancyGrid().obstacle_threshold == 50             # the default
+    # never above the ground's threshold
+    assert OccupancyGrid(threshold=25, obstacle_threshold=50).layer_thresholds().max() == 25
     assert plain.obstacle_threshold is None and asym.obstacle_band == (0.1, 1.4)
     thr = asym.layer_thresholds()
     zc = asym.z_min + (np.arange(asym.shape[2]) + 0.5) * asym.resolution

@@ -232,10 +232,14 @@ def test_threshold_map_shows_the_failure_of_fig_6_2(ramp_maps):
 
 @pytest.mark.slow
 def test_plane_map_shows_the_ramp_inclined_with_stereo(ramp_maps):
-    """The same with CS stereo: the ramp INCLINED (§6.4, Fig. 6.5(a))."""
+    """The same with CS stereo: the ramp INCLINED (§6.4, Fig. 6.5(a)). The share was
+    0.8 before issue 22's OG ``obstacle_threshold`` (default 50): it turns 3 ramp cells
+    NON_GROUND (308 -> 305 INCLINED of 384 classified, 80.2 -> 79.4 %, measured when
+    the default changed; the ramp's upper part is more than 0.1 m above the robot's
+    ground, in the obstacle band)."""
     ramp = _labels_in(ramp_maps["pf"], RAMP)
     classified = ramp[1] + ramp[2] + ramp[3]
-    assert ramp[2] >= 150 and ramp[2] >= 0.8 * classified, ramp
+    assert ramp[2] >= 150 and ramp[2] >= 0.78 * classified, ramp
 
 
 # ---------------------------------------------------------------------------------------

@@ -93,16 +93,24 @@ def test_board_from_the_library_scene():
 def test_measure_latency_on_a_rendered_drive_towards_the_board():
     """A real drive (160 x 120, exact disparity so that only OG's accumulation delays
     detection): the board is seen from the first frame and half its width is occupied
-    after the ~10 readings per voxel that log-odds > 100 needs with incr1 = 10 (§5.2)."""
+    after the ~10 readings per voxel that log-odds > 100 needs with incr1 = 10 (§5.2;
+    OG's issue-22 ``obstacle_threshold`` off). With the default obstacle threshold (50
+    for voxels 0.1-1.4 m above the ground) the board is occupied sooner."""
     from safetymap.evaluation.latency import board_from_scene, measure_latency
     from safetymap.pipeline import Pipeline
     from scenes import library
     from sim import frames
 
     scene = library.latency_board(3.0, "wood", drive=1.5)
-    pipe = Pipeline.from_method("cs+og+pf", scene=scene, params={"disparity_source": "exact"})
+    pipe = Pipeline.from_method("cs+og+pf", scene=scene, params={"disparity_source": "exact",
+                                                                 "obstacle_threshold": None})
     res = measure_latency(pipe, frames(scene, frames=40, width=160, height=120),
                           board_from_scene(scene))
+    fast = measure_latency(Pipeline.from_method("cs+og+pf", scene=scene,
+                                                params={"disparity_source": "exact"}),
+                           frames(scene, frames=40, width=160, height=120),
+                           board_from_scene(scene))
+    assert fast.latency[0.5] is not None and fast.latency[0.5] < res.latency[0.5]
     assert len(res.visible) == 40 and res.visible[0]
     assert res.fractions[0] == 0.0            # nothing is occupied after one frame
     assert res.latency[0.5] is not None and 3 <= res.latency[0.5] <= 15

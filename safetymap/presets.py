@@ -21,7 +21,6 @@ behind the list is in docs/presets.md):
 component           parameter           paper       what the default does instead
 ==================  ==================  ==========  ================================
 pipeline            ``footprint``       False       ground under the robot into OG
-cs                  ``pad_left``        False       readings in StereoBM's empty left band
 og                  ``split_surfaces``  False       thin surfaces split over 2 layers
 og                  ``obstacle_threshold`` None     less evidence for obstacles (50)
 pf                  ``boundary_heights``  "planes"  compare measured surfaces ("local")
@@ -167,7 +166,7 @@ AUDIT: dict[str, dict[str, str]] = {
 
 # --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
 EXTENSIONS += (
-    Extension("cs", "pad_left", False, True,
+    Extension("cs", "pad_left", False, False,
               "the left band StereoBM leaves empty gets readings (images padded on the left)"),
     Extension("cs", "disp12_max_diff", -1, -1,
               "StereoBM's left-right consistency check drops readings smeared over edges"),

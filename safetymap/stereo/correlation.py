@@ -199,10 +199,12 @@ class CorrelationStereo:
         strip, which the texture and uniqueness filters reject. Off: the left
         ``num_disparities`` columns never have readings (20 % of a 320x240 image at
         64 disparities: hazards beside the route on the left leave the readings' view
-        at about 2.3 m). Default chosen on ``urban-hazards-v1`` / ``mini-tune``, 320x240,
-        ``cs+og+pf`` default preset, pose model exact: hazards missed at stopping
-        distance 25 -> 23 of 52 (misses per instance 0.481 -> 0.442), hazard FN 26.0 ->
-        27.0 %, FP 15.7 -> 14.7 % (docs/evidence.md).
+        at about 2.3 m). Off by default: on ``urban-hazards-v1`` / ``mini-tune``, 320x240,
+        ``cs+og+pf`` default preset, pose model exact, it gave 25 -> 23 of 52 hazards
+        missed at stopping distance, hazard FN 26.0 -> 27.0 %, FP 15.7 -> 14.7 %, but it
+        breaks the CI safety gate (``experiments/safety_gate.py``, mini-tune at stride
+        2): cross-slope hazard FN 0.256 -> 0.646 against the gate's limit 0.259
+        (docs/evidence.md). Whether to move the gate is the project's call.
     disp12_max_diff : int, pixels
         Extension (issue 22): StereoBM's left-right consistency check (OpenCV's
         ``disp12MaxDiff``): a reading whose right-to-left match disagrees by more than
@@ -228,7 +230,7 @@ class CorrelationStereo:
                  uniqueness_ratio: int = 10, speckle_window: int = 100,
                  speckle_range: int = 2, prefilter_cap: int = 31, prefilter_size: int = 9,
                  neighbour_window: int = 3, neighbour_max_diff: float = 1.0,
-                 min_neighbours: int = 4, pad_left: bool = True,
+                 min_neighbours: int = 4, pad_left: bool = False,
                  disp12_max_diff: int = -1) -> None:
         self.num_disparities = _check_int("num_disparities", num_disparities, 16, multiple=16)
         self.block_size = _check_int("block_size", block_size, 5, 255, odd=True)

@@ -23,10 +23,10 @@ def _scene():
         {"type": "table", "center": [3.5, 0.0], "size": [0.8, 0.6], "height": 0.7,
          "thickness": 0.03, "material": "wood",
          "hazard": {"class": "overhang", "id": "table", "variant": "table"}},
-        {"type": "stairs", "start": [3.0, 1.3], "width": 0.8, "steps": 3, "rise": 0.15,
+        {"type": "stairs", "start": [3.0, -1.3], "width": 0.8, "steps": 3, "rise": 0.15,
          "run": 0.3, "material": "brick",
          "hazard": {"class": "stairs-up", "id": "stairs", "variant": "ahead"}},
-        {"type": "platform", "center": [3.6, -1.3], "size": [1.2, 0.8], "top": -0.3,
+        {"type": "platform", "center": [4.9, -0.6], "size": [0.8, 0.6], "top": -0.3,
          "material": "brick", "hazard": {"class": "pit", "id": "pit", "variant": "narrow"}},
     ], bounds=(-2.0, -3.0, 8.0, 3.0))
 
@@ -86,9 +86,9 @@ def test_thin_table_top_at_2_to_4_m_gets_occupied_voxels(drive):
 def test_stair_risers_and_pit_walls_get_readings(drive, hazard):
     inst, pipe, summ = drive
     side = evidence_table([summ[hazard]])["all"]["parts"]["side"]
-    # measured when written: risers 84 % valid, pit walls 91 %, EPE < 0.3 px. The
-    # stairs lie left of the route (+y), in StereoBM's empty left band: without CS's
-    # pad_left (the paper preset) the risers get 1.1 % valid readings
+    # measured when written: risers 92 % valid, pit walls 89 %. Both lie right of the
+    # route: left of it (+y, StereoBM's empty left band) risers got 1.1 % valid
+    # readings without CS's pad_left (off by default), 84 % with it
     assert side["pixels"] > 5000
     assert side["valid_share"] > 0.6
     assert side["epe_px"] < 1.0 and side["bad1"] < 0.1

@@ -62,7 +62,8 @@ def test_constant_disparity_is_recovered_and_left_border_is_invalid():
 def test_pad_left_fills_the_left_band_where_the_match_is_in_the_image():
     disp = np.full((120, 160), 10)
     left, right = _pair(disp)
-    cs = CorrelationStereo(num_disparities=32, block_size=9)          # pad_left default
+    cs = CorrelationStereo(num_disparities=32, block_size=9, pad_left=True)
+    assert not CorrelationStereo().pad_left                           # off by default
     assert cs.pad_left and cs.padding == 32 + 4
     d = cs(left, right, INTR)
     assert d.shape == (120, 160)

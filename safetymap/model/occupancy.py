@@ -196,7 +196,9 @@ class OccupancyGrid:
         off / 70 / 50: hazards missed at stopping distance 23 / 23 / 23 of 52 (±1
         cell 12 / 11 / 11), hazard FN 27.0 / 26.9 / 26.6 %, FP 14.7 / 15.0 / 15.5 %;
         overhang FN 32.5 -> 22.4 %, thin 37.4 -> 36.2 %, curb 39.9 -> 44.7 %, ramp
-        55.8 -> 61.4 % (docs/evidence.md).
+        55.8 -> 61.4 % (these with CS ``pad_left`` on; with it off, as CS's default
+        now is, off / 50: misses 25 / 25, ±1 cell 15 / 14, FN 26.0 / 25.6 %, FP
+        15.7 / 16.1 %; docs/evidence.md).
     obstacle_band : (2,) floats, metres
         ``(low, high)``: a voxel is in the band when its centre is more than ``low``
         and at most ``high`` above the reference ground. The reference is the ground

@@ -22,6 +22,7 @@ component           parameter           paper       what the default does instea
 ==================  ==================  ==========  ================================
 pipeline            ``footprint``       False       ground under the robot into OG
 og                  ``split_surfaces``  False       thin surfaces split over 2 layers
+og                  ``obstacle_threshold`` None     less evidence for obstacles (50)
 pf                  ``boundary_heights``  "planes"  compare measured surfaces ("local")
 pf                  ``frontier_margin`` 0           far-frontier margin (2 cells)
 pf                  ``edge_support``    False       unsupported edge cells -> UNKNOWN
@@ -191,6 +192,19 @@ AUDIT["pf"].update(dict.fromkeys(
      "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels"),
     _X))
 # ---- end issue 17
+# --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
+EXTENSIONS += (
+    Extension("cs", "pad_left", False, False,
+              "the left band StereoBM leaves empty gets readings (images padded on the left)"),
+    Extension("cs", "disp12_max_diff", -1, -1,
+              "StereoBM's left-right consistency check drops readings smeared over edges"),
+    Extension("og", "obstacle_threshold", None, None,
+              "voxels in the obstacle band above the ground need less evidence"),
+)
+SUBPARAMETERS["obstacle_band"] = ("og", "obstacle_threshold")
+AUDIT["cs"].update(pad_left=_X, disp12_max_diff=_X)
+AUDIT["og"].update(obstacle_threshold=_X, obstacle_band=_X)
+# --- end issue 22
 
 #: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time
 #: version (§8.5, :mod:`safetymap.realtime`), as ``(component, parameter, value)``;

@@ -49,7 +49,7 @@ def _pair(disp_left):
 def test_constant_disparity_is_recovered_and_left_border_is_invalid():
     disp = np.full((120, 160), 10)
     left, right = _pair(disp)
-    cs = CorrelationStereo(num_disparities=32, block_size=9)
+    cs = CorrelationStereo(num_disparities=32, block_size=9, pad_left=False)
     d = cs(left, right, INTR)
     assert d.shape == (120, 160) and d.dtype == np.float32
     assert np.all(np.isnan(d[:, :32]))            # no right pixel for the search range
@@ -57,6 +57,51 @@ def test_constant_disparity_is_recovered_and_left_border_is_invalid():
     assert ok.mean() > 0.5
     assert np.all(d[ok] > 0)
     assert np.mean(np.abs(d[ok] - 10.0) <= 0.5) > 0.98
+
+
+def test_pad_left_fills_the_left_band_where_the_match_is_in_the_image():
+    disp = np.full((120, 160), 10)
+    left, right = _pair(disp)
+    cs = CorrelationStereo(num_disparities=32, block_size=9, pad_left=True)
+    assert not CorrelationStereo().pad_left                           # off by default
+    assert cs.pad_left and cs.padding == 32 + 4
+    d = cs(left, right, INTR)
+    assert d.shape == (120, 160)
+    band = d[:, 12:32]                # true match at c - 10 >= 2: inside the right image
+    assert np.isfinite(band).mean() > 0.85
+    assert np.mean(np.abs(band[np.isfinite(band)] - 10.0) <= 0.5) > 0.98
+    # no reading where the match would lie left of the right image (c < 10 - 4)
+    assert np.all(np.isnan(d[:, :6]))
+    # the rest of the image is as without padding
+    plain = CorrelationStereo(num_disparities=32, block_size=9, pad_left=False)(left, right, INTR)
+    both = np.isfinite(plain[:, 40:]) & np.isfinite(d[:, 40:])
+    assert np.array_equal(np.isfinite(plain[:, 40:]), np.isfinite(d[:, 40:]))
+    assert np.array_equal(plain[:, 40:][both], d[:, 40:][both])
+
+
+def test_left_right_check_drops_readings_smeared_over_an_occluding_edge():
+    # a near band (30 px) beside a far one (10 px): StereoBM's window straddling the
+    # edge gives the near disparity to the last 3 far columns (49 readings off by more
+    # than 1 px when written; 35 with the check, 25 with disp12_max_diff=0)
+    disp = np.full((120, 160), 10)
+    disp[:, 90:] = 30
+    left, right = _pair(disp)
+    off = CorrelationStereo(num_disparities=32, block_size=9)
+    on = CorrelationStereo(num_disparities=32, block_size=9, disp12_max_diff=1)
+    assert off.disp12_max_diff == -1 and on.disp12_max_diff == 1
+    d_off, d_on = off(left, right, INTR), on(left, right, INTR)
+
+    def wrong(d):
+        ok = np.isfinite(d)
+        return int((ok & (np.abs(d - disp) > 1.0)).sum()), int(ok.sum())
+
+    w_off, n_off = wrong(d_off)
+    w_on, n_on = wrong(d_on)
+    assert w_off > 20                       # the smear exists without the check
+    assert w_on < 0.8 * w_off               # the check removes part of it
+    assert n_on > 0.9 * n_off               # and little else
+    with pytest.raises(InputError, match="disp12_max_diff"):
+        CorrelationStereo(disp12_max_diff=-2)
 
 
 def test_two_depths_and_sgbm():

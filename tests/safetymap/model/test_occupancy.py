@@ -457,7 +457,7 @@ def test_asymmetric_evidence_rule_on_hand_built_readings():
     args = dict(center=(0.0, 0.0), threshold=100, split_surfaces=False)
     plain = OccupancyGrid(obstacle_threshold=None, **args)      # off: the paper's rule
     asym = OccupancyGrid(obstacle_threshold=55, **args)
-    assert OccupancyGrid().obstacle_threshold == 50             # the default
+    assert OccupancyGrid().obstacle_threshold is None           # the default: off
     # never above the ground's threshold
     assert OccupancyGrid(threshold=25, obstacle_threshold=50).layer_thresholds().max() == 25
     assert plain.obstacle_threshold is None and asym.obstacle_band == (0.1, 1.4)

@@ -243,6 +243,12 @@ def preset_params(method: str, preset: str) -> dict[str, Any]:
         raise PresetError(f"preset {preset!r}: unknown (known: {', '.join(PRESETS)})")
     if preset == "default":
         return {}
+    from safetymap.registry import SENSOR_METHODS
+
+    if method.strip().lower() in SENSOR_METHODS:
+        raise PresetError(f"method {method}{SEP}{preset}: {method} takes no preset (presets set "
+                          "parameters of STEREO+MODEL+ANALYSIS pipelines); use plain "
+                          f"{method!r}")
     used = {"pipeline", *parse_method(method)}
     out = {e.param: e.paper for e in EXTENSIONS if e.component in used}
     if preset == "realtime":

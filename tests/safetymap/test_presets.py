@@ -114,3 +114,9 @@ def test_paper_changes_the_maps_and_exact_uses_the_exact_disparity():
     # the exact source cannot run on images alone
     with pytest.raises(InputError, match="exact"):
         Pipeline.from_method("exact+og+pf", params={"disparity_source": "stereo"}).process(fr[0])
+
+
+def test_a_sensor_method_with_a_preset_says_it_takes_none():
+    with pytest.raises(presets.PresetError, match=r"laser\+lpm takes no preset"):
+        presets.resolve("laser+lpm@paper")
+    assert presets.resolve("laser+lpm") == ("laser+lpm", "default", {})

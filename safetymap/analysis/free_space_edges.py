@@ -41,6 +41,7 @@ import numpy as np
 
 from safetygrid import DROP_OFF, INCLINED, LEVEL, POTENTIAL_DROP_OFF, UNKNOWN
 from safetygrid.labels import LABEL_MASK
+from safetymap.model.free_space import max_count_between
 
 __all__ = ["free_space_flags"]
 
@@ -95,24 +96,6 @@ def free_space_flags(labels: np.ndarray, height: np.ndarray, free, *, h_T: float
     return out
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _max_count(counts, y, x, lo_z, hi_z, z0, bin_h):  # pragma: no cover - compiled
-    """Most frames of a bin of column (y, x) lying within [lo_z, hi_z]."""
-    nbin = counts.shape[2]
-    hi = int(math.floor((hi_z - z0) / bin_h + 1e-9)) - 1
-    lo = int(math.floor((lo_z - z0) / bin_h + 1e-9))
-    if lo < 0:
-        lo = 0
-    if hi > nbin - 1:
-        hi = nbin - 1
-    best = 0
-    for b in range(lo, hi + 1):
-        c = counts[y, x, b]
-        if c > best:
-            best = c
-    return best
-
-
 @nb.njit(cache=True, nogil=True)
 def _flags(base, h, safe, counts, z0, bin_h, h_T, depth, min_frames, r, potential,
            nbr_safe, level, inclined, unknown):  # pragma: no cover - compiled
@@ -126,7 +109,7 @@ def _flags(base, h, safe, counts, z0, bin_h, h_T, depth, min_frames, r, potentia
                 continue
             top = h[y, x] - h_T
             # own column: rays below the surface's climbable band
-            if _max_count(counts, y, x, top - depth, top, z0, bin_h) >= min_frames:
+            if max_count_between(counts, y, x, top - depth, top, z0, bin_h) >= min_frames:
                 drop[y, x] = True
                 continue
             frontier = False
@@ -151,11 +134,11 @@ def _flags(base, h, safe, counts, z0, bin_h, h_T, depth, min_frames, r, potentia
                     b = base[yy, xx]
                     if (b == level or b == inclined) and (dy * dy + dx * dx > 2 or not nbr_safe):
                         continue          # safe ground farther away: judged on its own
-                    if _max_count(counts, yy, xx, top - depth, top, z0, bin_h) >= min_frames:
+                    if max_count_between(counts, yy, xx, top - depth, top, z0, bin_h) >= min_frames:
                         found_drop = True
                         break
                     if (potential and frontier and b == unknown
-                            and _max_count(counts, yy, xx, top, h[y, x] - bin_h, z0,
+                            and max_count_between(counts, yy, xx, top, h[y, x] - bin_h, z0,
                                            bin_h) >= min_frames):
                         found_pot = True
                 if found_drop:

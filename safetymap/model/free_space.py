@@ -45,6 +45,7 @@ import numba as nb
 import numpy as np
 
 from safetygrid import GridSpec, InputError
+from safetymap.model.occupancy import _shift_axis
 
 __all__ = ["FreeSpaceColumns", "FreeSpaceInputError", "FreeSpaceMap"]
 
@@ -90,27 +91,36 @@ class FreeSpaceMap:
                       float(self.bin_size), float(depth))
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def max_count_between(counts, y, x, lo_z, hi_z, z0, bin_h):  # pragma: no cover - compiled
+    """Most frames of a bin of column ``(y, x)`` of a :class:`FreeSpaceMap`'s ``counts``
+    lying within ``[lo_z, hi_z]`` (metres; bins of ``bin_h`` from ``z0``): the bin
+    holding ``lo_z`` up to the last bin whose top is at most ``hi_z``."""
+    nbin = counts.shape[2]
+    hi = int(math.floor((hi_z - z0) / bin_h + 1e-9)) - 1
+    lo = int(math.floor((lo_z - z0) / bin_h + 1e-9))
+    if lo < 0:
+        lo = 0
+    if hi > nbin - 1:
+        hi = nbin - 1
+    best = 0
+    for b in range(lo, hi + 1):
+        c = counts[y, x, b]
+        if c > best:
+            best = c
+    return best
+
+
 @nb.njit(cache=True, nogil=True)
 def _below(counts, level, z0, bin_h, depth):  # pragma: no cover - compiled
-    ny, nx, nbin = counts.shape
+    ny, nx, _ = counts.shape
     out = np.zeros((ny, nx), dtype=np.int64)
     for y in range(ny):
         for x in range(nx):
             lv = level[y, x]
             if not math.isfinite(lv):
                 continue
-            hi = int(math.floor((lv - z0) / bin_h + 1e-9)) - 1     # top of bin <= level
-            lo = int(math.floor((lv - depth - z0) / bin_h + 1e-9))  # bin holding level - depth
-            if lo < 0:
-                lo = 0
-            if hi > nbin - 1:
-                hi = nbin - 1
-            best = 0
-            for b in range(lo, hi + 1):
-                c = counts[y, x, b]
-                if c > best:
-                    best = c
-            out[y, x] = best
+            out[y, x] = max_count_between(counts, y, x, lv - depth, lv, z0, bin_h)
     return out
 
 
@@ -348,8 +358,8 @@ class FreeSpaceColumns:
         if abs(s[0]) >= nx or abs(s[1]) >= ny:
             self._counts[...] = 0
         else:
-            _shift(self._counts, 1, int(s[0]))
-            _shift(self._counts, 0, int(s[1]))
+            _shift_axis(self._counts, 1, int(s[0]), 0)
+            _shift_axis(self._counts, 0, int(s[1]), 0)
         # stamps hold earlier frame numbers only: no reset needed
         self._origin = new
 
@@ -448,21 +458,3 @@ class FreeSpaceColumns:
             if x1 > x0 and y1 > y0:
                 out[y0:y1, x0:x1] = self._counts[y0 + dv:y1 + dv, x0 + du:x1 + du]
         return FreeSpaceMap(out, float(self.z_min), self.bin_size, grid)
-
-
-def _shift(a: np.ndarray, axis: int, s: int) -> None:
-    """In place: ``a_new[i] = a_old[i + s]`` along ``axis``; uncovered entries 0."""
-    n = a.shape[axis]
-    idx = [slice(None)] * a.ndim
-    src = list(idx)
-    if s > 0:
-        idx[axis] = slice(0, n - s)
-        src[axis] = slice(s, n)
-        a[tuple(idx)] = a[tuple(src)]
-        idx[axis] = slice(n - s, n)
-    else:
-        idx[axis] = slice(-s, n)
-        src[axis] = slice(0, n + s)
-        a[tuple(idx)] = a[tuple(src)]
-        idx[axis] = slice(0, -s)
-    a[tuple(idx)] = 0

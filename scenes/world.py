@@ -217,7 +217,8 @@ def _y(line, x: float) -> float:
     return line[2] + (x - line[1]) * line[3]
 
 
-def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.ndarray]:
+def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9,
+                 min_width: float = 1e-6) -> list[np.ndarray]:
     """Convex polygons covering ``extent`` minus the union of convex ``holes``.
 
     Parameters
@@ -236,6 +237,14 @@ def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.
         trapezoid (a triangle where two boundaries meet). Pieces of consecutive slabs
         bounded by the same two lines (edges or the extent's sides) are merged, so
         the only cuts are where a boundary changes.
+
+    Notes
+    -----
+    Slivers narrower than ``min_width`` (m, default 1 µm: across their thinnest
+    direction) are left out. They arise where two cuts fall a hair apart (a yawed
+    hole's vertex within nanometres of another cut) and are too thin for MuJoCo
+    (:data:`scenes.limits.MIN_ASPECT`); the gap they leave is far below any wheel's
+    or sensor's scale.
     """
     ex0, ey0, ex1, ey1 = (float(v) for v in extent)
     polys = []
@@ -288,9 +297,19 @@ def floor_pieces(extent, holes: list[np.ndarray], tol: float = 1e-9) -> list[np.
     out = []
     for x0, x1, lo, hi in sorted(done, key=lambda d: (d[0], _y(d[2], d[0]))):
         poly = _quad(x0, x1, (_y(lo, x0), _y(lo, x1)), (_y(hi, x0), _y(hi, x1)), tol)
-        if poly is not None:
+        if poly is not None and _min_width(poly) >= min_width:
             out.append(poly)
     return out
+
+
+def _min_width(poly: np.ndarray) -> float:
+    """Width (m) of a convex polygon across its thinnest direction (one of its edge
+    normals, for a convex polygon)."""
+    e = np.roll(poly, -1, axis=0) - poly
+    n = np.stack([-e[:, 1], e[:, 0]], axis=1)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    proj = poly @ n.T
+    return float(np.min(proj.max(axis=0) - proj.min(axis=0)))
 
 
 def _quad(xa: float, xb: float, lo, hi, tol: float) -> np.ndarray | None:

@@ -61,6 +61,15 @@ def test_version_is_frozen_every_scene_matches_its_digest():
     assert all(o.hazard is not None for o in s.objects)
 
 
+@pytest.mark.slow
+def test_every_scene_of_every_split_validates():
+    """Each of the 320 v1 scenes passes the scene checks, the MuJoCo part limits
+    included (tune seed 1073 once did not: a floor sliver, see test_world)."""
+    for seed in sorted(set(SUITE.seeds("tune")) | set(SUITE.seeds("test"))):
+        s = SUITE.scene(seed)
+        assert s.objects, seed
+
+
 def test_scene_of_a_changed_generator_is_refused(monkeypatch):
     seed = SUITE.seeds("mini-test")[0]
     real = urban_v1.generate

@@ -113,6 +113,40 @@ def test_floor_pieces_cover_extent_minus_yawed_holes(holes, px, py):
     assert n == (0 if in_hole else 1)
 
 
+def test_floor_pieces_leave_out_slivers_between_holes_that_almost_touch():
+    """urban-hazards-v1 tune seed 1073: a landing's hole and its descending stairs'
+    hole, yawed, nearly share a vertex; the slab cut there made a floor piece 5e-8 m
+    across that MuJoCo cannot hold (the scene failed to validate). Slivers narrower than
+    ``min_width`` are left out; the area they covered is negligible."""
+    from scenes.world import _min_width, floor_pieces
+
+    holes = [np.array([[1.050562581127633, -2.268649235462309],
+                       [-0.06236280518019399, -3.0589795996212317],
+                       [0.8177120325645403, -4.298281128696614],
+                       [1.930637418872367, -3.507950764537691]]),
+             np.array([[-1.7357927871852759, -3.9702154531830214],
+                       [-0.5940114845322388, -5.578046121167661],
+                       [0.9485927871852757, -4.4825845468169785],
+                       [-0.19318851546776128, -2.8747538788323386]])]
+    ext = (-33.3, -37.1, 36.8, 31.5)
+
+    def area(q):
+        return 0.5 * np.sum(q[:, 0] * np.roll(q[:, 1], -1) - np.roll(q[:, 0], -1) * q[:, 1])
+
+    raw = floor_pieces(ext, holes, min_width=0.0)
+    assert min(_min_width(q) for q in raw) < 1e-7          # the sliver of the bug
+    kept = floor_pieces(ext, holes)
+    assert len(kept) == len(raw) - 1
+    assert min(_min_width(q) for q in kept) >= 1e-6
+    assert abs(sum(map(area, raw)) - sum(map(area, kept))) < 1e-6
+    assert _min_width(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 0.5], [0.0, 0.5]])) == 0.5
+    # and the scene itself now validates and builds
+    import scenes
+
+    s = scenes.suite("urban-hazards-v1").scene(1073)
+    assert s.name == "urban-hazards-v1-1073"
+
+
 def test_yawed_pit_and_stairs_geometry_agree_with_the_rotated_layout():
     """A pit and descending stairs at 90 degrees (box tiling) and the same layout at
     30 degrees (prisms) give the same surfaces, rotated."""

@@ -192,6 +192,14 @@ AUDIT["pf"].update(dict.fromkeys(
      "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels"),
     _X))
 # ---- end issue 17
+# ---- issue 17 deliverable 5 (h10-ditch): the blind-zone seed bridges only unobserved
+# cells (PlaneAnalysis gap_seed_evidence; docs/analysis.md "Footprint and the blind zone")
+EXTENSIONS += (
+    Extension("pf", "gap_seed_evidence", False, True,
+              "the blind-zone seed never bridges cells rays showed to hold no ground"),
+)
+AUDIT["pf"]["gap_seed_evidence"] = _X
+# ---- end issue 17 deliverable 5
 # --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
 EXTENSIONS += (
     Extension("cs", "pad_left", False, False,

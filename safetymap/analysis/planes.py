@@ -379,6 +379,15 @@ class PlaneAnalysis:
         Extension (on by default): Algorithm 1's second start cell beyond the camera's
         blind zone when the robot's own cell has data (docs/analysis.md "Footprint
         and the blind zone"); False: the dissertation's single start segment.
+    gap_seed_evidence : bool
+        Extension (on by default; issue 17): with ``gap_seeds`` and the pipeline's
+        free-space record, the second start cell is never one whose straight line from
+        the robot crosses a cell without data that rays passed through below the
+        robot's ground minus ``h_T`` (within ``free_depth``, in ``free_min_frames``
+        frames): such a gap was observed and holds no ground (a ditch seen on the
+        approach), so the seed bridges only the unobserved blind zone
+        (``traversable_segments(..., gap_blocked=)``). Needs the free-space record
+        (``needs`` then holds ``"free_space"``); without it the seed is as before.
     free_space_edges : bool
         Extension: drop-off edges from free-space evidence
         (:mod:`safetymap.analysis.free_space_edges`): a safe cell whose surface has
@@ -473,6 +482,7 @@ class PlaneAnalysis:
                  frontier_cone: float = np.pi / 3, frontier_inclined: bool = False,
                  edge_support: bool = True, edge_min_offset: float = 0.25,
                  edge_passes: int = 2, gap_seeds: bool = True,
+                 gap_seed_evidence: bool = True,
                  free_space_edges: bool = True, free_min_frames: int = 2,
                  free_depth: float = 0.3, free_reach: float = 0.3,
                  free_potential: bool = True, free_safe_neighbours: bool = True,
@@ -506,6 +516,7 @@ class PlaneAnalysis:
         self.frontier_inclined = check_bool("frontier_inclined", frontier_inclined)
         self.frontier_cone = check_positive("frontier_cone", frontier_cone, allow_zero=True)
         self.gap_seeds = check_bool("gap_seeds", gap_seeds)
+        self.gap_seed_evidence = check_bool("gap_seed_evidence", gap_seed_evidence)
         if self.frontier_cone > np.pi:
             raise AnalysisInputError(f"frontier_cone: must be in [0, pi] rad, got {frontier_cone!r}")
         self.edge_support = check_bool("edge_support", edge_support)
@@ -537,7 +548,8 @@ class PlaneAnalysis:
     @property
     def needs(self) -> frozenset[str]:
         """``{"free_space"}`` when a free-space rule is on (:data:`safetymap.registry.NEEDS`)."""
-        return frozenset({"free_space"} if self.free_space_edges else ()) | frozenset(
+        free = self.free_space_edges or (self.gap_seeds and self.gap_seed_evidence)
+        return frozenset({"free_space"} if free else ()) | frozenset(
             {"weak_voxels"} if self.overhang_evidence else ())
 
     @property
@@ -568,6 +580,7 @@ class PlaneAnalysis:
             "frontier_inclined": self.frontier_inclined,
             "edge_support": self.edge_support, "edge_min_offset": self.edge_min_offset,
             "edge_passes": self.edge_passes, "gap_seeds": self.gap_seeds,
+            "gap_seed_evidence": self.gap_seed_evidence,
             "free_space_edges": self.free_space_edges,
             "free_min_frames": self.free_min_frames, "free_depth": self.free_depth,
             "free_reach": self.free_reach, "free_potential": self.free_potential,
@@ -623,10 +636,16 @@ class PlaneAnalysis:
         every = height_map(vox, grid, max_z=pose[2] + limits.height)
         hm = every.restricted(examined)
         w_g = int(hm.z_index(pose[2]))
+        blocked = None
+        if self.gap_seeds and self.gap_seed_evidence and free_space is not None:
+            # cells without data that rays crossed below the robot's level: seen, no ground
+            level = np.full(grid.shape, float(pose[2]) - p["h_T"])
+            blocked = ~hm.has_data & (free_space.passes_below(level, self.free_depth)
+                                      >= self.free_min_frames)
         segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,
                                     mean_height=self.mean_height, theta_max=p["theta_max"],
                                     seed_across_gaps=self.gap_seeds,
-                                    min_seed_cells=self.n_small)
+                                    min_seed_cells=self.n_small, gap_blocked=blocked)
         labels = traversability_labels(hm, segs, examined)
         S = segs.n_segments
         seg = segs.labels

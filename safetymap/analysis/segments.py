@@ -110,6 +110,40 @@ def find_start_cell(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
     return int(best // grid.nx), int(best % grid.nx)
 
 
+def crosses_cells(grid, robot_xy, blocked: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Which ``targets`` cells the straight line from the robot crosses a ``blocked``
+    cell to reach.
+
+    Parameters
+    ----------
+    grid : GridSpec
+    robot_xy : (2,) float, m, world frame
+    blocked, targets : (ny, nx) bool ndarray
+
+    Returns
+    -------
+    (ny, nx) bool ndarray
+        True at target cells whose segment from ``robot_xy`` to their centre passes
+        through a blocked cell (sampled every quarter cell; the end cells excluded).
+    """
+    out = np.zeros(grid.shape, dtype=bool)
+    if not blocked.any() or not targets.any():
+        return out
+    iy, ix = np.nonzero(targets)
+    end = grid.cell_to_world(iy, ix)
+    start = np.asarray(robot_xy, dtype=np.float64).reshape(1, 2)
+    n = int(np.ceil(np.hypot(*(end - start).T).max() / (0.25 * grid.resolution))) + 1
+    t = np.linspace(0.0, 1.0, n)[None, :, None]
+    pts = start[:, None, :] + t * (end - start)[:, None, :]            # (K, n, 2)
+    cy, cx = grid.world_to_cell(pts.reshape(-1, 2))
+    cy, cx = np.asarray(cy).reshape(-1, n), np.asarray(cx).reshape(-1, n)
+    inside = grid.contains_cell(cy, cx) & ~((cy == iy[:, None]) & (cx == ix[:, None]))
+    hit = np.zeros(cy.shape, dtype=bool)
+    hit[inside] = blocked[cy[inside], cx[inside]]
+    out[iy, ix] = hit.any(axis=1)
+    return out
+
+
 def segment_cells(hm: HeightMap, *, w_T: int = 1, mean_height: bool = False) -> np.ndarray:
     """Label every cell with data by its equal-height segment (step 1 of the module
     docstring), -1 where no data.
@@ -144,7 +178,8 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
                          mean_height: bool = False,
                          theta_max: float = math.radians(10.0),
                          seed_across_gaps: bool = False,
-                         min_seed_cells: int = 6) -> Segmentation:
+                         min_seed_cells: int = 6,
+                         gap_blocked: np.ndarray | None = None) -> Segmentation:
     """Algorithm 1: the traversable ground segments reachable from the robot.
 
     Parameters
@@ -174,6 +209,14 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
         With ``seed_across_gaps``: the second start cell's equal-height segment must
         have at least this many cells (Algorithm 2's ``n_small``), so a stray
         fragment does not stand in for the ground ahead.
+    gap_blocked : (ny, nx) bool ndarray, optional
+        With ``seed_across_gaps``: cells without data that were *observed* to hold no
+        ground at the robot's level (rays passed through their columns below it, a
+        ditch seen on the approach; :class:`~safetymap.analysis.planes.PlaneAnalysis`
+        ``gap_seed_evidence``). A second start cell whose straight line from the
+        robot crosses such a cell is not taken (the next nearest that qualifies is):
+        the seed bridges only cells never observed, the blind zone, not a gap that
+        was seen and is not ground. None: every gap may be bridged.
 
     Returns
     -------
@@ -200,8 +243,12 @@ def traversable_segments(hm: HeightMap, robot_xy, w_g: int, *, w_T: int = 1,
         patches = measure.label(hm.has_data, background=0, connectivity=2)
         size = np.bincount(comp[comp >= 0], minlength=1)
         small = (comp < 0) | (size[np.maximum(comp, 0)] < min_seed_cells)
+        exclude = (patches == patches[start]) | small.reshape(ny, nx)
+        if gap_blocked is not None:
+            exclude |= crosses_cells(hm.grid, robot_xy, np.asarray(gap_blocked, dtype=bool),
+                                     hm.has_data & ~exclude)
         beyond = find_start_cell(hm, robot_xy, w_g, w_T=w_T, theta_max=theta_max,
-                                 exclude=(patches == patches[start]) | small.reshape(ny, nx))
+                                 exclude=exclude)
         if beyond is not None:
             seeds.append(beyond)
     ncomp = int(comp.max()) + 1 if comp.size else 0

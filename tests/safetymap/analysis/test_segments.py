@@ -7,7 +7,12 @@ import numpy as np
 from safetygrid import LEVEL, NON_GROUND, UNKNOWN, GridSpec
 from safetymap.analysis.base import RobotLimits
 from safetymap.analysis.height_map import height_map
-from safetymap.analysis.segments import find_start_cell, segment_cells, traversable_segments
+from safetymap.analysis.segments import (
+    crosses_cells,
+    find_start_cell,
+    segment_cells,
+    traversable_segments,
+)
 from safetymap.analysis.synthetic import column_voxels
 from safetymap.analysis.traversability import TraversabilityAnalysis
 
@@ -95,3 +100,49 @@ def test_traversability_map_labels():
     assert np.all(tr.labels[:, 7:9] == NON_GROUND)
     assert np.all(tr.labels[:, 9] == UNKNOWN)
     assert tr.segment[0, 0] >= 0 and tr.segment[0, 8] == -1
+
+
+def _ditch_map():
+    """A robot (0.25, 0.05) on its footprint patch (x < 0.6), a gap without data
+    (x in [0.6, 1.5): blind zone or ditch) and level floor beyond."""
+    grid = GridSpec((0.0, -1.0), 0.1, (20, 30))
+    top = np.full(grid.shape, N)
+    top[7:13, 0:6] = 0
+    top[:, 15:] = 0
+    return grid, height_map(column_voxels(top, grid), grid)
+
+
+def test_crosses_cells():
+    grid = GridSpec((0.0, 0.0), 0.1, (5, 10))
+    blocked = np.zeros(grid.shape, dtype=bool)
+    blocked[2, 4] = True
+    targets = np.zeros(grid.shape, dtype=bool)
+    targets[2, 8] = targets[0, 8] = targets[2, 4] = True
+    out = crosses_cells(grid, (0.05, 0.25), blocked, targets)
+    assert out[2, 8] and not out[0, 8]
+    assert not out[2, 4]                     # its own cell does not count
+    assert not out[~targets].any()
+
+
+def test_gap_seed_bridges_only_unobserved_gaps():
+    grid, hm = _ditch_map()
+    robot = (0.25, 0.05)
+    X, Y = grid.cell_centers()
+    far = X > 1.5
+    # an unobserved gap (the blind zone): the floor beyond is a second start
+    seg = traversable_segments(hm, robot, 0, seed_across_gaps=True)
+    assert len(seg.seed_cells) == 2 and np.all(seg.labels[far] >= 0)
+    # the gap was observed and holds no ground (a ditch seen on the approach): no seed
+    ditch = np.zeros(grid.shape, dtype=bool)
+    ditch[:, 6:15] = True
+    seg = traversable_segments(hm, robot, 0, seed_across_gaps=True, gap_blocked=ditch)
+    assert len(seg.seed_cells) == 1 and np.all(seg.labels[far] == -1)
+    assert np.all(seg.labels[7:13, 0:6] >= 0)
+    # observed only straight ahead: the nearest floor cell whose line misses it is taken
+    band = np.zeros(grid.shape, dtype=bool)
+    band[6:14, 8:13] = True
+    seg = traversable_segments(hm, robot, 0, seed_across_gaps=True, gap_blocked=band)
+    assert len(seg.seed_cells) == 2 and np.all(seg.labels[far] >= 0)
+    sy, sx = seg.seed_cells[1]
+    assert not crosses_cells(grid, robot, band, np.ones(grid.shape, bool))[sy, sx]
+    assert abs(Y[sy, sx] - robot[1]) > 0.3

@@ -467,3 +467,36 @@ def test_mean_height_variant_fewer_segments():
     # same traversable set, fewer segments
     assert np.array_equal(tr_plain.labels, tr_mean.labels)
     assert tr_mean.segment.max() < tr_plain.segment.max()
+
+
+def test_gap_seed_does_not_bridge_an_observed_ditch():
+    """Robot on its footprint, floor seen from 1.6 m on; between them a gap without
+    data. Unobserved (the blind zone): the floor ahead is a second start, LEVEL. Rays
+    passed through the gap below the robot's level (a ditch seen on the approach): it
+    holds no ground, the seed does not bridge it (``gap_seed_evidence``)."""
+    from safetymap.model.footprint import footprint_points
+    from safetymap.model.free_space import FreeSpaceMap
+
+    pose = np.zeros(6)
+    vox = voxelize(np.concatenate([footprint_points(pose, 0.3, GRID),
+                                   plane_points((1.6, 3.5), (-1.5, 1.5))]))
+    X, Y = GRID.cell_centers()
+    front = (X > 1.7) & (X < 3.4) & (np.abs(Y) < 1.4)
+    counts = np.zeros(GRID.shape + (100,), dtype=np.uint8)          # bins of 2 cm from -1 m
+    ditch = (X > 0.6) & (X < 1.5) & (np.abs(Y) < 2.5)
+    counts[ditch, 35:48] = 3                                        # z in [-0.3, -0.04)
+    seen = FreeSpaceMap(counts, -1.0, 0.02, GRID)
+    unseen = FreeSpaceMap(np.zeros_like(counts), -1.0, 0.02, GRID)
+
+    def labels(free, **kw):
+        return base_label(PlaneAnalysis(**kw)(vox, pose, GRID, RobotLimits(),
+                                              free_space=free).labels)
+
+    assert np.all(labels(unseen)[front] == LEVEL)
+    assert np.all(labels(None)[front] == LEVEL)
+    observed = labels(seen)
+    assert not np.any(observed[front] == LEVEL)
+    assert base_label(observed[50, 50]) == LEVEL                   # the robot's own cell
+    assert np.all(labels(seen, gap_seed_evidence=False)[front] == LEVEL)
+    assert "free_space" in PlaneAnalysis(free_space_edges=False).needs
+    assert "free_space" not in PlaneAnalysis(free_space_edges=False, gap_seeds=False).needs

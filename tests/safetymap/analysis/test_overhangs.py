@@ -66,7 +66,8 @@ def test_plane_analysis_declares_the_weak_voxel_need():
     from safetymap.analysis.planes import PlaneAnalysis
 
     assert PlaneAnalysis().needs == {"free_space"}     # the free-space rule is on by default
-    assert PlaneAnalysis(free_space_edges=False).needs == set()
+    # the blind-zone seed's gap_seed_evidence reads the free-space record too
+    assert PlaneAnalysis(free_space_edges=False, gap_seed_evidence=False).needs == set()
     assert PlaneAnalysis(overhang_evidence=True).needs == {"weak_voxels", "free_space"}
     with pytest.raises(InputError, match="overhang_min_voxels"):
         PlaneAnalysis(overhang_min_voxels=0)

@@ -46,9 +46,15 @@ METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
 
 #: Parameters the pipeline itself accepts (routed like any step's, as step "pipeline").
 PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
-                                    "map_resolution", "footprint")
+                                    "map_resolution", "footprint", "motion_dropoffs",
+                                    "motion_params", "motion_delta_t", "motion_min_votes",
+                                    "motion_frame_gap")
 
-STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "total")
+#: ``motion`` is the Chapter 7 detector and its §7.3 combination (0 s when it is off).
+STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "motion", "total")
+#: Side of the motion grid (metres) of a pipeline without a scene: a square centred on
+#: the first frame's robot position (with a scene: the scene's bounds).
+MOTION_GRID_SIZE = 100.0
 #: How many frames of stage times a pipeline keeps (:attr:`Pipeline.stage_times`).
 STAGE_HISTORY = 100_000
 
@@ -102,6 +108,25 @@ class Pipeline:
     max_range : float or None, metres
         Readings farther than this from the camera are dropped before the model
         (``None``: all kept).
+    motion_dropoffs : bool
+        Extension (issue 17): Chapter 7's motion-and-occlusion drop-off detector
+        (:class:`~safetymap.motion_dropoffs.MotionDropoffDetector`) runs on every frame's
+        left image with the frame's camera and robot pose (the pose the pipeline is
+        given: with odometry drift, the estimate), and its motion grid's drop-off cells
+        are added to each safety map as ``DROP_OFF`` on LEVEL / INCLINED cells (§7.3,
+        :func:`~safetymap.motion_dropoffs.combine.annotate`). The motion grid is on the
+        scene's lattice (without a scene: :data:`MOTION_GRID_SIZE` m square around the
+        first position). Every pixel setting of the detector is given for a 480-row
+        image and scaled by ``height / 480``.
+    motion_params : dict, optional
+        Further :class:`~safetymap.motion_dropoffs.MotionDropoffDetector` keywords
+        (``{"min_crossing_deg": 20}``); only with ``motion_dropoffs``.
+    motion_delta_t : float, pixels at 480 rows
+        The detector's ``delta_T`` (Algorithm 3), default 3.0 (1.5 px at 240 rows).
+    motion_min_votes : int
+        Motion-grid votes that make a cell a drop-off edge (§7.2; 6).
+    motion_frame_gap : int
+        ``N`` of Algorithm 3: moving frames between the two images (5).
     footprint : bool
         Extension: after each frame's readings, insert the ground under the robot's
         footprint (``limits.radius``) into the model as ground evidence, for models
@@ -133,7 +158,10 @@ class Pipeline:
                  intrinsics=None, limits: RobotLimits | None = None,
                  disparity_source: str = "stereo", map_half_size: float = 5.0,
                  map_resolution: float = 0.1, max_range: float | None = None,
-                 footprint: bool = True, method: str | None = None, params: dict[str, Any] | None = None) -> None:
+                 footprint: bool = True, motion_dropoffs: bool = False,
+                 motion_params: dict[str, Any] | None = None, motion_delta_t: float = 3.0,
+                 motion_min_votes: int = 6, motion_frame_gap: int = 5,
+                 method: str | None = None, params: dict[str, Any] | None = None) -> None:
         if disparity_source not in ("stereo", "exact"):
             raise PipelineInputError(
                 f"disparity_source: must be 'stereo' or 'exact', got {disparity_source!r}")
@@ -164,6 +192,16 @@ class Pipeline:
         if not isinstance(footprint, (bool, np.bool_)):
             raise PipelineInputError(f"footprint: must be true or false, got {footprint!r}")
         self.footprint = bool(footprint)
+        if not isinstance(motion_dropoffs, (bool, np.bool_)):
+            raise PipelineInputError(
+                f"motion_dropoffs: must be true or false, got {motion_dropoffs!r}")
+        self.motion_dropoffs = bool(motion_dropoffs)
+        self.motion_delta_t = float(motion_delta_t)
+        self.motion_min_votes = motion_min_votes
+        self.motion_frame_gap = motion_frame_gap
+        self.motion_params = self._motion_keywords(motion_params)
+        self.motion = None           # the detector, built on the first frame (intrinsics)
+        self.last_motion_cells = 0
         if limits is None:
             limits = RobotLimits.from_scene(scene) if scene is not None else RobotLimits()
         self.limits = limits
@@ -196,6 +234,47 @@ class Pipeline:
         self.stage_times: dict[str, deque] = {k: deque(maxlen=STAGE_HISTORY) for k in STAGES}
         self.last_disparity: np.ndarray | None = None
         self.last_voxels = None
+
+    def _motion_keywords(self, extra: dict[str, Any] | None) -> dict[str, Any]:
+        """The detector's keywords; checks them by building a detector on a dummy camera."""
+        import inspect
+
+        from safetymap.motion_dropoffs import MotionDropoffDetector
+
+        if extra is not None and not isinstance(extra, dict):
+            raise PipelineInputError(f"motion_params: must be a dict, got {extra!r}")
+        extra = dict(extra or {})
+        accepted = set(inspect.signature(MotionDropoffDetector).parameters) - {"grid", "intr"}
+        unknown = sorted(set(extra) - accepted)
+        if unknown:
+            raise PipelineInputError(f"motion_params: unknown detector parameter {unknown[0]!r}")
+        kw = {"delta_t": self.motion_delta_t, "min_votes": self.motion_min_votes,
+              "frame_gap": self.motion_frame_gap, **extra}
+        if self.motion_dropoffs:
+            from safetygrid.camera import Intrinsics
+
+            try:
+                MotionDropoffDetector(GridSpec((0.0, 0.0), self.map_resolution, (1, 1)),
+                                      Intrinsics.from_fov(60.0, 320, 240, 0.1), **kw)
+            except InputError as e:
+                raise PipelineInputError(str(e)) from None
+            except (TypeError, ValueError) as e:
+                raise PipelineInputError(f"motion_params: {e}") from None
+        return kw
+
+    def _motion_detector(self, intr, pose):
+        """The Chapter 7 detector for ``intr`` (rebuilt when the image size changes)."""
+        from safetymap.motion_dropoffs import MotionDropoffDetector
+
+        det = self.motion
+        if det is not None and (det.intr.width, det.intr.height) == (intr.width, intr.height):
+            return det
+        if self.scene is not None:
+            grid = self.lattice
+        else:
+            grid = self.lattice.window((float(pose[0]), float(pose[1])), MOTION_GRID_SIZE / 2)
+        self.motion = MotionDropoffDetector(grid, intr, **self.motion_params)
+        return self.motion
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -274,6 +353,8 @@ class Pipeline:
         self.stage_times = {k: deque(maxlen=STAGE_HISTORY) for k in STAGES}
         self.last_disparity = None
         self.last_voxels = None
+        self.motion = None
+        self.last_motion_cells = 0
         if self.free_space is not None:
             self.free_space.reset()
 
@@ -349,10 +430,19 @@ class Pipeline:
         t3 = time.perf_counter()
         smap = self.analysis(voxels, pose, grid, self.limits, **extra)
         t4 = time.perf_counter()
+        if self.motion_dropoffs:
+            from safetymap.motion_dropoffs.combine import annotate
+
+            det = self._motion_detector(intr, pose)
+            det.update(frame.left, frame.T_world_camera, pose,
+                       bool(getattr(frame, "stationary", False)))
+            self.last_motion_cells = annotate(smap, det.motion_grid)
+        t5 = time.perf_counter()
         smap.pose = pose.copy()
         smap.method = self.method
         smap.params = dict(self.params)
-        for k, v in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0), strict=True):
+        for k, v in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t0),
+                        strict=True):
             self.stage_times[k].append(v)
         self.last_disparity = disp
         self.last_voxels = voxels

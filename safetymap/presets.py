@@ -192,6 +192,21 @@ AUDIT["pf"].update(dict.fromkeys(
      "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels"),
     _X))
 # ---- end issue 17
+# ---- issue 17 deliverable 3 (Chapter 7 fused): the motion drop-offs in the pipeline
+# (docs/da-and-motion-dropoffs.md "Fused into the pipeline"); off in paper
+EXTENSIONS += (
+    Extension("pipeline", "motion_dropoffs", False, False,
+              "Chapter 7's motion-and-occlusion drop-offs flag the safety map (§7.3)"),
+)
+SUBPARAMETERS.update(dict.fromkeys(
+    ("motion_params", "motion_delta_t", "motion_min_votes", "motion_frame_gap"),
+    ("pipeline", "motion_dropoffs")))
+# (delta_T, the 6 votes and N are the dissertation's values; as parameters of the fused
+# path they are inert while it is off, hence sub-parameters of the extension)
+AUDIT["pipeline"].update(dict.fromkeys(
+    ("motion_dropoffs", "motion_params", "motion_delta_t", "motion_min_votes",
+     "motion_frame_gap"), _X))
+# ---- end issue 17 deliverable 3
 # --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
 EXTENSIONS += (
     Extension("cs", "pad_left", False, False,

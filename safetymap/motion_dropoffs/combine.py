@@ -7,7 +7,7 @@ import numpy as np
 from safetygrid import DROP_OFF, POTENTIAL_DROP_OFF, SafetyMap, is_safe
 from safetymap.motion_dropoffs.motion_grid import MotionGrid
 
-__all__ = ["combine"]
+__all__ = ["annotate", "combine"]
 
 
 def combine(safety_map: SafetyMap, motion_grid: MotionGrid, flag: int = DROP_OFF) -> SafetyMap:
@@ -40,16 +40,25 @@ def combine(safety_map: SafetyMap, motion_grid: MotionGrid, flag: int = DROP_OFF
     ----------
     Murarka (2009), §7.3.
     """
-    if flag not in (DROP_OFF, POTENTIAL_DROP_OFF):
-        raise ValueError("flag must be DROP_OFF or POTENTIAL_DROP_OFF")
     out = safety_map.copy()
-    mine, theirs = out.grid.overlap(motion_grid.grid)
-    motion = np.zeros(out.labels.shape, dtype=bool)
-    motion[mine] = motion_grid.dropoff_mask()[theirs]
-    hit = motion & is_safe(out.labels)
-    out.labels[hit] |= np.uint8(flag)
+    n = annotate(out, motion_grid, flag)
     out.params = dict(out.params)
-    out.params["motion_dropoff_cells"] = int(hit.sum())
+    out.params["motion_dropoff_cells"] = n
     if out.method and "+motion" not in out.method:
         out.method = out.method + "+motion"
     return out
+
+
+def annotate(safety_map: SafetyMap, motion_grid: MotionGrid, flag: int = DROP_OFF) -> int:
+    """:func:`combine` in place: set ``flag`` on the LEVEL / INCLINED cells of
+    ``safety_map`` that are drop-off cells of ``motion_grid`` (§7.3); ``method`` and
+    ``params`` are left alone. Returns the number of cells annotated. This is what the
+    pipeline's ``motion_dropoffs`` option does to each frame's map."""
+    if flag not in (DROP_OFF, POTENTIAL_DROP_OFF):
+        raise ValueError("flag must be DROP_OFF or POTENTIAL_DROP_OFF")
+    mine, theirs = safety_map.grid.overlap(motion_grid.grid)
+    motion = np.zeros(safety_map.labels.shape, dtype=bool)
+    motion[mine] = motion_grid.dropoff_mask()[theirs]
+    hit = motion & is_safe(safety_map.labels)
+    safety_map.labels[hit] |= np.uint8(flag)
+    return int(hit.sum())

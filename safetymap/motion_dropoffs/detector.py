@@ -152,6 +152,10 @@ class MotionDropoffDetector:
         Segment, search-region, histogram-band and feature settings (see
         :func:`~.occluding_edges.detect_occluding_edges`); all pixel sizes given here
         are for a 480-row image and are scaled by ``intr.height / 480``.
+    fb_max : float, pixels at 480 rows, default 2
+        LK forward-backward check (:func:`~.occluding_edges.track_features`): 1 px at
+        240 rows, the value the detector was developed with at 320x240. Before issue 17
+        it was 1 px at every image size (at 640x480 half as tolerant as at 320x240).
     max_features : int, default 8000
         Corner features per image pair (scaled by the image area ratio).
     min_fraction : float, default 0.0
@@ -199,7 +203,7 @@ class MotionDropoffDetector:
                  predicted_across: float = 8.0, predicted_along: float = 16.0,
                  polarity_width: float | None = 3.0,
                  hist_band: float = 10.0, feature_band: float = 30.0, feature_gap: float = 10.0,
-                 bin_width: float = 2.0, lk_window: int = 15,
+                 bin_width: float = 2.0, lk_window: int = 15, fb_max: float = 2.0,
                  min_distance: float = 4.0, max_features: int = 8000,
                  min_fraction: float = 0.0, ground_flow_guess: bool = False,
                  track_through: bool = True, signed: bool = True,
@@ -213,6 +217,8 @@ class MotionDropoffDetector:
                         ("bin_width", bin_width)):
             if not (math.isfinite(float(v)) and float(v) > 0):
                 raise MotionDropoffInputError(f"motion.{name}: must be > 0, got {v!r}")
+        if not (math.isfinite(float(fb_max)) and float(fb_max) > 0):
+            raise MotionDropoffInputError(f"motion.fb_max: must be > 0, got {fb_max!r}")
         if not 0 <= float(max_angle_deg) <= 90:
             raise MotionDropoffInputError(f"motion.max_angle_deg: must be in [0, 90], got {max_angle_deg!r}")
         self.intr = intr
@@ -231,7 +237,8 @@ class MotionDropoffDetector:
                            feature_band=feature_band * s, feature_gap=max(2.0, feature_gap * s),
                            bin_width=bin_width * s, min_distance=max(2.0, min_distance * s),
                            max_features=max(100, int(max_features * s * s)), signed=bool(signed),
-                           lk_window=max(5, int(round(lk_window * s)) | 1))
+                           lk_window=max(5, int(round(lk_window * s)) | 1),
+                           fb_max=fb_max * s)
         self.motion_grid = MotionGrid(grid, min_votes=min_votes, min_fraction=min_fraction)
         self.ground_flow_guess = bool(ground_flow_guess)
         self.track_through = bool(track_through)

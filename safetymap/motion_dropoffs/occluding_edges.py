@@ -255,7 +255,8 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
                            lk_window: int = 15, feature_quality: float = 0.001,
                            predict: bool = True, predicted_across: float = 8.0,
                            predicted_along: float = 8.0, polarity_width: float | None = 3.0,
-                           flow_guess=None, via=(), signed: bool = True) -> OcclusionResult:
+                           flow_guess=None, via=(), signed: bool = True,
+                           fb_max: float = 1.0) -> OcclusionResult:
     """Algorithm 3: the occluding edges of ``I1`` given ``I2`` (``N`` frames earlier).
 
     Parameters
@@ -310,6 +311,8 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
     via : sequence of (H, W) uint8 ndarrays
         Images between ``I1`` and ``I2`` (from ``I1``'s side): features are tracked
         through them (:func:`track_features`), which the detector does by default.
+    fb_max : float, pixels
+        Forward-backward check of the feature tracks (:func:`track_features`).
     signed : bool
         ``True`` (default): occluding when ``delta_a - delta_b > delta_T``, i.e. the
         features beyond the edge (above it in the image) move faster relative to the
@@ -341,7 +344,8 @@ def detect_occluding_edges(gray1: np.ndarray, gray2: np.ndarray, segs1: np.ndarr
         mask = _band_mask(gray1.shape, segs1, feature_band, feature_gap)
         p1, p2 = track_features(gray1, gray2, mask, max_features=max_features,
                                 min_distance=min_distance, window=lk_window,
-                                quality=feature_quality, guess=flow_guess, via=via)
+                                quality=feature_quality, guess=flow_guess, via=via,
+                                fb_max=fb_max)
         if predict:
             shift, ok = _predicted_shift(segs1, p1, p2, feature_band, feature_gap, min_features)
             across = np.where(ok, predicted_across, search_across)

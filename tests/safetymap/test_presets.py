@@ -72,8 +72,9 @@ def test_paper_pipeline_has_every_extension_off(method):
             assert getattr(comp, e.param) == e.default
     if method in ("cs+og+pf", "exact+og+pf"):
         # 11 pipeline / og / pf rows; issue 17: pf free_space_edges, edge_cells,
-        # overhang_evidence; issue 22: og obstacle_threshold, cs pad_left and disp12_max_diff
-        assert n == {"cs+og+pf": 17, "exact+og+pf": 15}[method]
+        # overhang_evidence; issue 22: og obstacle_threshold, cs pad_left and disp12_max_diff;
+        # issue 17 deliverable 3: pipeline motion_dropoffs
+        assert n == {"cs+og+pf": 18, "exact+og+pf": 16}[method]
 
 
 def test_preset_strings_and_overrides():

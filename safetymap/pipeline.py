@@ -48,7 +48,7 @@ METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
 PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
                                     "map_resolution", "footprint", "motion_dropoffs",
                                     "motion_params", "motion_delta_t", "motion_min_votes",
-                                    "motion_frame_gap")
+                                    "motion_frame_gap", "motion_every")
 
 #: ``motion`` is the Chapter 7 detector and its §7.3 combination (0 s when it is off).
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "motion", "total")
@@ -127,6 +127,9 @@ class Pipeline:
         Motion-grid votes that make a cell a drop-off edge (§7.2; 6).
     motion_frame_gap : int
         ``N`` of Algorithm 3: moving frames between the two images (5).
+    motion_every : int
+        Run the detector's Algorithm 3 on every ``motion_every``-th moving frame only
+        (its ``detect_every``; 1: every frame). A cost option.
     footprint : bool
         Extension: after each frame's readings, insert the ground under the robot's
         footprint (``limits.radius``) into the model as ground evidence, for models
@@ -160,7 +163,7 @@ class Pipeline:
                  map_resolution: float = 0.1, max_range: float | None = None,
                  footprint: bool = True, motion_dropoffs: bool = False,
                  motion_params: dict[str, Any] | None = None, motion_delta_t: float = 3.0,
-                 motion_min_votes: int = 6, motion_frame_gap: int = 5,
+                 motion_min_votes: int = 6, motion_frame_gap: int = 5, motion_every: int = 1,
                  method: str | None = None, params: dict[str, Any] | None = None) -> None:
         if disparity_source not in ("stereo", "exact"):
             raise PipelineInputError(
@@ -199,6 +202,7 @@ class Pipeline:
         self.motion_delta_t = float(motion_delta_t)
         self.motion_min_votes = motion_min_votes
         self.motion_frame_gap = motion_frame_gap
+        self.motion_every = motion_every
         self.motion_params = self._motion_keywords(motion_params)
         self.motion = None           # the detector, built on the first frame (intrinsics)
         self.last_motion_cells = 0
@@ -249,7 +253,7 @@ class Pipeline:
         if unknown:
             raise PipelineInputError(f"motion_params: unknown detector parameter {unknown[0]!r}")
         kw = {"delta_t": self.motion_delta_t, "min_votes": self.motion_min_votes,
-              "frame_gap": self.motion_frame_gap, **extra}
+              "frame_gap": self.motion_frame_gap, "detect_every": self.motion_every, **extra}
         if self.motion_dropoffs:
             from safetygrid.camera import Intrinsics
 

@@ -199,13 +199,13 @@ EXTENSIONS += (
               "Chapter 7's motion-and-occlusion drop-offs flag the safety map (§7.3)"),
 )
 SUBPARAMETERS.update(dict.fromkeys(
-    ("motion_params", "motion_delta_t", "motion_min_votes", "motion_frame_gap"),
-    ("pipeline", "motion_dropoffs")))
+    ("motion_params", "motion_delta_t", "motion_min_votes", "motion_frame_gap",
+     "motion_every"), ("pipeline", "motion_dropoffs")))
 # (delta_T, the 6 votes and N are the dissertation's values; as parameters of the fused
 # path they are inert while it is off, hence sub-parameters of the extension)
 AUDIT["pipeline"].update(dict.fromkeys(
     ("motion_dropoffs", "motion_params", "motion_delta_t", "motion_min_votes",
-     "motion_frame_gap"), _X))
+     "motion_frame_gap", "motion_every"), _X))
 # ---- end issue 17 deliverable 3
 # --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
 EXTENSIONS += (

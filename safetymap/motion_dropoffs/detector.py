@@ -184,6 +184,13 @@ class MotionDropoffDetector:
     min_crossing_deg : float or None, degrees, default 30
         Only edges whose ground projection crosses the direction of travel at this
         angle or more are examined (:func:`crossing_motion`); None examines all.
+    detect_every : int, default 1
+        Run Algorithm 3 (and vote) on every ``detect_every``-th moving frame only; the
+        other moving frames are just kept as the ``N`` frames of history (grey image
+        and pose; their line segments are found only when a later frame needs them).
+        A cost option (1: every frame, as the dissertation): ``min_votes`` then counts
+        the frames that ran, so a cell needs as many votes over ``detect_every`` times
+        as many frames.
 
     Notes
     -----
@@ -207,8 +214,9 @@ class MotionDropoffDetector:
                  min_distance: float = 4.0, max_features: int = 8000,
                  min_fraction: float = 0.0, ground_flow_guess: bool = False,
                  track_through: bool = True, signed: bool = True,
-                 min_crossing_deg: float | None = 30.0) -> None:
-        for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes)):
+                 min_crossing_deg: float | None = 30.0, detect_every: int = 1) -> None:
+        for name, v in (("frame_gap", frame_gap), ("min_votes", min_votes),
+                        ("detect_every", detect_every)):
             if int(v) != v or int(v) < 1:
                 raise MotionDropoffInputError(f"motion.{name}: must be a positive integer, got {v!r}")
         for name, v in (("delta_t", delta_t), ("js_threshold", js_threshold),
@@ -246,6 +254,7 @@ class MotionDropoffDetector:
             raise MotionDropoffInputError(
                 f"motion.min_crossing_deg: must be in [0, 90] or None, got {min_crossing_deg!r}")
         self.min_crossing_deg = None if min_crossing_deg is None else float(min_crossing_deg)
+        self.detect_every = int(detect_every)
         self._history: deque = deque(maxlen=self.frame_gap)
         self._count = 0
 
@@ -288,10 +297,14 @@ class MotionDropoffDetector:
         if pose.shape != (6,) or not np.all(np.isfinite(pose)):
             raise MotionDropoffInputError("pose: expected 6 finite numbers (x, y, z, roll, pitch, yaw)")
         Twr = pose_to_matrix(pose)
-        segs = self._segments(gray, Twc, Twr)
         result = None
-        if len(self._history) == self.frame_gap:
-            gray2, segs2, Twc2 = self._history[0]
+        run = len(self._history) == self.frame_gap and self._count % self.detect_every == 0
+        segs = self._segments(gray, Twc, Twr) if run else None
+        if run:
+            gray2, segs2, Twc2, Twr2 = self._history[0]
+            if segs2 is None:                  # found lazily (detect_every > 1)
+                segs2 = self._segments(gray2, Twc2, Twr2)
+                self._history[0] = (gray2, segs2, Twc2, Twr2)
             guess = None
             if self.ground_flow_guess:
                 def guess(p, Twc=Twc, Twr=Twr, Twc2=Twc2):
@@ -310,7 +323,7 @@ class MotionDropoffDetector:
                 occ.segments[decided], self.intr, Twc, Twr, max_range=self.max_range))
             voted = self.motion_grid.vote(ground)
             result = FrameResult(self._count, occ, ground, voted)
-        self._history.append((gray, segs, Twc))
+        self._history.append((gray, segs, Twc, Twr))
         self._count += 1
         return result
 

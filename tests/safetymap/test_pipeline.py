@@ -109,7 +109,8 @@ def test_process_gives_a_map_on_the_scene_lattice(scene, frames):
         assert len(pipe.stage_times[stage]) == N_FRAMES
         assert all(t >= 0 for t in pipe.stage_times[stage])
     tot = np.array(pipe.stage_times["total"])
-    parts = sum(np.array(pipe.stage_times[k]) for k in ("stereo", "readings", "model", "analysis"))
+    parts = sum(np.array(pipe.stage_times[k])
+                for k in ("stereo", "readings", "model", "analysis", "motion"))
     np.testing.assert_allclose(parts, tot, rtol=1e-6, atol=1e-6)
     # something of the floor ahead is seen and called safe after a few frames
     assert np.count_nonzero(maps[-1].safe_mask()) > 50

@@ -21,6 +21,7 @@ behind the list is in docs/presets.md):
 component           parameter           paper       what the default does instead
 ==================  ==================  ==========  ================================
 pipeline            ``footprint``       False       ground under the robot into OG
+pipeline            ``motion_dropoffs`` False       Chapter 7 drop-offs fused (off too)
 og                  ``split_surfaces``  False       thin surfaces split over 2 layers
 og                  ``obstacle_threshold`` None     less evidence for obstacles (50)
 pf                  ``boundary_heights``  "planes"  compare measured surfaces ("local")

@@ -199,7 +199,7 @@ class Pipeline:
             raise PipelineInputError(
                 f"motion_dropoffs: must be true or false, got {motion_dropoffs!r}")
         self.motion_dropoffs = bool(motion_dropoffs)
-        self.motion_delta_t = float(motion_delta_t)
+        self.motion_delta_t = motion_delta_t
         self.motion_min_votes = motion_min_votes
         self.motion_frame_gap = motion_frame_gap
         self.motion_every = motion_every
@@ -240,7 +240,8 @@ class Pipeline:
         self.last_voxels = None
 
     def _motion_keywords(self, extra: dict[str, Any] | None) -> dict[str, Any]:
-        """The detector's keywords; checks them by building a detector on a dummy camera."""
+        """The detector's keywords, checked (also while the option is off) by building a
+        detector on a dummy camera."""
         import inspect
 
         from safetymap.motion_dropoffs import MotionDropoffDetector
@@ -254,16 +255,15 @@ class Pipeline:
             raise PipelineInputError(f"motion_params: unknown detector parameter {unknown[0]!r}")
         kw = {"delta_t": self.motion_delta_t, "min_votes": self.motion_min_votes,
               "frame_gap": self.motion_frame_gap, "detect_every": self.motion_every, **extra}
-        if self.motion_dropoffs:
-            from safetygrid.camera import Intrinsics
+        from safetygrid.camera import Intrinsics
 
-            try:
-                MotionDropoffDetector(GridSpec((0.0, 0.0), self.map_resolution, (1, 1)),
-                                      Intrinsics.from_fov(60.0, 320, 240, 0.1), **kw)
-            except InputError as e:
-                raise PipelineInputError(str(e)) from None
-            except (TypeError, ValueError) as e:
-                raise PipelineInputError(f"motion_params: {e}") from None
+        try:
+            MotionDropoffDetector(GridSpec((0.0, 0.0), self.map_resolution, (1, 1)),
+                                  Intrinsics.from_fov(60.0, 320, 240, 0.1), **kw)
+        except InputError as e:
+            raise PipelineInputError(str(e)) from None
+        except (TypeError, ValueError) as e:
+            raise PipelineInputError(f"motion_params: {e}") from None
         return kw
 
     def _motion_detector(self, intr, pose):

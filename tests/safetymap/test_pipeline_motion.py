@@ -109,3 +109,7 @@ def test_bad_motion_parameters_are_input_errors():
                                                  "motion_min_votes": 0})
     with pytest.raises(InputError, match="motion_dropoffs"):
         Pipeline.from_method("cs+og+pf", params={"motion_dropoffs": "yes"})
+    with pytest.raises(InputError, match="delta_t"):       # checked with the option off too
+        Pipeline.from_method("cs+og+pf", params={"motion_delta_t": -1.0})
+    with pytest.raises(InputError):
+        Pipeline.from_method("cs+og+pf", params={"motion_delta_t": "abc"})

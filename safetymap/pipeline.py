@@ -441,7 +441,9 @@ class Pipeline:
             det.update(frame.left, frame.T_world_camera, pose,
                        bool(getattr(frame, "stationary", False)))
             self.last_motion_cells = annotate(smap, det.motion_grid)
-        t5 = time.perf_counter()
+            t5 = time.perf_counter()
+        else:
+            t5 = t4                           # no motion stage: exactly 0 s
         smap.pose = pose.copy()
         smap.method = self.method
         smap.params = dict(self.params)

@@ -21,6 +21,7 @@ behind the list is in docs/presets.md):
 component           parameter           paper       what the default does instead
 ==================  ==================  ==========  ================================
 pipeline            ``footprint``       False       ground under the robot into OG
+pipeline            ``motion_dropoffs`` False       Chapter 7 drop-offs fused (off too)
 og                  ``split_surfaces``  False       thin surfaces split over 2 layers
 og                  ``obstacle_threshold`` None     less evidence for obstacles (50)
 pf                  ``boundary_heights``  "planes"  compare measured surfaces ("local")
@@ -200,6 +201,21 @@ EXTENSIONS += (
 )
 AUDIT["pf"]["gap_seed_evidence"] = _X
 # ---- end issue 17 deliverable 5
+# ---- issue 17 deliverable 3 (Chapter 7 fused): the motion drop-offs in the pipeline
+# (docs/da-and-motion-dropoffs.md "Fused into the pipeline"); off in paper
+EXTENSIONS += (
+    Extension("pipeline", "motion_dropoffs", False, False,
+              "Chapter 7's motion-and-occlusion drop-offs flag the safety map (§7.3)"),
+)
+SUBPARAMETERS.update(dict.fromkeys(
+    ("motion_params", "motion_delta_t", "motion_min_votes", "motion_frame_gap",
+     "motion_every"), ("pipeline", "motion_dropoffs")))
+# (delta_T, the 6 votes and N are the dissertation's values; as parameters of the fused
+# path they are inert while it is off, hence sub-parameters of the extension)
+AUDIT["pipeline"].update(dict.fromkeys(
+    ("motion_dropoffs", "motion_params", "motion_delta_t", "motion_min_votes",
+     "motion_frame_gap", "motion_every"), _X))
+# ---- end issue 17 deliverable 3
 # --- issue 22, stereo evidence (docs/evidence.md): the extensions, their audit rows
 EXTENSIONS += (
     Extension("cs", "pad_left", False, False,

@@ -230,7 +230,12 @@ class Pipeline:
                 hasattr(model, a) for a in ("resolution", "shape", "z_min", "origin")):
             from safetymap.model.free_space import FreeSpaceColumns
 
-            self.free_space = FreeSpaceColumns.like(model)
+            # the overhang rule's free-space check (safetymap.analysis.overhangs) asks
+            # about heights up to the robot's: walk the rays that high
+            fs_kw = ({"height_above": max(0.6, float(self.limits.height))}
+                     if getattr(analysis, "overhang_evidence", False)
+                     and getattr(analysis, "overhang_free_check", False) else {})
+            self.free_space = FreeSpaceColumns.like(model, **fs_kw)
         # weak voxel evidence for the overhang rule (safetymap.analysis.overhangs); only
         # for models that keep log-odds (OG)
         self.needs_evidence = ("weak_voxels" in step_needs(analysis)
@@ -429,8 +434,11 @@ class Pipeline:
                                                               "free_space_radius", np.inf)))
             extra["free_space"] = self.free_space.snapshot(grid)
         if self.needs_evidence:
-            extra["weak_voxels"] = self.model.evidence_centers(
-                float(self.analysis.overhang_log_odds))
+            lv = float(self.analysis.overhang_log_odds)
+            with_readings = (getattr(self.analysis, "overhang_free_check", False)
+                             and callable(getattr(self.model, "evidence_readings", None)))
+            extra["weak_voxels"] = (self.model.evidence_readings(lv) if with_readings
+                                    else self.model.evidence_centers(lv))
         t3 = time.perf_counter()
         smap = self.analysis(voxels, pose, grid, self.limits, **extra)
         t4 = time.perf_counter()

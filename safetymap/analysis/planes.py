@@ -447,7 +447,15 @@ class PlaneAnalysis:
         breaks the issue-5 acceptance test on aces-ramp (CS: INCLINED share of the
         classified ramp cells 0.802 -> 0.781, below the test's 0.8; 8 ramp cells under
         stray weak voxels; ``overhang_min_voxels=2`` 0.799, log-odds 20 0.792), so it
-        stays off (the test is not loosened).
+        stays off (the test is not loosened). Those stray voxels are gross CS
+        mismatches that rays pass through in ~30 frames: ``overhang_free_check``.
+    overhang_free_check : bool
+        With ``overhang_evidence``: a weak voxel counts only if some height bin of
+        its column within 2 cm of its readings' mean height was passed through by
+        rays in at most as many frames as the voxel has readings (the free-space
+        record, extended up to the robot's height by the pipeline; needs then holds
+        ``"free_space"``; :mod:`safetymap.analysis.overhangs`). True by default;
+        False is the rule as first measured.
     overhang_log_odds : float
         Log-odds of weak evidence (10: one frame's ``incr1``; on ``mini-tune`` as
         above, with the free-space rule on, commit d240b24: misses per instance 0.365
@@ -491,7 +499,7 @@ class PlaneAnalysis:
                  edge_cell_depth: float = 0.1,
                  overhang_evidence: bool = False,
                  overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
-                 overhang_min_voxels: int = 1) -> None:
+                 overhang_min_voxels: int = 1, overhang_free_check: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -540,6 +548,7 @@ class PlaneAnalysis:
         if self.edge_cell_offset >= 0.5:
             raise AnalysisInputError(f"edge_cell_offset: must be < 0.5 cell, got {edge_cell_offset!r}")
         self.overhang_evidence = check_bool("overhang_evidence", overhang_evidence)
+        self.overhang_free_check = check_bool("overhang_free_check", overhang_free_check)
         self.overhang_log_odds = check_positive("overhang_log_odds", overhang_log_odds)
         self.overhang_min_height = check_positive("overhang_min_height", overhang_min_height)
         self.overhang_min_voxels = check_count("overhang_min_voxels", overhang_min_voxels,
@@ -548,7 +557,8 @@ class PlaneAnalysis:
     @property
     def needs(self) -> frozenset[str]:
         """``{"free_space"}`` when a free-space rule is on (:data:`safetymap.registry.NEEDS`)."""
-        free = self.free_space_edges or (self.gap_seeds and self.gap_seed_evidence)
+        free = (self.free_space_edges or (self.gap_seeds and self.gap_seed_evidence)
+                or (self.overhang_evidence and self.overhang_free_check))
         return frozenset({"free_space"} if free else ()) | frozenset(
             {"weak_voxels"} if self.overhang_evidence else ())
 
@@ -592,6 +602,7 @@ class PlaneAnalysis:
             "overhang_log_odds": self.overhang_log_odds,
             "overhang_min_height": self.overhang_min_height,
             "overhang_min_voxels": self.overhang_min_voxels,
+            "overhang_free_check": self.overhang_free_check,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -613,9 +624,11 @@ class PlaneAnalysis:
         free_space : safetymap.model.free_space.FreeSpaceMap, optional
             Free-space counts on ``grid`` (used by ``free_space_edges``; without it
             that rule does nothing).
-        weak_voxels : (M, 3) float ndarray, optional, metres, world
-            Centres of the model's voxels with weak evidence (used by
-            ``overhang_evidence``; without it that rule does nothing).
+        weak_voxels : (M, 3) float ndarray or tuple, optional, metres, world
+            Centres of the model's voxels with weak evidence, or ``(centres,
+            readings, reading_z)`` (:meth:`OccupancyGrid.evidence_readings`, for
+            ``overhang_free_check``) (used by ``overhang_evidence``; without it that
+            rule does nothing).
 
         Returns
         -------
@@ -719,11 +732,16 @@ class PlaneAnalysis:
             height[lower] = np.nan
             edge_drop &= ~lower
         if self.overhang_evidence and weak_voxels is not None:
-            over = overhang_cells(weak_voxels, grid, labels, measured,
+            # (M, 3) centres, or (centres, readings, reading_z) for the free-space check
+            wv, nread, rz = (weak_voxels if isinstance(weak_voxels, tuple)
+                             else (weak_voxels, None, None))
+            over = overhang_cells(wv, grid, labels, measured,
                                   max_z=float(pose[2]) + limits.height,
                                   robot_height=limits.height,
                                   min_height=self.overhang_min_height,
-                                  min_voxels=self.overhang_min_voxels)
+                                  min_voxels=self.overhang_min_voxels,
+                                  free_space=free_space if self.overhang_free_check else None,
+                                  readings=nread, reading_z=rz)
             labels[over] = NON_GROUND
             height[over] = np.nan
             if edge_drop is not None:

@@ -513,6 +513,37 @@ class OccupancyGrid:
         idx = np.argwhere(self._log_odds >= lv)
         return self.voxel_centers(idx) if len(idx) else np.zeros((0, 3))
 
+    def evidence_readings(self, min_log_odds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The voxels of :meth:`evidence_centers` (same order) with their readings.
+
+        Returns
+        -------
+        centers : (M, 3) float ndarray, metres, world
+        readings : (M,) int ndarray
+            Readings in each voxel's point list: the frames it was hit in (one reading
+            per voxel and frame, §5.2), at most ``max_points``; 0 for a voxel whose
+            log-odds came from ``incr2`` only.
+        reading_z : (M,) float ndarray, metres, world
+            Mean height of those readings (NaN without readings).
+        """
+        centers = self.evidence_centers(min_log_odds)
+        idx = np.argwhere(self._log_odds >= float(min_log_odds))
+        n = len(idx)
+        if not n:
+            return centers, np.zeros(0, dtype=np.int64), np.zeros(0)
+        slot = self._slot[idx[:, 0], idx[:, 1], idx[:, 2]]
+        has = slot >= 0
+        cnt = np.zeros(n, dtype=np.int64)
+        cnt[has] = self._pool_cnt[slot[has]]
+        z = np.full(n, np.nan)
+        if has.any():
+            pz = self._pool_pts[slot[has], :, 2].astype(np.float64)
+            keep = np.arange(self.max_points)[None, :] < cnt[has][:, None]
+            tot = np.where(keep, pz, 0.0).sum(axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                z[has] = np.where(cnt[has] > 0, tot / np.maximum(cnt[has], 1), np.nan)
+        return centers, cnt, z
+
     def free_mask(self, free_threshold: float = 0.0) -> np.ndarray:
         """``(nx, ny, nz)`` bool: log-odds below ``free_threshold`` (seen through)."""
         return self._log_odds < free_threshold

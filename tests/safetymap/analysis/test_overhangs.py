@@ -114,3 +114,78 @@ def test_thin_table_top_seen_from_4_m_blocks_the_cells_under_it():
     assert np.isin(est[False], (LEVEL, INCLINED)).sum() >= 1
     assert not np.isin(est[True], (LEVEL, INCLINED)).any()
     assert np.mean(est[True] == NON_GROUND) >= 0.85, np.unique(est[True], return_counts=True)
+
+
+# ------------------------------------------------------------------ free-space check
+def _free_map(grid, nbin=100, z0=-0.5, bin_size=0.02):
+    from safetymap.model.free_space import FreeSpaceMap
+
+    return FreeSpaceMap(np.zeros((grid.ny, grid.nx, nbin), dtype=np.uint8), z0, bin_size, grid)
+
+
+def _bin(fs, z):
+    return int(np.floor((z - fs.z0) / fs.bin_size))
+
+
+def test_free_space_check_drops_a_stray_voxel_seen_through_and_keeps_a_thin_top():
+    """A ramp (INCLINED, falling 0.1 m per cell along x). Cell (1, 1) has one stray weak
+    voxel 0.85 m above it that rays passed through in 30 frames (a CS mismatch, as on
+    aces-ramp); row 2 has a 2 cm top at 0.75 m read once per voxel, rays passing just
+    over it (bins from 0.77 m) and none at its height."""
+    lab = np.full((4, 4), INCLINED, dtype=np.uint8)
+    h = np.tile(-0.1 * np.arange(4), (4, 1))
+    stray = [0.15, 0.15, 0.75]
+    top = [[0.05 + 0.1 * i, 0.25, 0.75] for i in range(4)]
+    c = np.array([stray] + top)
+    reads = np.ones(len(c), dtype=np.int64)
+    rz = np.array([0.72] + [0.745] * 4)
+    fs = _free_map(G)
+    fs.counts[1, 1, _bin(fs, 0.60):_bin(fs, 0.90)] = 30
+    fs.counts[2, :, _bin(fs, 0.77):_bin(fs, 1.0)] = 25
+    # without the check both make their cells NON_GROUND
+    plain = overhang_cells(c, G, lab, h, max_z=1.4, robot_height=1.4)
+    assert plain[1, 1] and plain[2].all()
+    got = overhang_cells(c, G, lab, h, max_z=1.4, robot_height=1.4, free_space=fs,
+                         readings=reads, reading_z=rz)
+    want = np.zeros((4, 4), dtype=bool)
+    want[2] = True
+    assert np.array_equal(got, want)
+    # seen in as many frames as it was passed through, the stray counts again
+    assert overhang_cells(c, G, lab, h, max_z=1.4, robot_height=1.4, free_space=fs,
+                          readings=np.array([30, 1, 1, 1, 1]), reading_z=rz)[1, 1]
+    # readings 3 cm higher than the window's 2 cm reach into the passed bins: the top's
+    # voxels are then seen through as well
+    assert not overhang_cells(c, G, lab, h, max_z=1.4, robot_height=1.4, free_space=fs,
+                              readings=reads, reading_z=np.array([0.72] + [0.80] * 4)).any()
+    # a voxel without readings (incr2 only) counts only where no ray passed at its centre
+    c0 = np.array([[0.15, 0.15, 0.75], [0.35, 0.35, 0.75]])
+    got0 = overhang_cells(c0, G, lab, h, max_z=1.4, robot_height=1.4, free_space=fs,
+                          readings=np.zeros(2, dtype=np.int64), reading_z=np.full(2, np.nan))
+    assert not got0[1, 1] and got0[3, 3]
+
+
+def test_evidence_readings_count_the_frames_a_voxel_was_hit_in():
+    og = OccupancyGrid(resolution=0.1, size=(4.0, 4.0, 3.0))
+    og.recenter((0.0, 0.0))
+    zs = (0.70, 0.72, 0.68)               # voxel [0.65, 0.75), centre 0.7
+    for k, z in enumerate(zs):
+        og.insert(FrameReadings(points=np.array([[1.05, 0.05, z]]),
+                                origin=np.array([-1.0 - 0.1 * k, 0.05, 1.2]), index=k))
+    c, n, rz = og.evidence_readings(10)
+    assert np.array_equal(c, og.evidence_centers(10))
+    k = int(np.argmin(np.abs(c - [1.05, 0.05, 0.7]).sum(axis=1)))
+    assert np.allclose(c[k], [1.05, 0.05, 0.7]) and n[k] == 3
+    assert rz[k] == pytest.approx(np.mean(zs), abs=1e-5)
+    # the ray neighbours have log-odds from incr2 only: no readings, no height
+    others = np.arange(len(c)) != k
+    assert np.all(n[others] == 0) and np.all(np.isnan(rz[others]))
+
+
+def test_plane_analysis_overhang_free_check_needs_free_space():
+    from safetymap.analysis.planes import PlaneAnalysis
+
+    kw = {"free_space_edges": False, "gap_seed_evidence": False, "overhang_evidence": True}
+    assert PlaneAnalysis(**kw).needs == {"weak_voxels", "free_space"}
+    assert PlaneAnalysis(**kw, overhang_free_check=False).needs == {"weak_voxels"}
+    with pytest.raises(InputError, match="overhang_free_check"):
+        PlaneAnalysis(overhang_free_check="maybe")

@@ -185,12 +185,14 @@ SUBPARAMETERS.update({
     "overhang_log_odds": ("pf", "overhang_evidence"),
     "overhang_min_height": ("pf", "overhang_evidence"),
     "overhang_min_voxels": ("pf", "overhang_evidence"),
+    "overhang_free_check": ("pf", "overhang_evidence"),
 })
 AUDIT["pf"].update(dict.fromkeys(
     ("free_space_edges", "free_min_frames", "free_depth", "free_reach", "free_potential",
      "free_safe_neighbours", "edge_cells", "edge_cell_points", "edge_cell_offset", "edge_cell_share",
      "edge_cell_depth",
-     "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels"),
+     "overhang_evidence", "overhang_log_odds", "overhang_min_height", "overhang_min_voxels",
+     "overhang_free_check"),
     _X))
 # ---- end issue 17
 # ---- issue 17 deliverable 5 (h10-ditch): the blind-zone seed bridges only unobserved

@@ -166,14 +166,14 @@ AUDIT: dict[str, dict[str, str]] = {
 }
 
 # ---- issue 17 (free space, edge cells, overhangs): extensions, off in paper;
-# free_space_edges on by default, edge_cells and overhang_evidence off (measurements in
-# PlaneAnalysis and docs/analysis.md)
+# free_space_edges and overhang_evidence (with its free-space check, h11-overhang) on by
+# default, edge_cells off (measurements in PlaneAnalysis and docs/analysis.md)
 EXTENSIONS += (
     Extension("pf", "free_space_edges", False, True,
               "drop-off edges (and occlusion edges) from the rays' free-space evidence"),
     Extension("pf", "edge_cells", False, False,
               "safe cells a drop-off edge runs through: NON_GROUND or DROP_OFF"),
-    Extension("pf", "overhang_evidence", False, False,
+    Extension("pf", "overhang_evidence", False, True,
               "safe cells under weak (below-threshold) voxel evidence are NON_GROUND"),
 )
 SUBPARAMETERS.update({

@@ -497,7 +497,7 @@ class PlaneAnalysis:
                  edge_cells: bool = False, edge_cell_points: int = 2,
                  edge_cell_offset: float = 0.25, edge_cell_share: float = 0.25,
                  edge_cell_depth: float = 0.1,
-                 overhang_evidence: bool = False,
+                 overhang_evidence: bool = True,
                  overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
                  overhang_min_voxels: int = 1, overhang_free_check: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)

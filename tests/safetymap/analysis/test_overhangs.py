@@ -65,10 +65,12 @@ def test_evidence_centers_include_voxels_below_the_occupancy_threshold():
 def test_plane_analysis_declares_the_weak_voxel_need():
     from safetymap.analysis.planes import PlaneAnalysis
 
-    assert PlaneAnalysis().needs == {"free_space"}     # the free-space rule is on by default
+    # the free-space and overhang rules are on by default
+    assert PlaneAnalysis().needs == {"free_space", "weak_voxels"}
+    assert PlaneAnalysis(overhang_evidence=False).needs == {"free_space"}
     # the blind-zone seed's gap_seed_evidence reads the free-space record too
-    assert PlaneAnalysis(free_space_edges=False, gap_seed_evidence=False).needs == set()
-    assert PlaneAnalysis(overhang_evidence=True).needs == {"weak_voxels", "free_space"}
+    assert PlaneAnalysis(free_space_edges=False, gap_seed_evidence=False,
+                         overhang_evidence=False).needs == set()
     with pytest.raises(InputError, match="overhang_min_voxels"):
         PlaneAnalysis(overhang_min_voxels=0)
 

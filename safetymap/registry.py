@@ -115,8 +115,9 @@ NEEDS: dict[str, str] = {
     "free_space": "an analysis: the per-column free-space record on its grid "
                   "(safetymap.model.free_space.FreeSpaceMap), passed as free_space=",
     "weak_voxels": "an analysis: centres (M, 3) of the model's voxels with log-odds of at "
-                   "least its overhang_log_odds (OccupancyGrid.evidence_centers), passed "
-                   "as weak_voxels=",
+                   "least its overhang_log_odds (OccupancyGrid.evidence_centers), or with "
+                   "overhang_free_check (centres, readings, reading_z) "
+                   "(OccupancyGrid.evidence_readings), passed as weak_voxels=",
 }
 
 

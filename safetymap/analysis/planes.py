@@ -438,7 +438,11 @@ class PlaneAnalysis:
         ``>= overhang_log_odds`` (below the occupancy threshold too) between
         ``overhang_min_height`` and the robot's height above its surface is
         NON_GROUND. Needs the model's weak evidence (``needs`` then holds
-        ``"weak_voxels"``; OG only). Off by default. On ``urban-hazards-v1`` /
+        ``"weak_voxels"``; OG only). On by default with ``overhang_free_check``
+        (h11-overhang: mini-tune as below, main eadeff9: misses per instance 0.385 ->
+        0.365, within 1 cell 0.212 -> 0.192, hazard FP 18.4 -> 18.6 %; the aces-ramp
+        test passes, INCLINED share 0.802; docs/analysis.md); off in ``paper``.
+        Earlier, without the check: on ``urban-hazards-v1`` /
         ``mini-tune`` (20 scenes), cs+og+pf default, 320x240, exact poses, stride 1,
         it lowered the misses (commit 6af3bb6, free-space rule off in both runs:
         misses per instance 0.481 -> 0.462, within 1 cell 0.288 -> 0.269, hazard FN
@@ -447,7 +451,7 @@ class PlaneAnalysis:
         breaks the issue-5 acceptance test on aces-ramp (CS: INCLINED share of the
         classified ramp cells 0.802 -> 0.781, below the test's 0.8; 8 ramp cells under
         stray weak voxels; ``overhang_min_voxels=2`` 0.799, log-odds 20 0.792), so it
-        stays off (the test is not loosened). Those stray voxels are gross CS
+        stayed off (the test is not loosened). Those stray voxels are gross CS
         mismatches that rays pass through in ~30 frames: ``overhang_free_check``.
     overhang_free_check : bool
         With ``overhang_evidence``: a weak voxel counts only if some height bin of

@@ -499,4 +499,5 @@ def test_gap_seed_does_not_bridge_an_observed_ditch():
     assert base_label(observed[50, 50]) == LEVEL                   # the robot's own cell
     assert np.all(labels(seen, gap_seed_evidence=False)[front] == LEVEL)
     assert "free_space" in PlaneAnalysis(free_space_edges=False).needs
-    assert "free_space" not in PlaneAnalysis(free_space_edges=False, gap_seeds=False).needs
+    assert "free_space" not in PlaneAnalysis(free_space_edges=False, gap_seeds=False,
+                                             overhang_evidence=False).needs

@@ -39,6 +39,16 @@ BM_REPEATS = 2
 SIZE = (640, 480)  # width, height: the scene's own camera
 
 
+def bare_times(bare, pair, repeats: int = BM_REPEATS) -> list[float]:
+    """Seconds of ``repeats`` bare StereoBM calls (``bare.compute``) on a grey pair."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        bare.compute(*pair)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
 def _frames():
     from scenes import library
     from sim import frames
@@ -62,19 +72,11 @@ def run(ctx) -> None:
         pipe.process(f)
     pipe.stage_times = {k: [] for k in pipe.stage_times}
 
-    def bm(pair) -> list[float]:
-        out = []
-        for _ in range(BM_REPEATS):
-            t0 = time.perf_counter()
-            bare.compute(*pair)
-            out.append(time.perf_counter() - t0)
-        return out
-
     bm_frame, ratios, stereo_ratios = [], [], []
     for f, pair in zip(frames[WARM:WARM + timed], greys, strict=True):
-        before = bm(pair)
+        before = bare_times(bare, pair)
         pipe.process(f)
-        t_bm = statistics.median(before + bm(pair))
+        t_bm = statistics.median(before + bare_times(bare, pair))
         bm_frame.append(t_bm)
         ratios.append(pipe.stage_times["total"][-1] / t_bm)
         stereo_ratios.append(pipe.stage_times["stereo"][-1] / t_bm)

@@ -33,10 +33,11 @@ from __future__ import annotations
 
 import json
 import statistics
-import time
 from dataclasses import replace
 
 import cv2
+
+from testbed.benchmarks.bench_pipeline import bare_times
 
 SCENE = "aces-ramp"
 SIZES: tuple[tuple[int, int], ...] = ((320, 240), (640, 480), (1280, 960))
@@ -76,16 +77,6 @@ def drive_frames(size: tuple[int, int], n: int):
     return scene, out
 
 
-def _bare_times(bare, pair) -> list[float]:
-    """Seconds of ``BM_REPEATS`` bare StereoBM calls on a grey pair."""
-    out = []
-    for _ in range(BM_REPEATS):
-        t0 = time.perf_counter()
-        bare.compute(*pair)
-        out.append(time.perf_counter() - t0)
-    return out
-
-
 def measure(ctx, sizes=SIZES, radii=RADII, warm: int = WARM, timed: int = TIMED) -> dict:
     """Run the sweep; record the keys into ``ctx``; return the per-configuration records
     (what ``scale.json`` holds)."""
@@ -112,12 +103,12 @@ def measure(ctx, sizes=SIZES, radii=RADII, warm: int = WARM, timed: int = TIMED)
         bm_times: list[float] = []
         frame_ratios: list[list[float]] = [[] for _ in pipes]
         for i, (f, pair) in enumerate(zip(frames[warm:warm + timed], greys, strict=True)):
-            before = _bare_times(bare, pair)
+            before = bare_times(bare, pair, BM_REPEATS)
             order = list(range(len(pipes)))
             order = order[i % len(order):] + order[:i % len(order)]  # no order bias
             for j in order:
                 pipes[j].process(f)
-            t_bm = statistics.median(before + _bare_times(bare, pair))
+            t_bm = statistics.median(before + bare_times(bare, pair, BM_REPEATS))
             bm_times.append(t_bm)
             for j, p in enumerate(pipes):
                 frame_ratios[j].append(p.stage_times["total"][-1] / t_bm)

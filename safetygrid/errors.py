@@ -7,6 +7,22 @@ is wrong. The CLI turns it into that line on stderr and exit code 2, no tracebac
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 
 class InputError(ValueError):
     """Bad user input; ``str(err)`` is a single line that names the problem."""
+
+
+def check_positive(name: str, value: Any, *, allow_zero: bool = False,
+                   error: type[InputError] = InputError) -> float:
+    """``value`` as a finite float that is > 0 (or >= 0 with ``allow_zero``); otherwise
+    ``error`` (an :class:`InputError` subclass) naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name}: must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise error(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+    return v

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from safetygrid import GridSpec, InputError
+from safetygrid.errors import check_positive as _check_positive
 from safetymap.model.base import OccupiedVoxels
 
 #: The 8-neighbourhood as ``(diy, dix)`` offsets.
@@ -52,13 +53,7 @@ def pad(a: np.ndarray, width: int, value) -> np.ndarray:
 
 def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     """``value`` as a float that is > 0 (or >= 0), else :class:`AnalysisInputError`."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise AnalysisInputError(f"{name}: must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise AnalysisInputError(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return v
+    return _check_positive(name, value, allow_zero=allow_zero, error=AnalysisInputError)
 
 
 def check_angle(name: str, value: Any) -> float:

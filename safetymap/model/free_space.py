@@ -45,6 +45,7 @@ import numba as nb
 import numpy as np
 
 from safetygrid import GridSpec, InputError
+from safetygrid.errors import check_positive
 from safetymap.model.occupancy import _shift_axis
 
 __all__ = ["FreeSpaceColumns", "FreeSpaceInputError", "FreeSpaceMap"]
@@ -283,13 +284,7 @@ class FreeSpaceColumns:
                  range_sigmas: float = 2.0, disparity_sigma: float = 0.5,
                  height_above: float = 0.6, anchor=(0.0, 0.0)) -> None:
         def pos(name, v, zero=False):
-            try:
-                f = float(v)
-            except (TypeError, ValueError):
-                raise FreeSpaceInputError(f"{name}: must be a number, got {v!r}") from None
-            if not math.isfinite(f) or f < 0 or (f == 0 and not zero):
-                raise FreeSpaceInputError(f"{name}: must be {'>= 0' if zero else '> 0'}, got {v!r}")
-            return f
+            return check_positive(name, v, allow_zero=zero, error=FreeSpaceInputError)
 
         self.resolution = pos("resolution", resolution)
         sz = np.asarray(size, dtype=np.float64).ravel()

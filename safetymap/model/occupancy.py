@@ -507,11 +507,15 @@ class OccupancyGrid:
         """World centres ``(M, 3)`` (m) of the voxels whose log-odds reached
         ``min_log_odds`` (> 0; below ``threshold`` too: weak evidence, e.g. a thin
         surface seen in few frames; used by :mod:`safetymap.analysis.overhangs`)."""
+        idx = self._evidence_index(min_log_odds)
+        return self.voxel_centers(idx) if len(idx) else np.zeros((0, 3))
+
+    def _evidence_index(self, min_log_odds: float) -> np.ndarray:
+        """``(M, 3)`` voxel indices whose log-odds reached ``min_log_odds`` (> 0)."""
         lv = float(min_log_odds)
         if not (math.isfinite(lv) and lv > 0):
             raise OccupancyInputError(f"min_log_odds: must be > 0, got {min_log_odds!r}")
-        idx = np.argwhere(self._log_odds >= lv)
-        return self.voxel_centers(idx) if len(idx) else np.zeros((0, 3))
+        return np.argwhere(self._log_odds >= lv)
 
     def evidence_readings(self, min_log_odds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The voxels of :meth:`evidence_centers` (same order) with their readings.
@@ -526,11 +530,11 @@ class OccupancyGrid:
         reading_z : (M,) float ndarray, metres, world
             Mean height of those readings (NaN without readings).
         """
-        centers = self.evidence_centers(min_log_odds)
-        idx = np.argwhere(self._log_odds >= float(min_log_odds))
+        idx = self._evidence_index(min_log_odds)
         n = len(idx)
         if not n:
-            return centers, np.zeros(0, dtype=np.int64), np.zeros(0)
+            return np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros(0)
+        centers = self.voxel_centers(idx)
         slot = self._slot[idx[:, 0], idx[:, 1], idx[:, 2]]
         has = slot >= 0
         cnt = np.zeros(n, dtype=np.int64)

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from safetygrid import GridSpec
@@ -85,9 +85,13 @@ def test_scrolling_keeps_cells_that_stay_inside():
 
 @settings(max_examples=40, deadline=None)
 @given(st.floats(-math.pi, math.pi), st.floats(0.15, 1.8))
+@example(6.103515625e-05, 0.15)
 def test_any_beam_ends_in_the_cell_of_its_end_point(angle, r):
     s = scan_at((0.05, 0.05, 0.3), [math.degrees(angle)], [r], max_range=5.0)
     obs = trace_scan(s, GRID)
+    # the scan stores its ranges as float32 (the message format): the beam ends at
+    # the stored range (found: r 0.15, angle 6.1e-5 ends at x = 0.2 + 6e-9, not below)
+    r = float(s.ranges[0])
     end = np.array([0.05 + r * math.cos(angle), 0.05 + r * math.sin(angle)])
     # an end point on a cell boundary belongs to either cell, by rounding (found:
     # angle 1e-5, r 0.15 ends at x = 0.2)

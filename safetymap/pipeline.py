@@ -21,6 +21,7 @@ methods the model, any :class:`~safetymap.analysis.base.Analysis` the analysis.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -48,7 +49,8 @@ METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
 PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
                                     "map_resolution", "footprint", "motion_dropoffs",
                                     "motion_params", "motion_delta_t", "motion_min_votes",
-                                    "motion_frame_gap", "motion_every")
+                                    "motion_frame_gap", "motion_every",
+                                    "concurrent_free_space")
 
 #: ``motion`` is the Chapter 7 detector and its §7.3 combination (0 s when it is off).
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "motion", "total")
@@ -68,6 +70,35 @@ __all__ = ["METHODS", "MOUNT_PARAMS", "PIPELINE_PARAMS", "Pipeline", "PipelineIn
 
 class PipelineInputError(InputError):
     """A bad pipeline argument (method, parameter, disparity source)."""
+
+
+class _Job:
+    """``fn(*args, **kwargs)`` on a thread of its own (``background``) or right away;
+    :meth:`wait` returns its result or raises its exception in the caller's thread."""
+
+    def __init__(self, fn, *args, background: bool = True, **kwargs) -> None:
+        self._result: Any = None
+        self._error: BaseException | None = None
+        self._thread: threading.Thread | None = None
+        if background:
+            self._thread = threading.Thread(target=self._run, args=(fn, args, kwargs),
+                                            name="safetymap-free-space", daemon=True)
+            self._thread.start()
+        else:
+            self._run(fn, args, kwargs)
+
+    def _run(self, fn, args, kwargs) -> None:
+        try:
+            self._result = fn(*args, **kwargs)
+        except BaseException as e:  # re-raised by wait()
+            self._error = e
+
+    def wait(self) -> Any:
+        if self._thread is not None:
+            self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._result
 
 
 def _name_of(step: Any, default: str) -> str:
@@ -130,6 +161,12 @@ class Pipeline:
     motion_every : int
         Run the detector's Algorithm 3 on every ``motion_every``-th moving frame only
         (its ``detect_every``; 1: every frame). A cost option.
+    concurrent_free_space : bool
+        Insert the frame's readings into the analysis's free-space record
+        (:mod:`safetymap.model.free_space`) on a second thread while the model takes
+        them on this one (both are compiled kernels that release the GIL; they read the
+        same readings and write separate state, so the maps are identical either way).
+        A cost option (issue 20); False runs the two one after the other.
     footprint : bool
         Extension: after each frame's readings, insert the ground under the robot's
         footprint (``limits.radius``) into the model as ground evidence, for models
@@ -164,7 +201,7 @@ class Pipeline:
                  footprint: bool = True, motion_dropoffs: bool = False,
                  motion_params: dict[str, Any] | None = None, motion_delta_t: float = 3.0,
                  motion_min_votes: int = 6, motion_frame_gap: int = 5, motion_every: int = 1,
-                 method: str | None = None, params: dict[str, Any] | None = None) -> None:
+                 concurrent_free_space: bool = True, method: str | None = None, params: dict[str, Any] | None = None) -> None:
         if disparity_source not in ("stereo", "exact"):
             raise PipelineInputError(
                 f"disparity_source: must be 'stereo' or 'exact', got {disparity_source!r}")
@@ -195,6 +232,10 @@ class Pipeline:
         if not isinstance(footprint, (bool, np.bool_)):
             raise PipelineInputError(f"footprint: must be true or false, got {footprint!r}")
         self.footprint = bool(footprint)
+        if not isinstance(concurrent_free_space, (bool, np.bool_)):
+            raise PipelineInputError("concurrent_free_space: must be true or false, "
+                                     f"got {concurrent_free_space!r}")
+        self.concurrent_free_space = bool(concurrent_free_space)
         if not isinstance(motion_dropoffs, (bool, np.bool_)):
             raise PipelineInputError(
                 f"motion_dropoffs: must be true or false, got {motion_dropoffs!r}")
@@ -418,20 +459,27 @@ class Pipeline:
             with_pixels=self.needs_pixels)
         t2 = time.perf_counter()
         self.model.recenter(pose[:2])
-        self.model.insert(readings)
-        insert_ground = getattr(self.model, "insert_ground", None)
-        if self.footprint and callable(insert_ground):
-            insert_ground(footprint_points(pose, self.limits.radius, self.lattice),
-                          stationary=readings.stationary)
-        voxels = self.model.occupied()
+        free_space_job = None
+        if self.free_space is not None:
+            self.free_space.align(self.model.origin)
+            free_space_job = _Job(
+                self.free_space.insert, readings, bf=float(intr.baseline * intr.fx),
+                ground_z=float(pose[2]), center=pose[:2],
+                max_distance=float(getattr(self.analysis, "free_space_radius", np.inf)),
+                background=self.concurrent_free_space)
+        try:
+            self.model.insert(readings)
+            insert_ground = getattr(self.model, "insert_ground", None)
+            if self.footprint and callable(insert_ground):
+                insert_ground(footprint_points(pose, self.limits.radius, self.lattice),
+                              stationary=readings.stationary)
+            voxels = self.model.occupied()
+        finally:
+            if free_space_job is not None:
+                free_space_job.wait()
         grid = self.window(pose[:2])
         extra = {}
         if self.free_space is not None:
-            self.free_space.align(self.model.origin)
-            self.free_space.insert(readings, bf=float(intr.baseline * intr.fx),
-                                   ground_z=float(pose[2]), center=pose[:2],
-                                   max_distance=float(getattr(self.analysis,
-                                                              "free_space_radius", np.inf)))
             extra["free_space"] = self.free_space.snapshot(grid)
         if self.needs_evidence:
             lv = float(self.analysis.overhang_log_odds)

@@ -26,14 +26,19 @@ frame, the §5.2 rule):
 * only the part of the ray below ``z_top`` (the robot's ground plus ``height_above``)
   is walked: the tests only ask about heights near walkable surfaces, and rays start
   1.2 m up at the camera, so this skips about half of each walk;
-* every bin the piece overlaps is counted once per frame (a per-bin frame stamp).
+* every bin the piece overlaps is counted once per frame (a per-frame bit set).
 
 Readings outside the model's window still contribute the part of their ray inside it
 (a drop-off's lower side is often seen beyond the window's edge). The record scrolls
 with the model (:meth:`FreeSpaceColumns.align` follows the occupancy grid's origin).
 
-Cost: one 2D walk per ray over the columns below ``z_top`` (the pipeline's
-``free_space`` timings are in docs/analysis.md).
+Cost: one pass over the readings picks the rays (one bit per voxel of the extended
+lattice marks the voxels taken), one 2D walk per ray over the columns below ``z_top``
+sets one bit per column bin passed, and one pass over the set bits adds the frame to
+the counts. The bit sets (about 340 kB and 190 kB for the default 10 m x 10 m x 3 m
+model) stay in the cache where the first version's int32 frame stamps (11 MB and 6 MB)
+did not; the counts are the same bit for bit (issue 20; the test keeps the first
+version as its reference). Timings: docs/speed.md.
 """
 
 from __future__ import annotations
@@ -126,43 +131,59 @@ def _below(counts, level, z0, bin_h, depth):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True)
-def _insert(points, o0, o1, o2, g0, g1, g2, res, nx, ny, nz, bin_h, nbin, counts, stamp,
-            vstamp, frame_id, margin0, sig_coeff, z_top, rx, ry, max_d):  # pragma: no cover
-    """Walk every reading's ray (one per voxel and frame, on the lattice extended by
-    ``EXTEND`` windows each way) and count the height bins of each column within
-    ``max_d`` of ``(rx, ry)`` it passes through (see the module docstring). Returns
-    the number of rays walked."""
-    n_rays = 0
-    zb = g2
+def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out):  # pragma: no cover
+    """One ray per end voxel and frame (the §5.2 rule): the index of the first finite
+    reading of ``points`` in each voxel of the lattice extended by ``EXTEND`` windows
+    each way, in reading order, written to ``out``; returns how many. ``vbits`` (one
+    bit per extended voxel, zero on entry) marks the voxels taken. Readings beyond the
+    extended lattice are dropped (their rays are far above the ground inside the
+    window)."""
     ex = EXTEND * nx
     ey = EXTEND * ny
     wx = nx + 2 * ex
     wy = ny + 2 * ey
-    md2 = max_d * max_d
+    n = 0
     for k in range(points.shape[0]):
         p0 = points[k, 0]
         p1 = points[k, 1]
         p2 = points[k, 2]
         if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
             continue
-        # one ray per end voxel and frame, on the extended lattice; farther readings
-        # are dropped (their rays are far above the ground inside the window)
         vi = math.floor((p0 - g0) / res) + ex
         vj = math.floor((p1 - g1) / res) + ey
-        vk = math.floor((p2 - g2) / res)
         if not (0 <= vi < wx and 0 <= vj < wy):
             continue
+        vk = math.floor((p2 - g2) / res)
         if vk < 0:
             vk = 0
         if vk > nz - 1:
             vk = nz - 1
         lin = (int(vi) * wy + int(vj)) * nz + int(vk)
-        if vstamp[lin] == frame_id:
+        w = lin >> 6
+        bit = np.uint64(1) << np.uint64(lin & 63)
+        if vbits[w] & bit:
             continue
-        vstamp[lin] = frame_id
-        d0 = p0 - o0
-        d1 = p1 - o1
-        d2 = p2 - o2
+        vbits[w] |= bit
+        out[n] = k
+        n += 1
+    return n
+
+
+@nb.njit(cache=True, nogil=True)
+def _walk_rays(points, sel, n_sel, o0, o1, o2, g0, g1, g2, res, nx, ny, bin_h, nbin,
+               fbits, margin0, sig_coeff, z_top, rx, ry, max_d):  # pragma: no cover
+    """Walk the rays to ``points[sel[:n_sel]]`` from ``(o0, o1, o2)`` and set, in
+    ``fbits`` (one bit per column and height bin, zero on entry), the bins of each
+    column within ``max_d`` of ``(rx, ry)`` that a ray passes through (see the module
+    docstring). Returns the number of rays walked."""
+    n_rays = 0
+    zb = g2
+    md2 = max_d * max_d
+    for j in range(n_sel):
+        k = sel[j]
+        d0 = points[k, 0] - o0
+        d1 = points[k, 1] - o1
+        d2 = points[k, 2] - o2
         L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if L <= 1e-9:
             continue
@@ -185,22 +206,23 @@ def _insert(points, o0, o1, o2, g0, g1, g2, res, nx, ny, nz, bin_h, nbin, counts
         if t0 >= t1:
             continue
         n_rays += 1
-        # 2D walk over the columns from t0 to t1
-        x = o0 + t0 * d0
-        y = o1 + t0 * d1
-        ix = int(math.floor((x - g0) / res))
-        iy = int(math.floor((y - g1) / res))
+        # exact 2D walk over the columns from t0 to t1; the boundary parameter of an
+        # axis is recomputed only when the walk steps along that axis
+        ix = int(math.floor((o0 + t0 * d0 - g0) / res))
+        iy = int(math.floor((o1 + t0 * d1 - g1) / res))
         sx = 1 if d0 > 0 else (-1 if d0 < 0 else 0)
         sy = 1 if d1 > 0 else (-1 if d1 < 0 else 0)
+        ox = 1 if sx > 0 else 0
+        oy = 1 if sy > 0 else 0
+        tx = np.inf
+        if sx != 0:
+            tx = (g0 + (ix + ox) * res - o0) / d0
+        ty = np.inf
+        if sy != 0:
+            ty = (g1 + (iy + oy) * res - o1) / d1
         t = t0
         inside_seen = False
         for _ in range(4 * (nx + ny) + 8):
-            tx = np.inf
-            if sx != 0:
-                tx = (g0 + (ix + (1 if sx > 0 else 0)) * res - o0) / d0
-            ty = np.inf
-            if sy != 0:
-                ty = (g1 + (iy + (1 if sy > 0 else 0)) * res - o1) / d1
             tn = tx if tx < ty else ty
             if tn > t1:
                 tn = t1
@@ -224,12 +246,8 @@ def _insert(points, o0, o1, o2, g0, g1, g2, res, nx, ny, nz, bin_h, nbin, counts
                 if b1 > nbin - 1:
                     b1 = nbin - 1
                 base = (iy * nx + ix) * nbin
-                for b in range(b0, b1 + 1):
-                    q = base + b
-                    if stamp[q] != frame_id:
-                        stamp[q] = frame_id
-                        if counts[q] < _MAX_COUNT:
-                            counts[q] += 1
+                for q in range(base + b0, base + b1 + 1):
+                    fbits[q >> 6] |= np.uint64(1) << np.uint64(q & 63)
             elif inside_seen:
                 break
             if tn >= t1:
@@ -237,10 +255,29 @@ def _insert(points, o0, o1, o2, g0, g1, g2, res, nx, ny, nz, bin_h, nbin, counts
             # step into the next column (both axes on a tie: a corner)
             if tx <= tn + 1e-12:
                 ix += sx
+                tx = (g0 + (ix + ox) * res - o0) / d0
             if ty <= tn + 1e-12:
                 iy += sy
+                ty = (g1 + (iy + oy) * res - o1) / d1
             t = tn
     return n_rays
+
+
+@nb.njit(cache=True, nogil=True)
+def _count_frame(fbits, counts):  # pragma: no cover - compiled
+    """Add one frame to ``counts`` (flat uint8, saturating at ``_MAX_COUNT``) for every
+    bin whose bit is set in ``fbits``."""
+    n = counts.shape[0]
+    for w in range(fbits.shape[0]):
+        word = fbits[w]
+        if word == 0:
+            continue
+        q0 = w << 6
+        for i in range(64):
+            if (word >> np.uint64(i)) & np.uint64(1):
+                q = q0 + i
+                if q < n and counts[q] < _MAX_COUNT:
+                    counts[q] += 1
 
 
 class FreeSpaceColumns:
@@ -309,11 +346,14 @@ class FreeSpaceColumns:
         self.n_bins = max(1, int(math.ceil(nz * self.resolution / self.bin_size - 1e-9)))
         # (ny, nx, B): rows along y, as the 2D grids
         self._counts = np.zeros((ny, nx, self.n_bins), dtype=np.uint8)
-        self._stamp = np.zeros((ny, nx, self.n_bins), dtype=np.int32)
-        self._vstamp = np.zeros((2 * EXTEND + 1) ** 2 * nx * ny * nz, dtype=np.int32)
+        # per-frame scratch, one bit per (extended-lattice voxel) / (column, bin): the
+        # "first reading of its voxel" and "bin passed in this frame" marks (a few
+        # hundred kB, cache-resident, cleared per frame)
+        self._vbits = np.zeros(-(-(2 * EXTEND + 1) ** 2 * nx * ny * nz // 64), dtype=np.uint64)
+        self._fbits = np.zeros(-(-nx * ny * self.n_bins // 64), dtype=np.uint64)
+        self._selected = np.zeros(0, dtype=np.int64)
         self._origin = np.array([0.0, 0.0, self.z_min])
         self._placed = False
-        self._frame = 0
         self.rays_walked = 0
 
     @classmethod
@@ -355,7 +395,6 @@ class FreeSpaceColumns:
         else:
             _shift_axis(self._counts, 1, int(s[0]), 0)
             _shift_axis(self._counts, 0, int(s[1]), 0)
-        # stamps hold earlier frame numbers only: no reset needed
         self._origin = new
 
     def recenter(self, xy) -> None:
@@ -369,9 +408,6 @@ class FreeSpaceColumns:
     def reset(self) -> None:
         """Forget every count (the placement is kept)."""
         self._counts[...] = 0
-        self._stamp[...] = 0
-        self._vstamp[...] = 0
-        self._frame = 0
         self.rays_walked = 0
 
     # ------------------------------------------------------------------ update
@@ -410,23 +446,25 @@ class FreeSpaceColumns:
             raise FreeSpaceInputError("readings.origin: expected a finite (3,)")
         if not self._placed:
             self.recenter(o[:2])
-        self._frame += 1
-        if self._frame >= 2**31 - 1:
-            self._stamp[...] = 0
-            self._vstamp[...] = 0
-            self._frame = 1
         coeff = 0.0
         if bf is not None and float(bf) > 0:
             coeff = self.range_sigmas * self.disparity_sigma / float(bf)
         nx, ny, nz = self.shape
         g = self._origin
         c = o[:2] if center is None else np.asarray(center, dtype=np.float64).ravel()[:2]
-        n = _insert(np.ascontiguousarray(pts), float(o[0]), float(o[1]), float(o[2]),
-                    float(g[0]), float(g[1]), float(g[2]), self.resolution, nx, ny, nz,
-                    self.bin_size, self.n_bins, self._counts.reshape(-1),
-                    self._stamp.reshape(-1), self._vstamp, np.int32(self._frame),
-                    self.end_margin, coeff, float(ground_z) + self.height_above,
-                    float(c[0]), float(c[1]), float(max_distance))
+        pts = np.ascontiguousarray(pts)
+        if self._selected.shape[0] < pts.shape[0]:
+            self._selected = np.empty(pts.shape[0], dtype=np.int64)
+        self._vbits[:] = 0
+        self._fbits[:] = 0
+        n_sel = _select_rays(pts, float(g[0]), float(g[1]), float(g[2]), self.resolution,
+                             nx, ny, nz, self._vbits, self._selected)
+        n = _walk_rays(pts, self._selected, n_sel, float(o[0]), float(o[1]), float(o[2]),
+                       float(g[0]), float(g[1]), float(g[2]), self.resolution, nx, ny,
+                       self.bin_size, self.n_bins, self._fbits, self.end_margin, coeff,
+                       float(ground_z) + self.height_above, float(c[0]), float(c[1]),
+                       float(max_distance))
+        _count_frame(self._fbits, self._counts.reshape(-1))
         self.rays_walked += int(n)
         return int(n)
 

@@ -295,3 +295,30 @@ def test_bench_pipeline_reports_its_keys(monkeypatch):
                 "pipeline_analysis", "stereobm_frame_pipeline_pairs"):
         assert math.isfinite(ctx.times_s[key]) and ctx.times_s[key] > 0
     assert ctx.info["pipeline_input"].startswith("aces-ramp drive, 160x120, 4 warm-up frames, 3 timed")
+
+
+def test_concurrent_free_space_changes_no_map(scene, frames):
+    """The free-space record filled on a second thread (the default) gives the same maps,
+    bit for bit, as filled after the model on the caller's thread (issue 20)."""
+    seq = Pipeline.from_method("cs+og+pf", scene=scene, params={"concurrent_free_space": False})
+    conc = Pipeline.from_method("cs+og+pf", scene=scene)
+    assert conc.concurrent_free_space and not seq.concurrent_free_space
+    assert conc.free_space is not None
+    for f in frames:
+        a, b = seq.process(f), conc.process(f)
+        np.testing.assert_array_equal(a.labels, b.labels)
+    assert conc.free_space.rays_walked == seq.free_space.rays_walked > 0
+    np.testing.assert_array_equal(conc.free_space.counts(), seq.free_space.counts())
+    with pytest.raises(InputError, match="concurrent_free_space"):
+        Pipeline.from_method("cs+og+pf", scene=scene, params={"concurrent_free_space": "yes"})
+
+
+def test_an_error_of_the_free_space_thread_reaches_the_caller(scene, frames, monkeypatch):
+    pipe = Pipeline.from_method("cs+og+pf", scene=scene)
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("free-space record broke")
+
+    monkeypatch.setattr(pipe.free_space, "insert", broken)
+    with pytest.raises(RuntimeError, match="free-space record broke"):
+        pipe.process(frames[0])

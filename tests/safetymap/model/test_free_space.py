@@ -3,6 +3,7 @@ column, the end margin left out, counts once per frame, scrolling with the model
 
 import math
 
+import numba as nb
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -10,7 +11,7 @@ from hypothesis import strategies as st
 
 from safetygrid import GridSpec
 from safetymap.model.base import FrameReadings
-from safetymap.model.free_space import FreeSpaceColumns, FreeSpaceInputError
+from safetymap.model.free_space import EXTEND, FreeSpaceColumns, FreeSpaceInputError
 from safetymap.model.occupancy import OccupancyGrid
 
 GRID = GridSpec((-5.0, -5.0), 0.1, (100, 100))
@@ -162,3 +163,129 @@ def test_no_count_above_the_ray_or_outside_its_columns(ox, oy, pz, px, py):
         z_lo = fs.z_min + ib[k] * fs.bin_size
         za, zb = sorted((o[2] + t0 * d[2], o[2] + t1 * d[2]))
         assert za - fs.bin_size - 1e-9 <= z_lo <= zb + 1e-9
+
+
+# --------------------------------------------------------------------------- reference
+# The record as first written (one int32 frame stamp per voxel and per column bin, the
+# boundary parameters of both axes recomputed at every step): the straightforward
+# version the faster kernels (per-frame bit sets, one boundary per step) must equal
+# exactly.
+@nb.njit(cache=False)
+def _reference_insert(points, o0, o1, o2, g0, g1, g2, res, nx, ny, nz, bin_h, nbin,
+                      counts, stamp, vstamp, frame_id, margin0, sig_coeff, z_top, rx, ry,
+                      max_d):
+    ex, ey = EXTEND * nx, EXTEND * ny
+    wx, wy = nx + 2 * ex, ny + 2 * ey
+    for k in range(points.shape[0]):
+        p0, p1, p2 = points[k, 0], points[k, 1], points[k, 2]
+        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+            continue
+        vi = math.floor((p0 - g0) / res) + ex
+        vj = math.floor((p1 - g1) / res) + ey
+        vk = min(max(math.floor((p2 - g2) / res), 0), nz - 1)
+        if not (0 <= vi < wx and 0 <= vj < wy):
+            continue
+        lin = (int(vi) * wy + int(vj)) * nz + int(vk)
+        if vstamp[lin] == frame_id:
+            continue
+        vstamp[lin] = frame_id
+        d0, d1, d2 = p0 - o0, p1 - o1, p2 - o2
+        L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if L <= 1e-9:
+            continue
+        t1 = 1.0 - max(sig_coeff * L * L, margin0) / L
+        if t1 <= 0.0:
+            continue
+        t0 = 0.0
+        if d2 < 0.0:
+            if o2 > z_top:
+                t0 = (z_top - o2) / d2
+        elif o2 >= z_top:
+            continue
+        elif d2 > 0.0:
+            t1 = min(t1, (z_top - o2) / d2)
+        if t0 >= t1:
+            continue
+        ix = int(math.floor((o0 + t0 * d0 - g0) / res))
+        iy = int(math.floor((o1 + t0 * d1 - g1) / res))
+        sx = 1 if d0 > 0 else (-1 if d0 < 0 else 0)
+        sy = 1 if d1 > 0 else (-1 if d1 < 0 else 0)
+        t = t0
+        inside_seen = False
+        for _ in range(4 * (nx + ny) + 8):
+            tx = (g0 + (ix + (1 if sx > 0 else 0)) * res - o0) / d0 if sx != 0 else np.inf
+            ty = (g1 + (iy + (1 if sy > 0 else 0)) * res - o1) / d1 if sy != 0 else np.inf
+            tn = max(min(tx, ty, t1), t)
+            inside = 0 <= ix < nx and 0 <= iy < ny
+            if inside:
+                cxm, cym = g0 + (ix + 0.5) * res - rx, g1 + (iy + 0.5) * res - ry
+                inside = cxm * cxm + cym * cym <= max_d * max_d
+            if inside:
+                inside_seen = True
+                za, zc = o2 + t * d2, o2 + tn * d2
+                b0 = max(int(math.floor((min(za, zc) - g2) / bin_h)), 0)
+                b1 = min(int(math.floor((max(za, zc) - g2) / bin_h)), nbin - 1)
+                for b in range(b0, b1 + 1):
+                    q = (iy * nx + ix) * nbin + b
+                    if stamp[q] != frame_id:
+                        stamp[q] = frame_id
+                        counts[q] = min(counts[q] + 1, 255)
+            elif inside_seen:
+                break
+            if tn >= t1:
+                break
+            if tx <= tn + 1e-12:
+                ix += sx
+            if ty <= tn + 1e-12:
+                iy += sy
+            t = tn
+
+
+def _reference_counts(frames, *, bf, max_distance, height_above, origin=(-5.0, -5.0)):
+    """The reference record's counts after ``frames`` (list of (points, camera))."""
+    fs = _record(height_above=height_above)
+    nx, ny, nz = fs.shape
+    counts = np.zeros(nx * ny * fs.n_bins, dtype=np.uint8)
+    stamp = np.zeros(counts.size, dtype=np.int32)
+    vstamp = np.zeros((2 * EXTEND + 1) ** 2 * nx * ny * nz, dtype=np.int32)
+    coeff = fs.range_sigmas * fs.disparity_sigma / bf
+    for i, (pts, cam) in enumerate(frames, start=1):
+        _reference_insert(pts, cam[0], cam[1], cam[2], origin[0], origin[1], fs.z_min, 0.1,
+                          nx, ny, nz, fs.bin_size, fs.n_bins, counts, stamp, vstamp,
+                          np.int32(i), fs.end_margin, coeff, height_above, cam[0], cam[1],
+                          max_distance)
+    return counts.reshape(ny, nx, fs.n_bins)
+
+
+@pytest.mark.parametrize("height_above, max_distance", [(0.6, 4.45), (1.4, 4.45), (1.4, np.inf)])
+def test_record_equals_the_straightforward_reference_exactly(height_above, max_distance):
+    """Random scenes of floor, steps, walls, sky (NaN) and far points, seen from moving
+    cameras: the record's counts equal the reference's bit for bit (issue 20: the faster
+    kernels change no output)."""
+    rng = np.random.default_rng(7)
+    frames = []
+    for _ in range(6):
+        cam = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(1.0, 1.4)])
+        n = 4000
+        # floor and a step down, walls, a table top, readings beyond the window
+        xy = cam[:2] + rng.uniform(-9.0, 9.0, (n, 2))
+        z = np.where(xy[:, 0] > 2.0, -0.3, 0.0) + rng.normal(0, 0.01, n)
+        wall = rng.random(n) < 0.15
+        z[wall] = rng.uniform(0.0, 2.5, wall.sum())
+        table = rng.random(n) < 0.05
+        z[table] = 0.72
+        pts = np.column_stack([xy, z])
+        # readings on lattice boundaries (ties), at the camera, and not finite
+        pts[:200, :2] = np.round(pts[:200, :2], 1)
+        pts[200:210] = cam
+        pts[210:220, rng.integers(0, 3, 10)] = np.nan
+        pts[220:230, 2] = np.inf
+        frames.append((np.ascontiguousarray(pts), cam))
+    fs = _record(height_above=height_above)
+    for pts, cam in frames:
+        fs.insert(FrameReadings(points=pts, origin=cam, index=0), bf=60.0,
+                  center=cam[:2], max_distance=max_distance)
+    ref = _reference_counts(frames, bf=60.0, max_distance=max_distance,
+                            height_above=height_above)
+    assert ref.sum() > 10_000                  # the scenes put rays through the window
+    assert np.array_equal(fs.counts(), ref)

@@ -34,11 +34,14 @@ with the model (:meth:`FreeSpaceColumns.align` follows the occupancy grid's orig
 
 Cost: one pass over the readings picks the rays (one bit per voxel of the extended
 lattice marks the voxels taken), one 2D walk per ray over the columns below ``z_top``
-sets one bit per column bin passed, and one pass over the set bits adds the frame to
-the counts. The bit sets (about 340 kB and 190 kB for the default 10 m x 10 m x 3 m
-model) stay in the cache where the first version's int32 frame stamps (11 MB and 6 MB)
-did not; the counts are the same bit for bit (issue 20; the test keeps the first
-version as its reference). Timings: docs/speed.md.
+sets one bit per column bin passed (whole runs of bits per 64-bit word), and one pass
+over the set bits adds the frame to the counts. The bit sets (about 340 kB and 190 kB
+for the default 10 m x 10 m x 3 m model) stay in the cache where the first version's
+int32 frame stamps (11 MB and 6 MB) did not, and the walk divides out each boundary a
+step ahead of its use. The counts are the same bit for bit as the first version's
+(issue 20; the test keeps that version as its reference). On the aces-ramp drive at
+640x480 the record costs 6.7 ms of CPU per frame against 10.1 ms before (docs/speed.md),
+and the pipeline fills it on a second thread while the model takes the readings.
 """
 
 from __future__ import annotations
@@ -130,7 +133,7 @@ def _below(counts, level, z0, bin_h, depth):  # pragma: no cover - compiled
     return out
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out):  # pragma: no cover
     """One ray per end voxel and frame (the §5.2 rule): the index of the first finite
     reading of ``points`` in each voxel of the lattice extended by ``EXTEND`` windows
@@ -143,6 +146,7 @@ def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out):  # pragma: no
     wx = nx + 2 * ex
     wy = ny + 2 * ey
     n = 0
+    last = -1
     for k in range(points.shape[0]):
         p0 = points[k, 0]
         p1 = points[k, 1]
@@ -159,6 +163,9 @@ def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out):  # pragma: no
         if vk > nz - 1:
             vk = nz - 1
         lin = (int(vi) * wy + int(vj)) * nz + int(vk)
+        if lin == last:                    # neighbouring pixels: mostly the same voxel
+            continue
+        last = lin
         w = lin >> 6
         bit = np.uint64(1) << np.uint64(lin & 63)
         if vbits[w] & bit:
@@ -169,7 +176,7 @@ def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out):  # pragma: no
     return n
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _walk_rays(points, sel, n_sel, o0, o1, o2, g0, g1, g2, res, nx, ny, bin_h, nbin,
                fbits, margin0, sig_coeff, z_top, rx, ry, max_d):  # pragma: no cover
     """Walk the rays to ``points[sel[:n_sel]]`` from ``(o0, o1, o2)`` and set, in
@@ -214,14 +221,20 @@ def _walk_rays(points, sel, n_sel, o0, o1, o2, g0, g1, g2, res, nx, ny, bin_h, n
         sy = 1 if d1 > 0 else (-1 if d1 < 0 else 0)
         ox = 1 if sx > 0 else 0
         oy = 1 if sy > 0 else 0
-        tx = np.inf
+        tx = np.inf                          # the next x boundary's parameter
+        tx2 = np.inf                         # and the one after it
         if sx != 0:
             tx = (g0 + (ix + ox) * res - o0) / d0
+            tx2 = (g0 + (ix + sx + ox) * res - o0) / d0
         ty = np.inf
+        ty2 = np.inf
         if sy != 0:
             ty = (g1 + (iy + oy) * res - o1) / d1
+            ty2 = (g1 + (iy + sy + oy) * res - o1) / d1
         t = t0
         inside_seen = False
+        have_prev = False
+        ba = 0
         for _ in range(4 * (nx + ny) + 8):
             tn = tx if tx < ty else ty
             if tn > t1:
@@ -235,30 +248,52 @@ def _walk_rays(points, sel, n_sel, o0, o1, o2, g0, g1, g2, res, nx, ny, bin_h, n
                 inside = cxm * cxm + cym * cym <= md2
             if inside:
                 inside_seen = True
-                za = o2 + t * d2
-                zc = o2 + tn * d2
-                lo = za if za < zc else zc
-                hi = za if za > zc else zc
-                b0 = int(math.floor((lo - zb) / bin_h))
-                b1 = int(math.floor((hi - zb) / bin_h))
+                # the bin of the ray's height at t is the previous column's end bin
+                # (the same value: floor((z - zb) / bin_h) rises with z, so the lowest
+                # and highest bins are those of the piece's ends)
+                if not have_prev:
+                    ba = int(math.floor((o2 + t * d2 - zb) / bin_h))
+                bc = int(math.floor((o2 + tn * d2 - zb) / bin_h))
+                have_prev = True
+                b0 = ba if ba < bc else bc
+                b1 = ba if ba > bc else bc
+                ba = bc
                 if b0 < 0:
                     b0 = 0
                 if b1 > nbin - 1:
                     b1 = nbin - 1
+                # set bits base + b0 .. base + b1: whole runs per 64-bit word
                 base = (iy * nx + ix) * nbin
-                for q in range(base + b0, base + b1 + 1):
-                    fbits[q >> 6] |= np.uint64(1) << np.uint64(q & 63)
+                q = base + b0
+                qe = base + b1
+                while q <= qe:
+                    lo_bit = q & 63
+                    width = qe - q + 1
+                    if width > 64 - lo_bit:
+                        width = 64 - lo_bit
+                    if width == 64:
+                        mask = ~np.uint64(0)
+                    else:
+                        mask = ((np.uint64(1) << np.uint64(width)) - np.uint64(1)) << np.uint64(lo_bit)
+                    fbits[q >> 6] |= mask
+                    q += width
             elif inside_seen:
                 break
+            else:
+                have_prev = False
             if tn >= t1:
                 break
             # step into the next column (both axes on a tie: a corner)
+            # (the boundary after the next is divided out a step ahead, off the walk's
+            # loop-carried chain; the same expression, so the same value)
             if tx <= tn + 1e-12:
                 ix += sx
-                tx = (g0 + (ix + ox) * res - o0) / d0
+                tx = tx2
+                tx2 = (g0 + (ix + sx + ox) * res - o0) / d0
             if ty <= tn + 1e-12:
                 iy += sy
-                ty = (g1 + (iy + oy) * res - o1) / d1
+                ty = ty2
+                ty2 = (g1 + (iy + sy + oy) * res - o1) / d1
             t = tn
     return n_rays
 

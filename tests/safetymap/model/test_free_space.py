@@ -280,6 +280,9 @@ def test_record_equals_the_straightforward_reference_exactly(height_above, max_d
         pts[200:210] = cam
         pts[210:220, rng.integers(0, 3, 10)] = np.nan
         pts[220:230, 2] = np.inf
+        # near-vertical rays: one column's piece spans more than 64 bins (two words)
+        pts[230:240] = cam + np.column_stack([rng.uniform(-0.05, 0.05, (10, 2)),
+                                              np.full(10, -2.5)])
         frames.append((np.ascontiguousarray(pts), cam))
     fs = _record(height_above=height_above)
     for pts, cam in frames:

@@ -32,6 +32,7 @@ import numpy as np
 
 from safetygrid.camera import Intrinsics
 from safetygrid.errors import InputError
+from safetymap.concurrency import Job
 from safetymap.model.base import FrameReadings
 
 __all__ = ["GeometryInputError", "camera_covariances", "frame_readings", "map_covariances"]
@@ -107,11 +108,12 @@ def _rotate_cov_kernel(cov, R):
 
 
 @nb.njit(cache=True, nogil=True)
-def _count_valid(disp):
-    """Number of valid readings (finite and > 0) of a disparity image."""
+def _count_valid(disp, r_begin, r_end):
+    """Number of valid readings (finite and > 0) in rows ``r_begin:r_end`` of a
+    disparity image."""
     n = 0
-    h, w = disp.shape
-    for r in range(h):
+    w = disp.shape[1]
+    for r in range(r_begin, r_end):
         for c in range(w):
             v = disp[r, c]
             if v > 0 and v < np.inf:
@@ -121,20 +123,22 @@ def _count_valid(disp):
 
 @nb.njit(cache=True, nogil=True)
 def _readings_kernel(disp, bf, fx, fy, cx, cy, R, t, max_r2, img, want_colors,
-                     want_cov, b, vr, vc, vd, points, pixels, colors, cov, want_pixels=True):
-    """One pass over the valid pixels of ``disp`` in row-major order: Eq. 4.1, the
-    range test, Eq. 4.3/4.4 (``R``, ``t`` of ``T_world_camera``), the pixel, and when
-    asked the colour and the Eq. 4.6 covariance, written straight into the outputs.
+                     want_cov, b, vr, vc, vd, points, pixels, colors, cov, want_pixels,
+                     r_begin, r_end):
+    """One pass over the valid pixels of rows ``r_begin:r_end`` of ``disp`` in
+    row-major order: Eq. 4.1, the range test, Eq. 4.3/4.4 (``R``, ``t`` of
+    ``T_world_camera``), the pixel, and when asked the colour and the Eq. 4.6
+    covariance, written straight into the outputs (from their row 0).
 
     The arithmetic repeats :func:`safetygrid.camera.image_to_camera` (``x = bf / d``,
     ``y = (cx - c) (x / fx)``, ``z = (cy - r) (x / fy)``) and
     :func:`safetygrid.camera.points_to_world` (``R p + t``, summed over ``j = 0, 1, 2`` in order)
     operation for operation. Returns the number of readings written.
     """
-    h, w = disp.shape
+    w = disp.shape[1]
     grey = img.shape[2] == 1
     k = 0
-    for r in range(h):
+    for r in range(r_begin, r_end):
         for c in range(w):
             dv = disp[r, c]
             if not (dv > 0 and dv < np.inf):
@@ -263,7 +267,8 @@ def map_covariances(cov_cam, T_world_camera) -> np.ndarray:
 def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
                    with_covariances: bool = False, stationary: bool = False, index: int = 0,
                    sigma_r: float = 1.0, sigma_c: float = 1.0, sigma_d: float = 0.5,
-                   max_range: float | None = None, with_pixels: bool = True) -> FrameReadings:
+                   max_range: float | None = None, with_pixels: bool = True,
+                   threads: int = 1) -> FrameReadings:
     """One frame's stereo readings in the map frame, as the 3D models consume them.
 
     Parameters
@@ -292,6 +297,10 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     with_pixels : bool
         Also return each reading's ``(row, col)`` (``pixels``; None without). The
         pipeline asks for them only for models that use them (DA).
+    threads : int
+        Triangulate in this many row bands at once (threads; the first band on the
+        caller's). The readings are the same, in the same order, for every value
+        (issue 20, a cost option of the pipeline).
 
     Returns
     -------
@@ -323,6 +332,9 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     if not np.issubdtype(disp.dtype, np.number) or np.issubdtype(disp.dtype, np.complexfloating):
         raise GeometryInputError(f"disparity: expected a real-valued image, got {disp.dtype}")
     T = _check_pose(T_world_camera)
+    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) \
+            or threads < 1:
+        raise GeometryInputError(f"threads: must be a whole number >= 1, got {threads!r}")
     if max_range is not None and not (np.isfinite(max_range) and max_range > 0):
         raise GeometryInputError(f"max_range: must be a finite number > 0, got {max_range}")
     if left_rgb is not None:
@@ -346,7 +358,14 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
         img = np.ascontiguousarray(img if img.ndim == 3 else img[:, :, None])
     else:
         img = _NO_IMAGE
-    n = _count_valid(disp)
+    # row bands, one per thread (the first on the caller's): each band's readings go
+    # to its own rows of the outputs, in row-major order, so the result is the same for
+    # any number of bands
+    h = disp.shape[0]
+    edges = np.linspace(0, h, max(1, min(int(threads), h)) + 1).astype(np.int64)
+    counts = [_count_valid(disp, int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    n = int(starts[-1])
     points = np.empty((n, 3))
     pixels = np.empty((n if with_pixels else 0, 2), dtype=np.int64)
     colors = np.empty((n if want_colors else 0, 3), dtype=np.uint8)
@@ -354,16 +373,28 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     R = np.ascontiguousarray(T[:3, :3])
     t = np.ascontiguousarray(T[:3, 3])
     max_r2 = np.inf if max_range is None else float(max_range) * float(max_range)
-    k = _readings_kernel(disp, float(intr.bf), float(intr.fx), float(intr.fy),
-                         float(intr.cx), float(intr.cy), R, t, max_r2, img, want_colors,
-                         bool(with_covariances), float(intr.baseline), float(sigma_r) ** 2,
-                         float(sigma_c) ** 2, float(sigma_d) ** 2, points, pixels, colors, cov,
-                         bool(with_pixels))
+
+    def band(i: int, background: bool) -> Job:
+        lo, hi = int(starts[i]), int(starts[i + 1])
+        return Job(_readings_kernel, disp, float(intr.bf), float(intr.fx), float(intr.fy),
+                   float(intr.cx), float(intr.cy), R, t, max_r2, img, want_colors,
+                   bool(with_covariances), float(intr.baseline), float(sigma_r) ** 2,
+                   float(sigma_c) ** 2, float(sigma_d) ** 2, points[lo:hi],
+                   pixels[lo:hi] if with_pixels else pixels,
+                   colors[lo:hi] if want_colors else colors,
+                   cov[lo:hi] if with_covariances else cov, bool(with_pixels),
+                   int(edges[i]), int(edges[i + 1]), background=background)
+
+    jobs = [band(i, True) for i in range(1, len(counts))]
+    written = [band(0, False).wait()] + [j.wait() for j in jobs]
+    k = int(sum(written))
     if k < n:  # max_range dropped some: copy, so the big buffers are not kept alive
-        points = points[:k].copy()
-        pixels = pixels[:k].copy() if with_pixels else pixels
-        colors = colors[:k].copy() if want_colors else colors
-        cov = cov[:k].copy() if with_covariances else cov
+        keep = np.concatenate([np.arange(starts[i], starts[i] + m)
+                               for i, m in enumerate(written)]).astype(np.int64)
+        points = points[keep]
+        pixels = pixels[keep] if with_pixels else pixels
+        colors = colors[keep] if want_colors else colors
+        cov = cov[keep] if with_covariances else cov
     colors = colors if want_colors else None
     covariances = cov if with_covariances else None
     return FrameReadings(points=points, origin=T[:3, 3].copy(), covariances=covariances,

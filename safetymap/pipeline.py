@@ -21,7 +21,6 @@ methods the model, any :class:`~safetymap.analysis.base.Analysis` the analysis.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -31,6 +30,7 @@ import numpy as np
 
 from safetygrid import GridSpec, InputError, SafetyMap
 from safetymap.analysis.base import RobotLimits
+from safetymap.concurrency import Job
 from safetymap.registry import (
     Step,
     accepted_params,
@@ -49,8 +49,7 @@ METHODS: tuple[str, ...] = ("cs+og+pf", "ss+og+pf", "es+og+pf", "cs+da+pf",
 PIPELINE_PARAMS: tuple[str, ...] = ("disparity_source", "map_half_size", "max_range",
                                     "map_resolution", "footprint", "motion_dropoffs",
                                     "motion_params", "motion_delta_t", "motion_min_votes",
-                                    "motion_frame_gap", "motion_every",
-                                    "concurrent_free_space")
+                                    "motion_frame_gap", "motion_every", "threads")
 
 #: ``motion`` is the Chapter 7 detector and its §7.3 combination (0 s when it is off).
 STAGES: tuple[str, ...] = ("stereo", "readings", "model", "analysis", "motion", "total")
@@ -70,35 +69,6 @@ __all__ = ["METHODS", "MOUNT_PARAMS", "PIPELINE_PARAMS", "Pipeline", "PipelineIn
 
 class PipelineInputError(InputError):
     """A bad pipeline argument (method, parameter, disparity source)."""
-
-
-class _Job:
-    """``fn(*args, **kwargs)`` on a thread of its own (``background``) or right away;
-    :meth:`wait` returns its result or raises its exception in the caller's thread."""
-
-    def __init__(self, fn, *args, background: bool = True, **kwargs) -> None:
-        self._result: Any = None
-        self._error: BaseException | None = None
-        self._thread: threading.Thread | None = None
-        if background:
-            self._thread = threading.Thread(target=self._run, args=(fn, args, kwargs),
-                                            name="safetymap-free-space", daemon=True)
-            self._thread.start()
-        else:
-            self._run(fn, args, kwargs)
-
-    def _run(self, fn, args, kwargs) -> None:
-        try:
-            self._result = fn(*args, **kwargs)
-        except BaseException as e:  # re-raised by wait()
-            self._error = e
-
-    def wait(self) -> Any:
-        if self._thread is not None:
-            self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._result
 
 
 def _name_of(step: Any, default: str) -> str:
@@ -161,12 +131,14 @@ class Pipeline:
     motion_every : int
         Run the detector's Algorithm 3 on every ``motion_every``-th moving frame only
         (its ``detect_every``; 1: every frame). A cost option.
-    concurrent_free_space : bool
-        Insert the frame's readings into the analysis's free-space record
-        (:mod:`safetymap.model.free_space`) on a second thread while the model takes
-        them on this one (both are compiled kernels that release the GIL; they read the
-        same readings and write separate state, so the maps are identical either way).
-        A cost option (issue 20); False runs the two one after the other.
+    threads : int
+        Threads the pipeline's own steps use (a cost option, issue 20; the maps are the
+        same for every value): with 2 or more, the frame's readings are triangulated in
+        ``threads`` row bands at once (:func:`safetymap.geometry.frame_readings`), and
+        the analysis's free-space record (:mod:`safetymap.model.free_space`) takes the
+        readings on a second thread while the model takes them on this one. Both are
+        compiled kernels that release the GIL and write separate outputs. 1: everything
+        on the caller's thread. The stereo step keeps its own threads (OpenCV's).
     footprint : bool
         Extension: after each frame's readings, insert the ground under the robot's
         footprint (``limits.radius``) into the model as ground evidence, for models
@@ -201,7 +173,7 @@ class Pipeline:
                  footprint: bool = True, motion_dropoffs: bool = False,
                  motion_params: dict[str, Any] | None = None, motion_delta_t: float = 3.0,
                  motion_min_votes: int = 6, motion_frame_gap: int = 5, motion_every: int = 1,
-                 concurrent_free_space: bool = True, method: str | None = None, params: dict[str, Any] | None = None) -> None:
+                 threads: int = 2, method: str | None = None, params: dict[str, Any] | None = None) -> None:
         if disparity_source not in ("stereo", "exact"):
             raise PipelineInputError(
                 f"disparity_source: must be 'stereo' or 'exact', got {disparity_source!r}")
@@ -232,10 +204,10 @@ class Pipeline:
         if not isinstance(footprint, (bool, np.bool_)):
             raise PipelineInputError(f"footprint: must be true or false, got {footprint!r}")
         self.footprint = bool(footprint)
-        if not isinstance(concurrent_free_space, (bool, np.bool_)):
-            raise PipelineInputError("concurrent_free_space: must be true or false, "
-                                     f"got {concurrent_free_space!r}")
-        self.concurrent_free_space = bool(concurrent_free_space)
+        if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) \
+                or threads < 1:
+            raise PipelineInputError(f"threads: must be a whole number >= 1, got {threads!r}")
+        self.threads = int(threads)
         if not isinstance(motion_dropoffs, (bool, np.bool_)):
             raise PipelineInputError(
                 f"motion_dropoffs: must be true or false, got {motion_dropoffs!r}")
@@ -456,17 +428,17 @@ class Pipeline:
             with_covariances=self.needs_covariances,
             stationary=bool(getattr(frame, "stationary", False)),
             index=int(getattr(frame, "index", 0)), max_range=self.max_range,
-            with_pixels=self.needs_pixels)
+            with_pixels=self.needs_pixels, threads=self.threads)
         t2 = time.perf_counter()
         self.model.recenter(pose[:2])
         free_space_job = None
         if self.free_space is not None:
             self.free_space.align(self.model.origin)
-            free_space_job = _Job(
+            free_space_job = Job(
                 self.free_space.insert, readings, bf=float(intr.baseline * intr.fx),
                 ground_z=float(pose[2]), center=pose[:2],
                 max_distance=float(getattr(self.analysis, "free_space_radius", np.inf)),
-                background=self.concurrent_free_space)
+                background=self.threads > 1)
         try:
             self.model.insert(readings)
             insert_ground = getattr(self.model, "insert_ground", None)

@@ -116,7 +116,7 @@ AUDIT: dict[str, dict[str, str]] = {
     "pipeline": {"disparity_source": _C, "map_half_size": _D, "max_range": _C,
                  "map_resolution": _D, "footprint": _X,
                  # a cost option: the maps are the same either way (issue 20)
-                 "concurrent_free_space": _C},
+                 "threads": _C},
     "cs": {"num_disparities": _C, "block_size": _C, "min_disparity": _C,
            "texture_threshold": _D, "uniqueness_ratio": _D, "speckle_window": _D,
            "speckle_range": _D, "prefilter_cap": _C, "prefilter_size": _C,

@@ -14,8 +14,9 @@ same machine load), its median taken; the frame's ratio is the pipeline's time o
 median, and the reported ratio is the median of the per-frame ratios. Both run in this
 process with OpenCV's thread setting untouched (``ctx.info["pipeline_cv2_threads"]``;
 CS calls the same StereoBM); the pipeline's numba kernels are single-threaded, but the
-pipeline fills the analysis's free-space record on a second thread while the model takes
-the readings (``concurrent_free_space``, on by default: the ratio counts wall time). The bare
+pipeline runs two of them at once where they are independent (``threads=2``, the
+default: readings in two row bands, the free-space record beside the model; the ratio
+counts wall time). The bare
 call gets its grey images ready-made, the pipeline gets the RGB pair (its colour
 conversion is part of its cost). Numba compilation and the first StereoBM call are
 excluded by the warm-up.

@@ -155,6 +155,28 @@ def test_colors_and_max_range():
         assert b.pixels is None and np.array_equal(a.points, b.points)
 
 
+@pytest.mark.parametrize("threads", [2, 3, 7, 500])
+def test_row_bands_give_the_same_readings_in_the_same_order(threads):
+    """Triangulating in row bands on several threads (issue 20) changes nothing: points,
+    pixels, colours and covariances equal the one-band result, also when ``max_range``
+    drops readings in some bands and bands have no valid pixel."""
+    rng = np.random.default_rng(3)
+    disp = rng.uniform(0.5, 40.0, (INTR.height, INTR.width))
+    disp[rng.random(disp.shape) < 0.3] = np.nan
+    disp[40:70] = np.nan                                  # whole bands without readings
+    rgb = rng.integers(0, 256, (INTR.height, INTR.width, 3), dtype=np.uint8)
+    for kw in ({}, {"max_range": 5.0}, {"left_rgb": rgb, "with_covariances": True},
+               {"max_range": 5.0, "left_rgb": rgb, "with_covariances": True}):
+        one = frame_readings(disp, INTR, _pose(), **kw)
+        many = frame_readings(disp, INTR, _pose(), threads=threads, **kw)
+        assert len(one.points) > 100
+        for name in ("points", "pixels", "colors", "covariances"):
+            a, b = getattr(one, name), getattr(many, name)
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert np.array_equal(a, b), name
+
+
 def test_flags_pass_through():
     disp = np.full((INTR.height, INTR.width), 3.0)
     fr = frame_readings(disp, INTR, np.eye(4), stationary=True, index=7)
@@ -169,6 +191,8 @@ def test_flags_pass_through():
     ({"T_world_camera": np.full((4, 4), np.nan)}, "T_world_camera"),
     ({"left_rgb": np.zeros((10, 10, 3), np.uint8)}, "left_rgb"),
     ({"max_range": -1.0}, "max_range"),
+    ({"threads": 0}, "threads"),
+    ({"threads": 1.5}, "threads"),
 ])
 def test_bad_input_names_the_field(kwargs, field):
     args = {"disparity": np.ones((INTR.height, INTR.width)), "intr": INTR,

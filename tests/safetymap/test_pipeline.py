@@ -297,20 +297,22 @@ def test_bench_pipeline_reports_its_keys(monkeypatch):
     assert ctx.info["pipeline_input"].startswith("aces-ramp drive, 160x120, 4 warm-up frames, 3 timed")
 
 
-def test_concurrent_free_space_changes_no_map(scene, frames):
-    """The free-space record filled on a second thread (the default) gives the same maps,
-    bit for bit, as filled after the model on the caller's thread (issue 20)."""
-    seq = Pipeline.from_method("cs+og+pf", scene=scene, params={"concurrent_free_space": False})
+def test_threads_change_no_map(scene, frames):
+    """Readings in row bands and the free-space record filled on a second thread (the
+    default, threads=2) give the same maps, bit for bit, as everything on the caller's
+    thread (issue 20)."""
+    seq = Pipeline.from_method("cs+og+pf", scene=scene, params={"threads": 1})
     conc = Pipeline.from_method("cs+og+pf", scene=scene)
-    assert conc.concurrent_free_space and not seq.concurrent_free_space
+    assert conc.threads == 2 and seq.threads == 1
     assert conc.free_space is not None
     for f in frames:
         a, b = seq.process(f), conc.process(f)
         np.testing.assert_array_equal(a.labels, b.labels)
     assert conc.free_space.rays_walked == seq.free_space.rays_walked > 0
     np.testing.assert_array_equal(conc.free_space.counts(), seq.free_space.counts())
-    with pytest.raises(InputError, match="concurrent_free_space"):
-        Pipeline.from_method("cs+og+pf", scene=scene, params={"concurrent_free_space": "yes"})
+    for bad in ("2", 0, True):
+        with pytest.raises(InputError, match="threads"):
+            Pipeline.from_method("cs+og+pf", scene=scene, params={"threads": bad})
 
 
 def test_an_error_of_the_free_space_thread_reaches_the_caller(scene, frames, monkeypatch):

@@ -30,7 +30,6 @@ import numpy as np
 
 from safetygrid import GridSpec, InputError, SafetyMap
 from safetymap.analysis.base import RobotLimits
-from safetymap.concurrency import Job
 from safetymap.registry import (
     Step,
     accepted_params,
@@ -433,10 +432,12 @@ class Pipeline:
         self.model.recenter(pose[:2])
         free_space_job = None
         if self.free_space is not None:
+            # picked and walked on a second thread while the model takes the readings
+            # here; this thread then shares the rest of the walk (finish)
             self.free_space.align(self.model.origin)
-            free_space_job = Job(
-                self.free_space.insert, readings, bf=float(intr.baseline * intr.fx),
-                ground_z=float(pose[2]), center=pose[:2],
+            free_space_job = self.free_space.start_insert(
+                readings, bf=float(intr.baseline * intr.fx), ground_z=float(pose[2]),
+                center=pose[:2],
                 max_distance=float(getattr(self.analysis, "free_space_radius", np.inf)),
                 background=self.threads > 1)
         try:
@@ -448,7 +449,7 @@ class Pipeline:
             voxels = self.model.occupied()
         finally:
             if free_space_job is not None:
-                free_space_job.wait()
+                free_space_job.finish()
         grid = self.window(pose[:2])
         extra = {}
         if self.free_space is not None:

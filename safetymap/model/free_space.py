@@ -47,6 +47,7 @@ and the pipeline fills it on a second thread while the model takes the readings.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numba as nb
@@ -54,9 +55,10 @@ import numpy as np
 
 from safetygrid import GridSpec, InputError
 from safetygrid.errors import check_positive
+from safetymap.concurrency import Job
 from safetymap.model.occupancy import _shift_axis
 
-__all__ = ["FreeSpaceColumns", "FreeSpaceInputError", "FreeSpaceMap"]
+__all__ = ["FrameInsert", "FreeSpaceColumns", "FreeSpaceInputError", "FreeSpaceMap"]
 
 #: Saturation of the per-bin frame counts (uint8: the tests ask for a few frames).
 _MAX_COUNT = 255
@@ -386,6 +388,7 @@ class FreeSpaceColumns:
         # hundred kB, cache-resident, cleared per frame)
         self._vbits = np.zeros(-(-(2 * EXTEND + 1) ** 2 * nx * ny * nz // 64), dtype=np.uint64)
         self._fbits = np.zeros(-(-nx * ny * self.n_bins // 64), dtype=np.uint64)
+        self._fbits_helper = np.zeros_like(self._fbits)   # a second thread's bits
         self._selected = np.zeros(0, dtype=np.int64)
         self._origin = np.array([0.0, 0.0, self.z_min])
         self._placed = False
@@ -473,9 +476,22 @@ class FreeSpaceColumns:
         int
             Rays walked.
         """
+        return self.start_insert(readings, bf=bf, ground_z=ground_z, center=center,
+                                 max_distance=max_distance, background=False).finish()
+
+    def start_insert(self, readings, *, bf: float | None = None, ground_z: float = 0.0,
+                     center=None, max_distance: float = np.inf,
+                     background: bool = True) -> FrameInsert:
+        """Begin adding one frame's rays (the arguments of :meth:`insert`); with
+        ``background`` a thread of its own picks the rays and starts walking them at
+        once. The frame is added by :meth:`FrameInsert.finish`, which also walks, on
+        the caller's thread, the rays not yet taken: a caller with other work of the
+        frame (the model's insertion) does it in between and then shares the walk.
+        The counts are the same as :meth:`insert`'s (bits are OR-ed, the order of the
+        rays does not matter). Do not touch the record until ``finish`` returned."""
         if getattr(readings, "stationary", False):
-            return 0
-        pts = np.asarray(readings.points, dtype=np.float64).reshape(-1, 3)
+            return FrameInsert(self, None)
+        pts = np.ascontiguousarray(np.asarray(readings.points, dtype=np.float64).reshape(-1, 3))
         o = np.asarray(readings.origin, dtype=np.float64).ravel()
         if o.shape != (3,) or not np.all(np.isfinite(o)):
             raise FreeSpaceInputError("readings.origin: expected a finite (3,)")
@@ -484,24 +500,16 @@ class FreeSpaceColumns:
         coeff = 0.0
         if bf is not None and float(bf) > 0:
             coeff = self.range_sigmas * self.disparity_sigma / float(bf)
-        nx, ny, nz = self.shape
+        nx, ny, _ = self.shape
         g = self._origin
         c = o[:2] if center is None else np.asarray(center, dtype=np.float64).ravel()[:2]
-        pts = np.ascontiguousarray(pts)
         if self._selected.shape[0] < pts.shape[0]:
             self._selected = np.empty(pts.shape[0], dtype=np.int64)
-        self._vbits[:] = 0
-        self._fbits[:] = 0
-        n_sel = _select_rays(pts, float(g[0]), float(g[1]), float(g[2]), self.resolution,
-                             nx, ny, nz, self._vbits, self._selected)
-        n = _walk_rays(pts, self._selected, n_sel, float(o[0]), float(o[1]), float(o[2]),
-                       float(g[0]), float(g[1]), float(g[2]), self.resolution, nx, ny,
-                       self.bin_size, self.n_bins, self._fbits, self.end_margin, coeff,
-                       float(ground_z) + self.height_above, float(c[0]), float(c[1]),
-                       float(max_distance))
-        _count_frame(self._fbits, self._counts.reshape(-1))
-        self.rays_walked += int(n)
-        return int(n)
+        walk_args = (float(o[0]), float(o[1]), float(o[2]), float(g[0]), float(g[1]),
+                     float(g[2]), self.resolution, nx, ny, self.bin_size, self.n_bins)
+        walk_tail = (self.end_margin, coeff, float(ground_z) + self.height_above,
+                     float(c[0]), float(c[1]), float(max_distance))
+        return FrameInsert(self, pts, walk_args, walk_tail, background=background)
 
     # ------------------------------------------------------------------ queries
     def counts(self) -> np.ndarray:
@@ -526,3 +534,87 @@ class FreeSpaceColumns:
             if x1 > x0 and y1 > y0:
                 out[y0:y1, x0:x1] = self._counts[y0 + dv:y1 + dv, x0 + du:x1 + du]
         return FreeSpaceMap(out, float(self.z_min), self.bin_size, grid)
+
+
+class FrameInsert:
+    """One frame's insertion into a :class:`FreeSpaceColumns`, its ray walk shared by
+    the threads that call :meth:`finish` or run it in the background
+    (:meth:`FreeSpaceColumns.start_insert`).
+
+    The readings' rays are picked once (:func:`_select_rays`); then every thread takes
+    the next ``CHUNK`` rays under a lock and walks them into a bit set of its own;
+    :meth:`finish` ORs the bit sets and adds the frame to the counts.
+    """
+
+    #: Rays a thread takes at a time (about 0.1-0.2 ms of walking).
+    CHUNK = 256
+
+    def __init__(self, record: FreeSpaceColumns, points, walk_args=(), walk_tail=(), *,
+                 background: bool = False) -> None:
+        self._record = record
+        self._points = points
+        self._walk_args = walk_args
+        self._walk_tail = walk_tail
+        self._next = 0
+        self._n_sel = 0
+        self._rays = 0
+        self._lock = threading.Lock()
+        self._picked = threading.Event()
+        self._job: Job | None = None
+        if points is None:
+            return
+        record._vbits[:] = 0
+        record._fbits[:] = 0
+        if background:
+            self._job = Job(self._pick_and_walk, record._fbits)
+        else:
+            self._pick()
+
+    def _pick(self) -> None:
+        r = self._record
+        nx, ny, nz = r.shape
+        g = r._origin
+        try:
+            self._n_sel = int(_select_rays(self._points, float(g[0]), float(g[1]),
+                                           float(g[2]), r.resolution, nx, ny, nz, r._vbits,
+                                           r._selected))
+        finally:
+            self._picked.set()
+
+    def _walk(self, fbits) -> int:
+        """Walk chunks of the picked rays into ``fbits`` until none is left."""
+        self._picked.wait()
+        sel = self._record._selected
+        n = 0
+        while True:
+            with self._lock:
+                j = self._next
+                self._next = j + self.CHUNK
+            if j >= self._n_sel:
+                return n
+            m = min(self.CHUNK, self._n_sel - j)
+            n += int(_walk_rays(self._points, sel[j:j + m], m, *self._walk_args, fbits,
+                                *self._walk_tail))
+
+    def _pick_and_walk(self, fbits) -> int:
+        self._pick()
+        return self._walk(fbits)
+
+    def finish(self) -> int:
+        """Walk the rays left on this thread, wait for the background thread, add the
+        frame to the counts; returns the rays walked (0 for a stationary frame)."""
+        if self._points is None:
+            return 0
+        r = self._record
+        if self._job is None:
+            n = self._walk(r._fbits)
+        else:
+            mine = r._fbits_helper
+            mine[:] = 0
+            n = self._walk(mine)
+            n += int(self._job.wait())
+            np.bitwise_or(r._fbits, mine, out=r._fbits)
+        _count_frame(r._fbits, r._counts.reshape(-1))
+        r.rays_walked += n
+        self._points = None
+        return n

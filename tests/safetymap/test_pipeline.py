@@ -316,11 +316,13 @@ def test_threads_change_no_map(scene, frames):
 
 
 def test_an_error_of_the_free_space_thread_reaches_the_caller(scene, frames, monkeypatch):
+    import safetymap.model.free_space as fs_module
+
     pipe = Pipeline.from_method("cs+og+pf", scene=scene)
 
     def broken(*args, **kwargs):
         raise RuntimeError("free-space record broke")
 
-    monkeypatch.setattr(pipe.free_space, "insert", broken)
+    monkeypatch.setattr(fs_module, "_select_rays", broken)
     with pytest.raises(RuntimeError, match="free-space record broke"):
         pipe.process(frames[0])

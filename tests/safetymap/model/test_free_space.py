@@ -292,3 +292,25 @@ def test_record_equals_the_straightforward_reference_exactly(height_above, max_d
                             height_above=height_above)
     assert ref.sum() > 10_000                  # the scenes put rays through the window
     assert np.array_equal(fs.counts(), ref)
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 256, 10**6])
+def test_a_walk_shared_between_threads_gives_the_same_counts(chunk, monkeypatch):
+    """start_insert in the background, the caller sharing the walk in chunks of any
+    size (FrameInsert), counts what insert counts, frame after frame."""
+    from safetymap.model.free_space import FrameInsert
+
+    monkeypatch.setattr(FrameInsert, "CHUNK", chunk)
+    rng = np.random.default_rng(11)
+    seq, shared = _record(height_above=1.4), _record(height_above=1.4)
+    for i in range(4):
+        cam = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), 1.2])
+        pts = np.column_stack([cam[:2] + rng.uniform(-6, 6, (3000, 2)),
+                               rng.choice([0.0, -0.3, 0.7], 3000)])
+        fr = FrameReadings(points=pts, origin=cam, index=i, stationary=(i == 2))
+        n_seq = seq.insert(fr, bf=60.0, center=cam[:2], max_distance=4.45)
+        work = shared.start_insert(fr, bf=60.0, center=cam[:2], max_distance=4.45)
+        assert work.finish() == n_seq
+        assert (n_seq == 0) == (i == 2)
+        assert np.array_equal(seq.counts(), shared.counts())
+    assert seq.rays_walked == shared.rays_walked > 1000

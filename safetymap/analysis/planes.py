@@ -656,7 +656,8 @@ class PlaneAnalysis:
         blocked = None
         if self.gap_seeds and self.gap_seed_evidence and free_space is not None:
             # cells without data that rays crossed below the robot's level: seen, no ground
-            level = np.full(grid.shape, float(pose[2]) - p["h_T"])
+            # (NaN on cells with data: passes_below skips them, the mask drops them)
+            level = np.where(hm.has_data, np.nan, float(pose[2]) - p["h_T"])
             blocked = ~hm.has_data & (free_space.passes_below(level, self.free_depth)
                                       >= self.free_min_frames)
         segs = traversable_segments(hm, pose[:2], w_g, w_T=self.w_T,

@@ -8,6 +8,7 @@ is wrong. The CLI turns it into that line on stderr and exit code 2, no tracebac
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 
@@ -26,3 +27,12 @@ def check_positive(name: str, value: Any, *, allow_zero: bool = False,
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise error(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
     return v
+
+
+def check_count(name: str, value: Any, *, minimum: int = 1,
+                error: type[InputError] = InputError) -> int:
+    """``value`` as an int that is a whole number ``>= minimum`` (bools refused);
+    otherwise ``error`` (an :class:`InputError` subclass) naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise error(f"{name}: must be a whole number >= {minimum}, got {value!r}")
+    return int(value)

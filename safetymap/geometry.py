@@ -31,7 +31,7 @@ import numba as nb
 import numpy as np
 
 from safetygrid.camera import Intrinsics
-from safetygrid.errors import InputError
+from safetygrid.errors import InputError, check_count
 from safetymap.concurrency import Job
 from safetymap.model.base import FrameReadings
 
@@ -332,9 +332,7 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     if not np.issubdtype(disp.dtype, np.number) or np.issubdtype(disp.dtype, np.complexfloating):
         raise GeometryInputError(f"disparity: expected a real-valued image, got {disp.dtype}")
     T = _check_pose(T_world_camera)
-    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) \
-            or threads < 1:
-        raise GeometryInputError(f"threads: must be a whole number >= 1, got {threads!r}")
+    threads = check_count("threads", threads, error=GeometryInputError)
     if max_range is not None and not (np.isfinite(max_range) and max_range > 0):
         raise GeometryInputError(f"max_range: must be a finite number > 0, got {max_range}")
     if left_rgb is not None:

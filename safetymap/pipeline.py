@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from safetygrid import GridSpec, InputError, SafetyMap
+from safetygrid.errors import check_count
 from safetymap.analysis.base import RobotLimits
 from safetymap.registry import (
     Step,
@@ -203,10 +204,7 @@ class Pipeline:
         if not isinstance(footprint, (bool, np.bool_)):
             raise PipelineInputError(f"footprint: must be true or false, got {footprint!r}")
         self.footprint = bool(footprint)
-        if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) \
-                or threads < 1:
-            raise PipelineInputError(f"threads: must be a whole number >= 1, got {threads!r}")
-        self.threads = int(threads)
+        self.threads = check_count("threads", threads, error=PipelineInputError)
         if not isinstance(motion_dropoffs, (bool, np.bool_)):
             raise PipelineInputError(
                 f"motion_dropoffs: must be true or false, got {motion_dropoffs!r}")

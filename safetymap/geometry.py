@@ -35,7 +35,11 @@ from safetygrid.errors import InputError, check_count
 from safetymap.concurrency import Job
 from safetymap.model.base import FrameReadings
 
-__all__ = ["GeometryInputError", "camera_covariances", "frame_readings", "map_covariances"]
+#: Fewest pixels per row band of :func:`frame_readings` with ``threads > 1`` (a
+#: 640x480 image makes three bands at most, a 320x240 one a single band).
+BAND_PIXELS = 100_000
+
+__all__ = ["BAND_PIXELS", "GeometryInputError", "camera_covariances", "frame_readings", "map_covariances"]
 
 
 class GeometryInputError(InputError):
@@ -298,9 +302,11 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
         Also return each reading's ``(row, col)`` (``pixels``; None without). The
         pipeline asks for them only for models that use them (DA).
     threads : int
-        Triangulate in this many row bands at once (threads; the first band on the
-        caller's). The readings are the same, in the same order, for every value
-        (issue 20, a cost option of the pipeline).
+        Triangulate in up to this many row bands at once (threads; the first band on
+        the caller's), each of at least :data:`BAND_PIXELS` pixels (smaller images in
+        one band: a thread's start costs more than it saves there). The readings are
+        the same, in the same order, for every value (issue 20, a cost option of the
+        pipeline).
 
     Returns
     -------
@@ -359,8 +365,9 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     # row bands, one per thread (the first on the caller's): each band's readings go
     # to its own rows of the outputs, in row-major order, so the result is the same for
     # any number of bands
-    h = disp.shape[0]
-    edges = np.linspace(0, h, max(1, min(int(threads), h)) + 1).astype(np.int64)
+    h, w = disp.shape
+    n_bands = max(1, min(int(threads), h, (h * w) // BAND_PIXELS))
+    edges = np.linspace(0, h, n_bands + 1).astype(np.int64)
     counts = [_count_valid(disp, int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
     starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     n = int(starts[-1])

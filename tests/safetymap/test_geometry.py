@@ -156,10 +156,13 @@ def test_colors_and_max_range():
 
 
 @pytest.mark.parametrize("threads", [2, 3, 7, 500])
-def test_row_bands_give_the_same_readings_in_the_same_order(threads):
+def test_row_bands_give_the_same_readings_in_the_same_order(threads, monkeypatch):
     """Triangulating in row bands on several threads (issue 20) changes nothing: points,
     pixels, colours and covariances equal the one-band result, also when ``max_range``
     drops readings in some bands and bands have no valid pixel."""
+    import safetymap.geometry as geometry
+
+    monkeypatch.setattr(geometry, "BAND_PIXELS", 100)   # bands on a 160x120 image
     rng = np.random.default_rng(3)
     disp = rng.uniform(0.5, 40.0, (INTR.height, INTR.width))
     disp[rng.random(disp.shape) < 0.3] = np.nan

@@ -135,46 +135,97 @@ def _below(counts, level, z0, bin_h, depth):  # pragma: no cover - compiled
     return out
 
 
+#: Readings per chunk of :func:`_select_rays`' vectorised voxel pass.
+_CHUNK = 512
+#: Voxel codes of :func:`_select_rays`: outside the extended lattice (or not finite),
+#: and "divide to be sure" (within 1e-9 voxel of a lattice plane, or far out).
+_OUTSIDE = -2
+_EXACT = -3
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out):  # pragma: no cover
+def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out, xyz, code):  # pragma: no cover
     """One ray per end voxel and frame (the §5.2 rule): the index of the first finite
     reading of ``points`` in each voxel of the lattice extended by ``EXTEND`` windows
     each way, in reading order, written to ``out``; returns how many. ``vbits`` (one
     bit per extended voxel, zero on entry) marks the voxels taken. Readings beyond the
     extended lattice are dropped (their rays are far above the ground inside the
-    window)."""
+    window).
+
+    The voxel of a reading is ``floor((p - g) / res)`` per axis (``z`` clamped to the
+    lattice). Per chunk of ``_CHUNK`` readings (copied to the rows of ``xyz``, (3,
+    _CHUNK) scratch, so that the loop vectorises) it is computed as ``floor((p - g) *
+    (1 / res))``: the product differs from the quotient by at most ``3.4e-16 |y|``
+    (three roundings), so where it is more than ``1e-9`` from every integer (and
+    ``|y| < 1e6``) both have the same floor; the other readings (``_EXACT``: near a
+    lattice plane, far out, or not finite) are divided as before. The same voxels as
+    dividing every reading (the test keeps that version as its reference)."""
     ex = EXTEND * nx
     ey = EXTEND * ny
     wx = nx + 2 * ex
     wy = ny + 2 * ey
+    inv = 1.0 / res
+    eps = 1e-9
+    x = xyz[0]
+    y = xyz[1]
+    z = xyz[2]
     n = 0
     last = -1
-    for k in range(points.shape[0]):
-        p0 = points[k, 0]
-        p1 = points[k, 1]
-        p2 = points[k, 2]
-        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
-            continue
-        vi = math.floor((p0 - g0) / res) + ex
-        vj = math.floor((p1 - g1) / res) + ey
-        if not (0 <= vi < wx and 0 <= vj < wy):
-            continue
-        vk = math.floor((p2 - g2) / res)
-        if vk < 0:
-            vk = 0
-        if vk > nz - 1:
-            vk = nz - 1
-        lin = (int(vi) * wy + int(vj)) * nz + int(vk)
-        if lin == last:                    # neighbouring pixels: mostly the same voxel
-            continue
-        last = lin
-        w = lin >> 6
-        bit = np.uint64(1) << np.uint64(lin & 63)
-        if vbits[w] & bit:
-            continue
-        vbits[w] |= bit
-        out[n] = k
-        n += 1
+    npts = points.shape[0]
+    for j0 in range(0, npts, _CHUNK):
+        m = min(_CHUNK, npts - j0)
+        for t in range(m):
+            x[t] = points[j0 + t, 0]
+            y[t] = points[j0 + t, 1]
+            z[t] = points[j0 + t, 2]
+        for t in range(m):
+            y0 = (x[t] - g0) * inv
+            y1 = (y[t] - g1) * inv
+            y2 = (z[t] - g2) * inv
+            f0 = np.floor(y0)
+            f1 = np.floor(y1)
+            f2 = np.floor(y2)
+            safe = ((np.abs(y0) < 1e6) & (y0 - f0 > eps) & (f0 + 1.0 - y0 > eps)
+                    & (np.abs(y1) < 1e6) & (y1 - f1 > eps) & (f1 + 1.0 - y1 > eps)
+                    & (np.abs(y2) < 1e6) & (y2 - f2 > eps) & (f2 + 1.0 - y2 > eps))
+            vi = min(max(f0 + ex, 0.0), wx - 1.0)
+            vj = min(max(f1 + ey, 0.0), wy - 1.0)
+            vk = min(max(f2, 0.0), nz - 1.0)
+            inside = (0.0 <= f0 + ex) & (f0 + ex < wx) & (0.0 <= f1 + ey) & (f1 + ey < wy)
+            # the linear index in float64: exact for whole numbers below 2**53
+            lin = int((vi * wy + vj) * nz + vk)
+            c = lin if inside else _OUTSIDE
+            code[t] = c if safe else _EXACT
+        for t in range(m):
+            c = code[t]
+            if c == _EXACT:
+                p0 = x[t]
+                p1 = y[t]
+                p2 = z[t]
+                if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
+                    continue
+                wi = math.floor((p0 - g0) / res) + ex
+                wj = math.floor((p1 - g1) / res) + ey
+                if not (0 <= wi < wx and 0 <= wj < wy):
+                    continue
+                wk = math.floor((p2 - g2) / res)
+                if wk < 0:
+                    wk = 0
+                if wk > nz - 1:
+                    wk = nz - 1
+                c = (int(wi) * wy + int(wj)) * nz + int(wk)
+            elif c == _OUTSIDE:
+                continue
+            if c == last:                  # neighbouring pixels: mostly the same voxel
+                continue
+            last = c
+            w = c >> 6
+            bit = np.uint64(1) << np.uint64(c & 63)
+            if vbits[w] & bit:
+                continue
+            vbits[w] |= bit
+            out[n] = j0 + t
+            n += 1
     return n
 
 
@@ -390,6 +441,8 @@ class FreeSpaceColumns:
         self._fbits = np.zeros(-(-nx * ny * self.n_bins // 64), dtype=np.uint64)
         self._fbits_helper = np.zeros_like(self._fbits)   # a second thread's bits
         self._selected = np.zeros(0, dtype=np.int64)
+        self._xyz = np.zeros((3, _CHUNK))                      # _select_rays' scratch
+        self._code = np.zeros(_CHUNK, dtype=np.int64)
         self._origin = np.array([0.0, 0.0, self.z_min])
         self._placed = False
         self.rays_walked = 0
@@ -577,7 +630,7 @@ class FrameInsert:
         try:
             self._n_sel = int(_select_rays(self._points, float(g[0]), float(g[1]),
                                            float(g[2]), r.resolution, nx, ny, nz, r._vbits,
-                                           r._selected))
+                                           r._selected, r._xyz, r._code))
         finally:
             self._picked.set()
 

@@ -280,6 +280,8 @@ def test_record_equals_the_straightforward_reference_exactly(height_above, max_d
         pts[200:210] = cam
         pts[210:220, rng.integers(0, 3, 10)] = np.nan
         pts[220:230, 2] = np.inf
+        # readings a million voxels out (divided, never multiplied: _EXACT)
+        pts[240:245] = cam + np.array([1e5, -2e5, 3.0])
         # near-vertical rays: one column's piece spans more than 64 bins (two words)
         pts[230:240] = cam + np.column_stack([rng.uniform(-0.05, 0.05, (10, 2)),
                                               np.full(10, -2.5)])
@@ -314,3 +316,50 @@ def test_a_walk_shared_between_threads_gives_the_same_counts(chunk, monkeypatch)
         assert (n_seq == 0) == (i == 2)
         assert np.array_equal(seq.counts(), shared.counts())
     assert seq.rays_walked == shared.rays_walked > 1000
+
+
+def test_ray_pick_divides_where_the_reciprocal_could_round_across_a_plane():
+    """_select_rays multiplies by 1 / res except within 1e-9 voxel of a lattice plane:
+    readings on and one ulp beside every plane (where floor((p - g) / res) and
+    floor((p - g) * (1 / res)) differ for some) pick the voxels division picks."""
+    from safetymap.model.free_space import _CHUNK, _select_rays
+
+    g, res, nx, ny, nz = (-5.0, -5.0, -1.55), 0.1, 100, 100, 30
+    k = np.arange(-100, 200)
+    on = g[0] + k * res
+    xs = np.concatenate([on, np.nextafter(on, np.inf), np.nextafter(on, -np.inf)])
+    rng = np.random.default_rng(5)
+    # one axis on (or an ulp beside) a plane, the other two inside a voxel
+    sets = []
+    for axis in range(3):
+        p = np.asarray(g) + (rng.integers(-50, 150, (xs.size, 3)) + rng.uniform(0.2, 0.8, (xs.size, 3))) * res
+        p[:, axis] = xs - g[0] + g[axis]
+        sets.append(p)
+    pts = np.concatenate(sets)
+    # first the centres of the voxels division gives them: a reading that goes to
+    # another voxel then shows as an extra pick
+    centres = np.asarray(g) + (np.floor((pts - np.asarray(g)) / res) + 0.5) * res
+    pts = np.concatenate([centres, pts, [[np.nan, 0.0, 0.0], [1e7, 0.0, 0.0], [0.0, 0.0, np.inf]]])
+
+    def voxel(p):                                   # the rule, by division
+        if not np.all(np.isfinite(p)):
+            return None
+        vi = math.floor((p[0] - g[0]) / res) + nx
+        vj = math.floor((p[1] - g[1]) / res) + ny
+        if not (0 <= vi < 3 * nx and 0 <= vj < 3 * ny):
+            return None
+        vk = min(max(math.floor((p[2] - g[2]) / res), 0), nz - 1)
+        return (vi * 3 * ny + vj) * nz + vk
+
+    seen, want = set(), []
+    for i, p in enumerate(pts):
+        v = voxel(p)
+        if v is not None and v not in seen:
+            seen.add(v)
+            want.append(i)
+    vbits = np.zeros(-(-9 * nx * ny * nz // 64), dtype=np.uint64)
+    out = np.empty(len(pts), dtype=np.int64)
+    n = _select_rays(np.ascontiguousarray(pts), *g, res, nx, ny, nz, vbits, out,
+                     np.zeros((3, _CHUNK)), np.zeros(_CHUNK, dtype=np.int64))
+    assert len(want) > 500 and max(want) < len(centres)   # the centres took every voxel
+    assert out[:n].tolist() == want

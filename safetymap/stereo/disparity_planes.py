@@ -466,17 +466,39 @@ def cluster_planes(planes: np.ndarray, *, angle_deg: float = 0.25,
 
     Returns
     -------
-    (K,) int ndarray: cluster id of each plane, ``0 .. n_clusters-1``.
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    (K,) int ndarray: cluster id of each plane, ``0 .. n_clusters-1``, numbered in
+    order of each cluster's lowest plane index.
 
+    Notes
+    -----
+    A compiled pass over the pairs with a union-find (:func:`_cluster_kernel`). It is
+    the same graph as :func:`_cluster_planes_blas` (normals compared through a BLAS
+    matrix product, components by scipy), which it falls back to when a pair's normal
+    dot product lies within ``1e-12`` of ``cos(angle_deg)``: there the two summation
+    orders could round to different sides of the threshold (their difference is below
+    ``4e-16`` for unit normals), anywhere else they agree, so the labels are the same.
+    """
     p = np.asarray(planes, dtype=np.float64).reshape(-1, 3)
     k = len(p)
     if k == 0:
         return np.zeros(0, dtype=np.int64)
     normals, dist = plane_normals(p)
     cos_tol = math.cos(math.radians(angle_deg))
+    if np.all(np.isfinite(normals)) and np.all(np.isfinite(dist)):
+        lab = _cluster_kernel(np.ascontiguousarray(normals), np.ascontiguousarray(dist),
+                              float(cos_tol), float(distance), 1e-12)
+        if lab[0] >= 0:
+            return lab
+    return _cluster_planes_blas(normals, dist, cos_tol, distance)
+
+
+def _cluster_planes_blas(normals, dist, cos_tol, distance) -> np.ndarray:
+    """:func:`cluster_planes` through a BLAS product and scipy's components (the
+    reference, and the fall-back for pairs on the angle threshold)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    k = len(normals)
     rows, cols = [], []
     block = 2048
     for i0 in range(0, k, block):  # blocks of rows bound the memory at k*block
@@ -490,6 +512,54 @@ def cluster_planes(planes: np.ndarray, *, angle_deg: float = 0.25,
     graph = coo_matrix((np.ones(ii.size, dtype=np.int8), (ii, jj)), shape=(k, k)).tocsr()
     _, labels = connected_components(graph, directed=False)
     return labels.astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _cluster_kernel(normals, dist, cos_tol, distance, margin):  # pragma: no cover - numba
+    """Single-linkage clusters of :func:`cluster_planes` by union-find over the pairs,
+    labelled in order of their lowest index; ``[-1, ...]`` when a pair within the
+    distance has a normal dot product within ``margin`` of ``cos_tol`` (undecided)."""
+    k = normals.shape[0]
+    parent = np.arange(k)
+    for i in range(k):
+        n0 = normals[i, 0]
+        n1 = normals[i, 1]
+        n2 = normals[i, 2]
+        di = dist[i]
+        for j in range(i + 1, k):
+            if not (abs(di - dist[j]) < distance):
+                continue
+            dot = n0 * normals[j, 0] + n1 * normals[j, 1] + n2 * normals[j, 2]
+            if abs(dot - cos_tol) <= margin:
+                out = np.empty(k, dtype=np.int64)
+                out[0] = -1
+                return out
+            if dot >= cos_tol:
+                a = _root(parent, i)
+                b = _root(parent, j)
+                if a < b:
+                    parent[b] = a     # the root is the lowest index of its cluster
+                elif b < a:
+                    parent[a] = b
+    lab = np.empty(k, dtype=np.int64)
+    nl = 0
+    for i in range(k):
+        a = _root(parent, i)
+        if a == i:
+            lab[i] = nl
+            nl += 1
+        else:
+            lab[i] = lab[a]
+    return lab
+
+
+@numba.njit(cache=True, nogil=True)
+def _root(parent, x):  # pragma: no cover - numba
+    """Union-find root with path halving."""
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
 
 
 def grey_sum(image: np.ndarray) -> np.ndarray:
@@ -530,18 +600,20 @@ def match_difference(left, right, r, c, x):  # pragma: no cover - numba
 def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover - numba
     """Eq. 4.10-4.11 per plane on the ``stride`` grid; ``left``/``right`` (H, W, C)
     float64. The per-pixel arithmetic is :func:`match_difference`'s, written out for
-    three channels on the flattened rows."""
+    three channels on the flattened rows. Rows are the outer loop (the row of both
+    images stays in cache while every plane is counted on it); the counts are
+    integers, so the visiting order does not change them."""
     h, w, nch = left.shape
     k = planes.shape[0]
     out = np.zeros(k, dtype=np.int64)
     L = left.ravel()
     R = right.ravel()
     wm1 = w - 1
-    for p in range(k):
-        a1, a2, a3 = planes[p, 0], planes[p, 1], planes[p, 2]
-        cnt = 0
-        for r in range(0, h, stride):
-            rowoff = r * w * nch
+    for r in range(0, h, stride):
+        rowoff = r * w * nch
+        for p in range(k):
+            a1, a2, a3 = planes[p, 0], planes[p, 1], planes[p, 2]
+            cnt = 0
             for c in range(0, w, stride):
                 d = a1 * c + a2 * r + a3
                 if not (d >= 0.0):
@@ -566,7 +638,7 @@ def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover
                         diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
                 if diff < threshold:
                     cnt += 1
-        out[p] = cnt
+            out[p] += cnt
     return out
 
 

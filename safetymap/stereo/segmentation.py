@@ -567,6 +567,11 @@ def _candidate_lists(seg, graph, fit_ids, fit_rep, hplanes, h_rep, rings, dmax):
 @numba.njit(cache=True, nogil=True)
 def _candidates_kernel(seg, n, nb_ptr, nb, rep_of, rings, hp_a2, hp_a3, h_rep, dmax,
                        nlab):  # pragma: no cover - numba
+    """The candidate lists of :func:`_candidate_lists`. The fitted-plane labels within
+    ``k`` steps are built ring by ring, ``L_k(S) = U_{U in N[S]} L_{k-1}(U)`` over the
+    closed neighbourhood ``N[S]`` (sorted, unique), so a segment next to a hub of
+    thousands of neighbours unions the hub's few distinct labels instead of walking its
+    neighbours' neighbours; the sets are those of a breadth-first search."""
     h, w = seg.shape
     rmin = np.full(n, h, dtype=np.int64)
     rmax = np.full(n, -1, dtype=np.int64)
@@ -577,54 +582,53 @@ def _candidates_kernel(seg, n, nb_ptr, nb, rep_of, rings, hp_a2, hp_a3, h_rep, d
                 rmin[t] = r
             if r > rmax[t]:
                 rmax[t] = r
-    seen = np.full(n, -1, dtype=np.int64)
     lab_seen = np.full(nlab, -1, dtype=np.int64)
-    frontier = np.empty(n, dtype=np.int64)
-    nxt = np.empty(n, dtype=np.int64)
+    # L_0: the segment's own representative
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for s in range(n):
+        ptr[s + 1] = ptr[s] + (1 if rep_of[s] >= 0 else 0)
+    cur = np.empty(max(1, ptr[n]), dtype=np.int64)
+    for s in range(n):
+        if rep_of[s] >= 0:
+            cur[ptr[s]] = rep_of[s]
+    for _ in range(rings):
+        nptr = np.zeros(n + 1, dtype=np.int64)
+        nxt = np.empty(max(16, 2 * cur.shape[0]), dtype=np.int64)
+        q = 0
+        for s in range(n):
+            row0 = q
+            for e in range(nb_ptr[s], nb_ptr[s + 1] + 1):
+                u = s if e == nb_ptr[s + 1] else nb[e]
+                for t in range(ptr[u], ptr[u + 1]):
+                    lab = cur[t]
+                    if lab_seen[lab] != s:
+                        lab_seen[lab] = s
+                        if q == nxt.shape[0]:
+                            l2 = np.empty(2 * q, dtype=np.int64)
+                            l2[:q] = nxt[:q]
+                            nxt = l2
+                        nxt[q] = lab
+                        q += 1
+            _sort_short(nxt[row0:q])
+            nptr[s + 1] = q
+        ptr = nptr
+        cur = nxt
+        lab_seen[:] = -1
     indptr = np.zeros(n + 1, dtype=np.int64)
-    labels = np.empty(max(16, 8 * n), dtype=np.int64)
+    labels = np.empty(max(16, ptr[n] + n * hp_a2.shape[0] // 4 + 16), dtype=np.int64)
     q = 0
     for s in range(n):
         row0 = q
-        # segments within ``rings`` steps (breadth first)
-        seen[s] = s
-        frontier[0] = s
-        nf = 1
-        lab = rep_of[s]
-        if lab >= 0 and lab_seen[lab] != s:
-            lab_seen[lab] = s
+        for t in range(ptr[s], ptr[s + 1]):
             if q == labels.shape[0]:
                 l2 = np.empty(2 * q, dtype=np.int64)
                 l2[:q] = labels[:q]
                 labels = l2
-            labels[q] = lab
+            lab_seen[cur[t]] = s
+            labels[q] = cur[t]
             q += 1
-        for _ in range(rings):
-            nn = 0
-            for a in range(nf):
-                u = frontier[a]
-                for e in range(nb_ptr[u], nb_ptr[u + 1]):
-                    v = nb[e]
-                    if seen[v] == s:
-                        continue
-                    seen[v] = s
-                    nxt[nn] = v
-                    nn += 1
-                    lab = rep_of[v]
-                    if lab >= 0 and lab_seen[lab] != s:
-                        lab_seen[lab] = s
-                        if q == labels.shape[0]:
-                            l2 = np.empty(2 * q, dtype=np.int64)
-                            l2[:q] = labels[:q]
-                            labels = l2
-                        labels[q] = lab
-                        q += 1
-            for a in range(nn):
-                frontier[a] = nxt[a]
-            nf = nn
-            if nf == 0:
-                break
         # horizontal planes with a disparity in (0, dmax] over the segment's rows
+        added = False
         for k in range(hp_a2.shape[0]):
             d_lo = hp_a2[k] * rmin[s] + hp_a3[k]
             d_hi = hp_a2[k] * rmax[s] + hp_a3[k]
@@ -638,9 +642,20 @@ def _candidates_kernel(seg, n, nb_ptr, nb, rep_of, rings, hp_a2, hp_a3, h_rep, d
                         labels = l2
                     labels[q] = lab
                     q += 1
-        _insertion_sort(labels[row0:q])
+                    added = True
+        if added:
+            _sort_short(labels[row0:q])
         indptr[s + 1] = q
     return indptr, labels[:q].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _sort_short(a):  # pragma: no cover - numba
+    """Sort an int array in place (insertion sort when short)."""
+    if a.shape[0] <= 24:
+        _insertion_sort(a)
+    else:
+        a[:] = np.sort(a)
 
 
 def _check_pair(left, right) -> tuple[np.ndarray, np.ndarray]:

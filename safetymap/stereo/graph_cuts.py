@@ -109,7 +109,9 @@ def _insertion_sort(a):  # pragma: no cover - numba
 @numba.njit(cache=True, nogil=True)
 def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
     """Unordered pairs ``i < j`` of ``(s_from, s_to)`` with their number of
-    occurrences, sorted by ``(i, j)``."""
+    occurrences, sorted by ``(i, j)``. The pairs are grouped by ``i`` (counting sort);
+    within a group the occurrences of each ``j`` are counted in a dense array and the
+    distinct ``j`` sorted."""
     m = s_from.shape[0]
     lo = np.empty(m, dtype=np.int64)
     hi = np.empty(m, dtype=np.int64)
@@ -133,20 +135,29 @@ def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
     oi = np.empty(m, dtype=np.int64)
     oj = np.empty(m, dtype=np.int64)
     oc = np.empty(m, dtype=np.int64)
+    cnt = np.zeros(n, dtype=np.int64)
+    uniq = np.empty(n, dtype=np.int64)
     u = 0
     for a in range(n):
-        g = grp[ptr[a]:ptr[a + 1]]
-        _insertion_sort(g)
-        t = 0
-        while t < g.shape[0]:
-            t1 = t + 1
-            while t1 < g.shape[0] and g[t1] == g[t]:
-                t1 += 1
+        nu = 0
+        for q in range(ptr[a], ptr[a + 1]):
+            b = grp[q]
+            if cnt[b] == 0:
+                uniq[nu] = b
+                nu += 1
+            cnt[b] += 1
+        g = uniq[:nu]
+        if nu <= 24:
+            _insertion_sort(g)
+        else:
+            g[:] = np.sort(g)
+        for t in range(nu):
+            b = g[t]
             oi[u] = a
-            oj[u] = g[t]
-            oc[u] = t1 - t
+            oj[u] = b
+            oc[u] = cnt[b]
+            cnt[b] = 0
             u += 1
-            t = t1
     return oi[:u], oj[:u], oc[:u]
 
 
@@ -163,6 +174,12 @@ def _boundary_pairs(seg):  # pragma: no cover - numba
     for r in range(h):
         for c in range(w):
             s = seg[r, c]
+            if r > 0 and r < h - 1 and c > 0 and c < w - 1:
+                if (seg[r - 1, c - 1] == s and seg[r - 1, c] == s and seg[r - 1, c + 1] == s
+                        and seg[r, c - 1] == s and seg[r, c + 1] == s
+                        and seg[r + 1, c - 1] == s and seg[r + 1, c] == s
+                        and seg[r + 1, c + 1] == s):
+                    continue
             ns = 0
             for dr in range(-1, 2):
                 r2 = r + dr

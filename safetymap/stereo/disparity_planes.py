@@ -258,6 +258,21 @@ def _same(a, b):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True, nogil=True)
+def _robust_scale(buf, m, nsmall, min_scale):  # pragma: no cover - numba
+    """``max(1.4826 * median(buf[:m]), min_scale)``, given ``nsmall``, the number of
+    values ``v`` with ``1.4826 * v < min_scale``. When more than half are (``nsmall >
+    m // 2``) the median is at most the upper middle value, one of them, so the floor
+    applies and the selection is skipped (``v -> 1.4826 * v`` is monotonic in floating
+    point, and the mean of the two middle values never exceeds the upper one)."""
+    if nsmall > (m >> 1):
+        return min_scale
+    sc = 1.4826 * _median_inplace(buf, m)
+    if sc < min_scale:
+        sc = min_scale
+    return sc
+
+
+@numba.njit(cache=True, nogil=True)
 def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no cover
     """Per segment (CSR ``starts``): the robust start and ``iterations`` Tukey
     re-weightings of :func:`fit_segment_planes`. The weighted sums run in pixel order
@@ -286,17 +301,17 @@ def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no
         # robust start: the constant plane at the segment's median disparity, with
         # Tukey weights around it (a bimodal segment starts in its majority mode)
         med = _median_of(d, i0, m, buf)
+        nsmall = 0
         for k in range(m):
             v = abs(d[i0 + k] - med)
             res[k] = v
             buf[k] = v
+            if 1.4826 * v < min_scale:
+                nsmall += 1
         weighted = iterations > 0
         lim = 1.0
         if weighted:
-            sc = 1.4826 * _median_inplace(buf, m)
-            if sc < min_scale:
-                sc = min_scale
-            lim = tukey_c * sc
+            lim = tukey_c * _robust_scale(buf, m, nsmall, min_scale)
         sol = np.full(3, np.nan)
         for it in range(iterations + 1):
             a00 = 0.0
@@ -351,15 +366,15 @@ def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no
             sol = x
             if it == iterations:
                 break
+            nsmall = 0
             for k in range(m):
                 i = i0 + k
                 v = abs(d[i] - (sol[0] * (c[i] - cm) + sol[1] * (r[i] - rm) + sol[2]))
                 res[k] = v
                 buf[k] = v
-            sc = 1.4826 * _median_inplace(buf, m)
-            if sc < min_scale:
-                sc = min_scale
-            lim = tukey_c * sc
+                if 1.4826 * v < min_scale:
+                    nsmall += 1
+            lim = tukey_c * _robust_scale(buf, m, nsmall, min_scale)
             weighted = True
         if not np.isnan(sol[0]):
             out[s, 0] = sol[0]

@@ -273,6 +273,23 @@ def _row_argmin(indptr, labels, costs):  # pragma: no cover - numba
     return out
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _run_in_view(a1, a2, a3, r, c0, c1, w, h):  # pragma: no cover - numba
+    """Whether every pixel ``c0 <= c < c1`` of row ``r`` has a plane disparity
+    ``d >= 0`` and a match ``0 <= c - d < W - 1`` as :func:`_cost_kernel` computes
+    them, decided from the run's two ends. The computed ``d`` is monotonic in ``c``
+    (each rounding is), and the computed ``c - d`` lies within a few ulps of the
+    plane's exact, linear value, so ends inside the limits by ``margin`` (1e-9 of the
+    plane's magnitude, far above those ulps) put the whole run inside."""
+    margin = 1e-9 * (abs(a1) * w + abs(a2) * h + abs(a3) + w)
+    dA = a1 * c0 + a2 * r + a3
+    dB = a1 * (c1 - 1) + a2 * r + a3
+    xA = c0 - dA
+    xB = (c1 - 1) - dB
+    return (min(dA, dB) >= margin and min(xA, xB) >= margin
+            and max(xA, xB) <= (w - 1) - margin)
+
+
 @numba.njit(cache=True, nogil=True)
 def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragma: no cover
     """Eq. 4.12 per CSR entry. ``left``/``right`` are (H, W, C) float64. Pixels are
@@ -280,7 +297,8 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
     its segment, so every entry still sums its pixels in raster order (the same sums,
     to the bit, as a per-pixel loop). The per-pixel arithmetic is
     :func:`~safetymap.stereo.disparity_planes.match_difference`'s, written out for
-    three channels."""
+    three channels; a run that :func:`_run_in_view` shows to be in view skips the
+    per-pixel out-of-view tests."""
     h, w, nch = left.shape
     out = np.zeros(labels.shape[0], dtype=np.float64)
     L = left.ravel()
@@ -301,6 +319,23 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
                     a2 = planes[p, 1]
                     a3 = planes[p, 2]
                     acc = out[k]
+                    if nch == 3 and _run_in_view(a1, a2, a3, r, c0, c1, w, h):
+                        # every pixel of the run matches inside the right image: the
+                        # same arithmetic without the out-of-view tests
+                        for c in range(c0, c1):
+                            d = a1 * c + a2 * r + a3
+                            x = c - d
+                            x0 = int(x)
+                            t = x - x0
+                            u = 1.0 - t
+                            i = rowoff + x0 * 3
+                            j = rowoff + c * 3
+                            diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                                    + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+                            diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+                            acc += diff if diff < trunc else trunc
+                        out[k] = acc
+                        continue
                     j = rowoff + c0 * nch
                     for c in range(c0, c1):
                         d = a1 * c + a2 * r + a3

@@ -316,11 +316,27 @@ def _relabel(seg: np.ndarray) -> np.ndarray:
         return flat.reshape(seg.shape)
     lo, hi = int(flat.min()), int(flat.max())
     if hi - lo <= 4 * flat.size + 1024:
-        present = np.zeros(hi - lo + 1, dtype=np.int64)
-        present[flat - lo] = 1
-        return (np.cumsum(present) - 1)[flat - lo].reshape(seg.shape)
+        return _relabel_dense(flat, lo, hi).reshape(seg.shape)
     _, inv = np.unique(flat, return_inverse=True)
     return inv.reshape(seg.shape).astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _relabel_dense(flat, lo, hi):  # pragma: no cover - numba
+    """:func:`_relabel` of values in ``lo .. hi``: the rank of each value among the
+    values present."""
+    rank = np.zeros(hi - lo + 1, dtype=np.int64)
+    for i in range(flat.shape[0]):
+        rank[flat[i] - lo] = 1
+    nxt = 0
+    for v in range(rank.shape[0]):
+        if rank[v]:
+            rank[v] = nxt
+            nxt += 1
+    out = np.empty(flat.shape[0], dtype=np.int64)
+    for i in range(flat.shape[0]):
+        out[i] = rank[flat[i] - lo]
+    return out
 
 
 def _as_uint8(image, name: str) -> np.ndarray:

@@ -175,3 +175,16 @@ def test_motorcycle_ss_below_cs_end_to_end(tmp_path):
     assert (tmp_path / "pfm" / "motorcycle_ss.pfm").exists()
     gt = read_pfm(tmp_path / "pfm" / "motorcycle_gt.pfm")
     assert gt.shape == (500, 741) and np.nanmax(gt) < 100
+
+
+@pytest.mark.slow
+def test_motorcycle_table_4_1_figures_of_ss_and_es_unchanged():
+    """Issue 20's speed work kept SS's and ES's output: their Table 4.1 figures on the
+    Motorcycle pair are the ones recorded in docs/segmentation-stereo.md (percent)."""
+    from experiments import stereo_metrics as E
+
+    recorded = {"ss": (15.08, 12.35, 32.64), "es": (13.21, 13.15, 26.57)}
+    for method, (nonocc, untex, disc) in recorded.items():
+        m = E.run_task({"pair": "motorcycle", "method": method})
+        assert (round(m["B_nonocc"], 2), round(m["B_untex"], 2), round(m["B_disc"], 2)) == (
+            nonocc, untex, disc), method

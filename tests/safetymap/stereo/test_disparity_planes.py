@@ -241,8 +241,10 @@ def _reference_irls(seg, disp, min_size=100, min_valid=50, iterations=10, tukey_
     return out
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_irls_bit_identical_to_plain_reference(seed):
+@pytest.mark.parametrize("seed,noise", [(0, 0.3), (1, 0.3), (2, 0.01)])
+def test_irls_bit_identical_to_plain_reference(seed, noise):
+    """noise 0.01: most residuals under the 0.1 px scale floor, so the kernel skips the
+    median selection there (odd and even counts; the reference always selects)."""
     rng = np.random.default_rng(seed)
     h, w = 36, 48
     seg = (np.arange(w)[None, :] // 16 + 3 * (np.arange(h)[:, None] // 12)).astype(np.int64)
@@ -250,7 +252,7 @@ def test_irls_bit_identical_to_plain_reference(seed):
     for s in range(int(seg.max()) + 1):
         plane = (rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(10, 40))
         disp = np.where(seg == s, _plane_image(h, w, plane), disp)
-    disp += rng.normal(0, 0.3, disp.shape)
+    disp += rng.normal(0, noise, disp.shape)
     bad = rng.random(disp.shape) < 0.25
     disp[bad] = rng.uniform(1, 60, bad.sum())              # gross outliers
     disp[rng.random(disp.shape) < 0.1] = np.nan             # missing readings
@@ -293,3 +295,53 @@ def test_support_bit_identical_to_plain_reference():
             ref.append(cnt)
         np.testing.assert_array_equal(got, ref)
         assert got[0] > 0.8 * len(range(0, h, stride)) * len(range(0, w - 5, stride))
+
+
+def test_cluster_kernel_equals_blas_reference():
+    """The compiled union-find clustering gives the labels of the BLAS-product +
+    scipy-components reference (numbered by lowest member), and falls back to it when a
+    normal dot product sits on the angle threshold."""
+    from safetymap.stereo.disparity_planes import _cluster_kernel, _cluster_planes_blas
+
+    rng = np.random.default_rng(5)
+    cos_tol = math.cos(math.radians(0.25))
+    for trial in range(60):
+        k = int(rng.integers(1, 400))
+        base = np.column_stack([rng.normal(0, 0.01, 12), rng.normal(0.05, 0.02, 12),
+                                rng.uniform(0, 60, 12)])
+        spread = np.array([1e-3, 1e-3, 0.3]) * rng.uniform(0.05, 1.0)
+        planes = base[rng.integers(0, 12, k)] + rng.normal(0, 1, (k, 3)) * spread
+        normals, dist = plane_normals(planes)
+        ref = _cluster_planes_blas(normals, dist, cos_tol, 0.5)
+        assert np.array_equal(cluster_planes(planes), ref), trial
+        if trial == 0:
+            assert ref.max() > 3 and ref.max() < k - 1      # real clusters were formed
+    # a pair exactly on the threshold: the kernel declines, the reference decides
+    a = math.radians(0.25)
+    planes = np.array([[0.0, 0.0, 10.0], [math.tan(a), 0.0, 10.0], [0.0, 0.0, 30.0]])
+    normals, dist = plane_normals(planes)
+    dot = float(normals[0] @ normals[1])
+    assert abs(dot - cos_tol) < 1e-12
+    assert _cluster_kernel(normals, dist, cos_tol, 0.5, 1e-12)[0] == -1
+    assert np.array_equal(cluster_planes(planes),
+                          _cluster_planes_blas(normals, dist, cos_tol, 0.5))
+
+
+def test_robust_scale_skip_equals_median_floor():
+    """The IRLS scale with the selection skipped when more than half the residuals
+    are under the floor equals max(1.4826 * median, floor), including counts right at
+    the half (odd and even sizes) and values on the floor itself."""
+    from safetymap.stereo.disparity_planes import _robust_scale
+
+    rng = np.random.default_rng(9)
+    floor = 0.1
+    edge = floor / 1.4826
+    for trial in range(400):
+        m = int(rng.integers(1, 40))
+        n_small = int(rng.integers(0, m + 1)) if trial % 4 else (m >> 1) + int(rng.integers(0, 2))
+        small = rng.uniform(0, edge, n_small)
+        big = edge + rng.uniform(0, 0.2, m - n_small) * (trial % 3 != 0)   # some at edge
+        v = rng.permutation(np.concatenate([small, big]))
+        nsmall = int(np.sum(1.4826 * v < floor))
+        got = _robust_scale(v.copy(), m, nsmall, floor)
+        assert got == max(1.4826 * np.median(v), floor), (trial, m, nsmall)

@@ -203,6 +203,39 @@ def test_matching_costs_bit_identical_to_per_pixel_loop(channels):
     assert np.array_equal(sc.costs, ref)
 
 
+def test_matching_costs_in_view_runs_bit_identical_at_the_limits():
+    """Long runs whose ends sit exactly on the view limits (match at column 0 or
+    W - 1, disparity 0) and runs just inside them: the in-view shortcut must give the
+    per-pixel loop's sums."""
+    rng = np.random.default_rng(12)
+    h, w = 9, 60
+    left = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    right = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    # two runs per row: columns 0-19 and 20-59
+    seg = (np.arange(w)[None, :] >= 20).astype(np.int64) + 2 * np.arange(h)[:, None]
+    n = int(seg.max()) + 1
+    planes = np.array([[0.0, 0.0, 0.0],          # d = 0 everywhere (in view, d on the limit)
+                       [0.0, 0.0, 20.0],         # x = 0 at the first column of the 2nd run
+                       [0.0, 0.0, -1e-13],       # d just below 0
+                       [0.5, 0.0, 0.0],          # x = c / 2
+                       [0.0, 0.0, 1e-10],        # d just above 0
+                       [0.0, 0.1, 3.0],          # depends on the row
+                       [-1.0, 0.0, -59.0],       # d < 0 everywhere
+                       [1.0 - 1e-9, 0.0, 0.0]])  # x ~ 1e-9 c, just inside at c > 0
+    labels = np.tile(np.arange(len(planes)), n)
+    indptr = np.arange(n + 1) * len(planes)
+    sc = matching_costs(seg, left, right, planes, indptr, labels, truncation=60.0,
+                        out_of_view_cost=20.0)
+    ref = _reference_costs(seg, left, right, planes, indptr, labels, 60.0, 20.0)
+    assert np.array_equal(sc.costs, ref)
+    # the in-view shortcut decides from the two ends only when they are inside by the margin
+    from safetymap.stereo.graph_cuts import _run_in_view
+
+    assert _run_in_view(0.0, 0.0, 5.0, 0, 10, 40, w, h)
+    assert not _run_in_view(0.0, 0.0, 20.0, 0, 20, 40, w, h)     # x = 0 at the start
+    assert not _run_in_view(0.0, 0.0, 0.0, 0, 0, 40, w, h)       # d = 0
+
+
 def test_segment_adjacency_equals_unique_count_reference():
     rng = np.random.default_rng(3)
     seg = rng.integers(0, 7, (9, 11)).astype(np.int64)

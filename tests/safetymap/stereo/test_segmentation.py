@@ -255,3 +255,17 @@ def test_felzenszwalb_equals_plain_reference():
     ref = _relabel(_reference_felzenszwalb(f, 20.0, 15))
     assert got.max() > 3
     np.testing.assert_array_equal(got, ref)
+
+
+def test_relabel_equals_unique_inverse():
+    """Compiled relabelling: the rank of each value among those present (np.unique's
+    inverse), for dense and sparse value ranges and negative ids."""
+    from safetymap.stereo.segmentation import _relabel
+
+    rng = np.random.default_rng(4)
+    for a in (rng.integers(-30, 3000, (40, 50)), np.arange(600).reshape(20, 30) // 7 * 3,
+              rng.integers(0, 10**9, (10, 10)), np.array([[7]])):
+        got = _relabel(a)
+        _, inv = np.unique(a.ravel(), return_inverse=True)
+        assert got.dtype == np.int64 and got.shape == a.shape
+        assert np.array_equal(got.ravel(), inv)

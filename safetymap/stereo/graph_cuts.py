@@ -290,6 +290,24 @@ def _run_in_view(a1, a2, a3, r, c0, c1, w, h):  # pragma: no cover - numba
             and max(xA, xB) <= (w - 1) - margin)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _in_view_cost(L, R, rowoff, a1, a2, a3, r, c, trunc):  # pragma: no cover - numba
+    """Truncated three-channel matching cost of pixel ``(r, c)`` under plane
+    ``(a1, a2, a3)`` whose match is known to be in view (:func:`_run_in_view`); the
+    arithmetic of :func:`_cost_kernel`'s per-pixel loop."""
+    d = a1 * c + a2 * r + a3
+    x = c - d
+    x0 = int(x)
+    t = x - x0
+    u = 1.0 - t
+    i = rowoff + x0 * 3
+    j = rowoff + c * 3
+    diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+            + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+    diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+    return diff if diff < trunc else trunc
+
+
 @numba.njit(cache=True, nogil=True)
 def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragma: no cover
     """Eq. 4.12 per CSR entry. ``left``/``right`` are (H, W, C) float64. Pixels are
@@ -298,7 +316,8 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
     to the bit, as a per-pixel loop). The per-pixel arithmetic is
     :func:`~safetymap.stereo.disparity_planes.match_difference`'s, written out for
     three channels; a run that :func:`_run_in_view` shows to be in view skips the
-    per-pixel out-of-view tests."""
+    per-pixel out-of-view tests, and such runs are summed for two planes at once
+    (independent sums, more work in flight per pixel)."""
     h, w, nch = left.shape
     out = np.zeros(labels.shape[0], dtype=np.float64)
     L = left.ravel()
@@ -313,6 +332,7 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
             while c1 < w and seg[r, c1] == s:
                 c1 += 1
             if s >= 0:
+                pend = -1          # an in-view entry waiting for a partner
                 for k in range(indptr[s], indptr[s + 1]):
                     p = labels[k]
                     a1 = planes[p, 0]
@@ -321,20 +341,22 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
                     acc = out[k]
                     if nch == 3 and _run_in_view(a1, a2, a3, r, c0, c1, w, h):
                         # every pixel of the run matches inside the right image: the
-                        # same arithmetic without the out-of-view tests
+                        # same arithmetic without the out-of-view tests, two planes
+                        # side by side (two independent sums, each in column order)
+                        if pend < 0:
+                            pend = k
+                            continue
+                        q = labels[pend]
+                        b1 = planes[q, 0]
+                        b2 = planes[q, 1]
+                        b3 = planes[q, 2]
+                        acc2 = out[pend]
                         for c in range(c0, c1):
-                            d = a1 * c + a2 * r + a3
-                            x = c - d
-                            x0 = int(x)
-                            t = x - x0
-                            u = 1.0 - t
-                            i = rowoff + x0 * 3
-                            j = rowoff + c * 3
-                            diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
-                                    + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
-                            diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
-                            acc += diff if diff < trunc else trunc
+                            acc += _in_view_cost(L, R, rowoff, a1, a2, a3, r, c, trunc)
+                            acc2 += _in_view_cost(L, R, rowoff, b1, b2, b3, r, c, trunc)
                         out[k] = acc
+                        out[pend] = acc2
+                        pend = -1
                         continue
                     j = rowoff + c0 * nch
                     for c in range(c0, c1):
@@ -361,6 +383,15 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
                         acc += diff if diff < trunc else trunc
                         j += nch
                     out[k] = acc
+                if pend >= 0:
+                    q = labels[pend]
+                    b1 = planes[q, 0]
+                    b2 = planes[q, 1]
+                    b3 = planes[q, 2]
+                    acc2 = out[pend]
+                    for c in range(c0, c1):
+                        acc2 += _in_view_cost(L, R, rowoff, b1, b2, b3, r, c, trunc)
+                    out[pend] = acc2
             c0 = c1
     return out
 

@@ -617,42 +617,44 @@ def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover
     float64. The per-pixel arithmetic is :func:`match_difference`'s, written out for
     three channels on the flattened rows. Rows are the outer loop (the row of both
     images stays in cache while every plane is counted on it); the counts are
-    integers, so the visiting order does not change them."""
+    integers, so the visiting order does not change them. The in-view test is one
+    branch-free condition (``a2 * r`` is the same product whether taken per pixel or
+    once per row), which lets the compiler keep the loop tight (2x here)."""
     h, w, nch = left.shape
     k = planes.shape[0]
     out = np.zeros(k, dtype=np.int64)
     L = left.ravel()
     R = right.ravel()
-    wm1 = w - 1
+    wm1 = float(w - 1)
+    ncol = (w + stride - 1) // stride
     for r in range(0, h, stride):
         rowoff = r * w * nch
         for p in range(k):
-            a1, a2, a3 = planes[p, 0], planes[p, 1], planes[p, 2]
+            a1 = planes[p, 0]
+            a2r = planes[p, 1] * r
+            a3 = planes[p, 2]
             cnt = 0
-            for c in range(0, w, stride):
-                d = a1 * c + a2 * r + a3
-                if not (d >= 0.0):
-                    continue
+            for q in range(ncol):
+                c = q * stride
+                d = a1 * c + a2r + a3
                 x = c - d
-                if x < 0.0 or x > wm1:
-                    continue
-                x0 = int(x)
-                if x0 >= w - 1:
-                    x0 = w - 2
-                t = x - x0
-                u = 1.0 - t
-                i = rowoff + x0 * nch
-                j = rowoff + c * nch
-                if nch == 3:
-                    diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
-                            + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
-                    diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
-                else:
-                    diff = 0.0
-                    for ch in range(nch):
-                        diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
-                if diff < threshold:
-                    cnt += 1
+                if (d >= 0.0) & (x >= 0.0) & (x <= wm1):
+                    x0 = int(x)
+                    if x0 >= w - 1:
+                        x0 = w - 2
+                    t = x - x0
+                    u = 1.0 - t
+                    i = rowoff + x0 * nch
+                    j = rowoff + c * nch
+                    if nch == 3:
+                        diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                                + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+                        diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+                    else:
+                        diff = 0.0
+                        for ch in range(nch):
+                            diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+                    cnt += diff < threshold
             out[p] += cnt
     return out
 

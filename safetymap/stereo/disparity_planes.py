@@ -177,8 +177,83 @@ def _median_of(src, i0, m, buf):  # pragma: no cover - numba
 
 @numba.njit(cache=True, nogil=True)
 def _median_inplace(buf, m):  # pragma: no cover - numba
-    """Median of ``buf[:m]``, reordering it (quickselect, median-of-three pivots)."""
+    """Median of ``buf[:m]`` (exact order statistics, the same value as ``np.median``),
+    reordering it.
+
+    Above 128 values the candidates are first narrowed by buckets: 256 equal-width
+    buckets between the candidates' minimum and maximum, the bucket holding the wanted
+    order statistic kept (compacted in place), repeated. The bucket of ``v`` is
+    ``int((v - lo) * inv)``, monotonic in ``v`` in floating point, so every value in a
+    lower bucket is smaller than every value in a higher one and the order statistic is
+    the same; the largest value dropped below is kept for the lower middle value of an
+    even count. The last few candidates go to :func:`_kth_inplace` (quickselect)."""
     k = m >> 1
+    n = m
+    below = -np.inf             # largest value dropped below the kept candidates
+    if m > 128:
+        lo = buf[0]
+        hi = buf[0]
+        for t in range(1, m):
+            v = buf[t]
+            if v < lo:
+                lo = v
+            if v > hi:
+                hi = v
+        cnt = np.zeros(256, dtype=np.int64)
+        while n > 128 and hi > lo:
+            inv = 256.0 / (hi - lo)
+            if not (inv < np.inf):
+                break
+            cnt[:] = 0
+            for t in range(n):
+                bk = int((buf[t] - lo) * inv)
+                if bk > 255:
+                    bk = 255
+                cnt[bk] += 1
+            j = 0
+            acc = 0
+            while acc + cnt[j] <= k:
+                acc += cnt[j]
+                j += 1
+            k -= acc
+            q = 0
+            nlo = np.inf
+            nhi = -np.inf
+            for t in range(n):
+                v = buf[t]
+                bk = int((v - lo) * inv)
+                if bk > 255:
+                    bk = 255
+                if bk == j:
+                    buf[q] = v
+                    q += 1
+                    if v < nlo:
+                        nlo = v
+                    if v > nhi:
+                        nhi = v
+                elif bk < j and v > below:
+                    below = v
+            n = q
+            lo = nlo
+            hi = nhi
+    _kth_inplace(buf, n, k)
+    upper = buf[k]
+    if m & 1:
+        return upper
+    if k == 0:
+        lower = below
+    else:
+        lower = buf[0]
+        for t in range(1, k):
+            if buf[t] > lower:
+                lower = buf[t]
+    return (lower + upper) / 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _kth_inplace(buf, m, k):  # pragma: no cover - numba
+    """Reorder ``buf[:m]`` so that ``buf[k]`` is its ``k``-th smallest value and
+    ``buf[:k]`` holds smaller or equal ones (quickselect, median-of-three pivots)."""
     lo = 0
     hi = m - 1
     while lo < hi:
@@ -219,14 +294,6 @@ def _median_inplace(buf, m):  # pragma: no cover - numba
             lo = i
         else:
             break
-    upper = buf[k]
-    if m & 1:
-        return upper
-    lower = buf[0]
-    for t in range(1, k):
-        if buf[t] > lower:
-            lower = buf[t]
-    return (lower + upper) / 2
 
 
 @numba.njit(cache=True, nogil=True)

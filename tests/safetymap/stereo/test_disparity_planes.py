@@ -345,3 +345,28 @@ def test_robust_scale_skip_equals_median_floor():
         nsmall = int(np.sum(1.4826 * v < floor))
         got = _robust_scale(v.copy(), m, nsmall, floor)
         assert got == max(1.4826 * np.median(v), floor), (trial, m, nsmall)
+
+
+def test_bucketed_median_equals_numpy_median():
+    """The IRLS median (bucket narrowing above 128 values, then quickselect) is
+    np.median's value: odd and even sizes, duplicates, heavy tails, all-equal values,
+    denormal spreads."""
+    from safetymap.stereo.disparity_planes import _median_inplace
+
+    rng = np.random.default_rng(10)
+    for trial in range(600):
+        m = int(rng.integers(1, 1500))
+        kind = trial % 6
+        if kind == 0:
+            v = rng.normal(0, 1, m)
+        elif kind == 1:
+            v = np.abs(rng.standard_cauchy(m))
+        elif kind == 2:
+            v = rng.integers(0, 5, m).astype(float)
+        elif kind == 3:
+            v = np.full(m, 0.25)
+        elif kind == 4:
+            v = np.concatenate([rng.uniform(0, 1e-300, m // 2), rng.uniform(0, 1e3, m - m // 2)])
+        else:
+            v = np.round(rng.exponential(0.1, m), 3)
+        assert _median_inplace(v.copy(), m) == np.median(v), (trial, m)

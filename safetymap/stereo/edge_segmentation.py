@@ -66,11 +66,27 @@ def canny_edges(image: np.ndarray, *, high: float = 0.04, low_ratio: float = 0.4
         grey = cv2.GaussianBlur(grey, (2 * rad + 1, 2 * rad + 1), float(sigma))
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
-    gmax = float(np.sqrt(gx * gx + gy * gy).max())
+    # sqrt is monotonic and correctly rounded: the square root of the largest float32
+    # squared magnitude is the largest float32 magnitude, without the image of roots
+    gmax = float(np.sqrt(np.float32(_max_sq_magnitude(gx, gy))))
     if gmax <= 0:
         return np.zeros(grey.shape, dtype=bool)
     hi = high * gmax
     return cv2.Canny(grey, low_ratio * hi, hi, L2gradient=True) > 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _max_sq_magnitude(gx, gy):  # pragma: no cover - numba
+    """``max(gx * gx + gy * gy)`` in float32 (numpy's elementwise arithmetic)."""
+    best = np.float32(0.0)
+    for r in range(gx.shape[0]):
+        for c in range(gx.shape[1]):
+            a = gx[r, c]
+            b = gy[r, c]
+            v = a * a + b * b
+            if v > best:
+                best = v
+    return best
 
 
 @numba.njit(cache=True, nogil=True)

@@ -110,3 +110,17 @@ def test_es_handles_nan_and_small_images():
     intr = Intrinsics.from_fov(60, 40, 24, 0.1)
     out = EdgeSegmentationStereo(base_stereo=nan_stereo, horizontal=False)(img, img, intr)
     assert np.isnan(out).all()
+
+
+def test_largest_gradient_magnitude_equals_numpy():
+    """Canny's relative thresholds use the largest gradient magnitude: the compiled
+    max of float32 squared magnitudes, then one float32 root, equals numpy's max of
+    the elementwise roots."""
+    from safetymap.stereo.edge_segmentation import _max_sq_magnitude
+
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        gx = rng.normal(0, rng.uniform(1, 300), (31, 47)).astype(np.float32)
+        gy = rng.normal(0, rng.uniform(1, 300), (31, 47)).astype(np.float32)
+        ref = float(np.sqrt(gx * gx + gy * gy).max())
+        assert float(np.sqrt(np.float32(_max_sq_magnitude(gx, gy)))) == ref

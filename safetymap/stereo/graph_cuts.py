@@ -56,9 +56,26 @@ class SegmentGraph:
         """CSR ``(indptr, nbr)`` of each segment's neighbours (both directions)."""
         a = np.concatenate([self.i, self.j])
         b = np.concatenate([self.j, self.i])
-        order = np.argsort(a, kind="stable")
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=self.n))])
-        return indptr.astype(np.int64), b[order]
+        order, indptr = _stable_argsort(a, self.n)
+        return indptr, b[order]
+
+
+@numba.njit(cache=True, nogil=True)
+def _stable_argsort(keys, nkeys):  # pragma: no cover - numba
+    """``np.argsort(keys, kind="stable")`` of integer keys in ``0 .. nkeys-1`` by a
+    counting sort, with the CSR pointers ``(nkeys + 1,)`` of each key's run."""
+    ptr = np.zeros(nkeys + 1, dtype=np.int64)
+    for q in range(keys.shape[0]):
+        ptr[keys[q] + 1] += 1
+    for v in range(nkeys):
+        ptr[v + 1] += ptr[v]
+    fill = ptr[:-1].copy()
+    order = np.empty(keys.shape[0], dtype=np.int64)
+    for q in range(keys.shape[0]):
+        v = keys[q]
+        order[fill[v]] = q
+        fill[v] += 1
+    return order, ptr
 
 
 def segment_adjacency(segments: np.ndarray) -> SegmentGraph:
@@ -518,16 +535,15 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
     gi, gj, gw = graph.i, graph.j, lam * graph.length
     rows, labs, cst = costs.rows, costs.labels, costs.costs
     # entries grouped by label: for each alpha, the segments that list it and C(S, alpha)
-    order = np.argsort(labs, kind="stable")
-    labs_sorted = labs[order]
-    uniq, start = np.unique(labs_sorted, return_index=True)
-    stop = np.concatenate([start[1:], [labs_sorted.size]])
+    order, lptr = _stable_argsort(labs, int(labs.max()) + 1 if labs.size else 0)
+    uniq = np.flatnonzero(np.diff(lptr))            # the labels listed somewhere
+    start = lptr[uniq]
+    stop = lptr[uniq + 1]
     # incident edges of every segment (CSR), for the ragged gathers below
     ends = np.concatenate([gi, gj])
     eids = np.concatenate([np.arange(gi.size), np.arange(gi.size)])
-    eorder = np.argsort(ends, kind="stable")
+    eorder, eptr = _stable_argsort(ends, n)
     eids = eids[eorder]
-    eptr = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=n))]).astype(np.int64)
     # CSR of labels listed per segment (rows of ``costs``) for the dirty bookkeeping
     nb_ptr, nb = graph.neighbours()
     cur_cost = costs.cost_of(f)

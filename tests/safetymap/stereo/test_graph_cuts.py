@@ -276,3 +276,16 @@ def test_callback_and_compiled_sweeps_give_the_same_result():
     np.testing.assert_array_equal(fast.labelling, slow.labelling)
     assert fast.history == slow.history and fast.sweeps == slow.sweeps
     assert seen == slow.history[1:]
+
+
+def test_stable_counting_argsort_equals_numpy_stable_argsort():
+    """The counting sort used for the expansion's label and edge groupings is
+    np.argsort(kind="stable"), with CSR pointers of each key's run."""
+    from safetymap.stereo.graph_cuts import _stable_argsort
+
+    rng = np.random.default_rng(13)
+    for size, nkeys in ((0, 3), (1, 1), (500, 4), (3000, 700), (20000, 64)):
+        keys = rng.integers(0, nkeys, size)
+        order, ptr = _stable_argsort(keys, nkeys)
+        assert np.array_equal(order, np.argsort(keys, kind="stable"))
+        assert np.array_equal(ptr, np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=nkeys))]))

@@ -197,6 +197,30 @@ def _boundary_pairs(seg):  # pragma: no cover - numba
                         and seg[r + 1, c - 1] == s and seg[r + 1, c] == s
                         and seg[r + 1, c + 1] == s):
                     continue
+                # an interior boundary pixel: the eight neighbours without bounds tests
+                if q + 8 > cap:  # grow (rare: many small segments)
+                    cap2 = cap * 2
+                    s2 = np.empty(cap2, dtype=np.int64)
+                    d2 = np.empty(cap2, dtype=np.int64)
+                    s2[:q] = src[:q]
+                    d2[:q] = dst[:q]
+                    src, dst, cap = s2, d2, cap2
+                q0 = q
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        t = seg[r + dr, c + dc]
+                        if t == s:
+                            continue
+                        dup = False
+                        for u in range(q0, q):
+                            if dst[u] == t:
+                                dup = True
+                                break
+                        if not dup:
+                            src[q] = s
+                            dst[q] = t
+                            q += 1
+                continue
             ns = 0
             for dr in range(-1, 2):
                 r2 = r + dr

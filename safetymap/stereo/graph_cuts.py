@@ -56,8 +56,19 @@ class SegmentGraph:
         """CSR ``(indptr, nbr)`` of each segment's neighbours (both directions)."""
         a = np.concatenate([self.i, self.j])
         b = np.concatenate([self.j, self.i])
-        order, indptr = _stable_argsort(a, self.n)
+        order, indptr = _group_by_key(a, self.n)
         return indptr, b[order]
+
+
+def _group_by_key(keys: np.ndarray, nkeys: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(np.argsort(keys, kind="stable"), CSR pointers of each key's run)`` for
+    non-negative integer keys, with at least ``nkeys`` runs (more if a key is larger,
+    as ``np.bincount(keys, minlength=nkeys)`` would give)."""
+    k = np.ascontiguousarray(keys, dtype=np.int64)
+    if k.size and int(k.min()) < 0:
+        raise ValueError("_group_by_key: negative key")
+    top = int(k.max()) + 1 if k.size else 0
+    return _stable_argsort(k, max(int(nkeys), top))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -559,14 +570,14 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
     gi, gj, gw = graph.i, graph.j, lam * graph.length
     rows, labs, cst = costs.rows, costs.labels, costs.costs
     # entries grouped by label: for each alpha, the segments that list it and C(S, alpha)
-    order, lptr = _stable_argsort(labs, int(labs.max()) + 1 if labs.size else 0)
+    order, lptr = _group_by_key(labs, 0)
     uniq = np.flatnonzero(np.diff(lptr))            # the labels listed somewhere
     start = lptr[uniq]
     stop = lptr[uniq + 1]
     # incident edges of every segment (CSR), for the ragged gathers below
     ends = np.concatenate([gi, gj])
     eids = np.concatenate([np.arange(gi.size), np.arange(gi.size)])
-    eorder, eptr = _stable_argsort(ends, n)
+    eorder, eptr = _group_by_key(ends, n)
     eids = eids[eorder]
     # CSR of labels listed per segment (rows of ``costs``) for the dirty bookkeeping
     nb_ptr, nb = graph.neighbours()

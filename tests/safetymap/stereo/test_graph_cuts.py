@@ -281,7 +281,7 @@ def test_callback_and_compiled_sweeps_give_the_same_result():
 def test_stable_counting_argsort_equals_numpy_stable_argsort():
     """The counting sort used for the expansion's label and edge groupings is
     np.argsort(kind="stable"), with CSR pointers of each key's run."""
-    from safetymap.stereo.graph_cuts import _stable_argsort
+    from safetymap.stereo.graph_cuts import _group_by_key, _stable_argsort
 
     rng = np.random.default_rng(13)
     for size, nkeys in ((0, 3), (1, 1), (500, 4), (3000, 700), (20000, 64)):
@@ -289,3 +289,10 @@ def test_stable_counting_argsort_equals_numpy_stable_argsort():
         order, ptr = _stable_argsort(keys, nkeys)
         assert np.array_equal(order, np.argsort(keys, kind="stable"))
         assert np.array_equal(ptr, np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=nkeys))]))
+    # the checked wrapper: runs for keys above nkeys too (as bincount's minlength)
+    keys = rng.integers(0, 50, 300)
+    order, ptr = _group_by_key(keys, 10)
+    assert np.array_equal(order, np.argsort(keys, kind="stable"))
+    assert np.array_equal(ptr, np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=10))]))
+    with pytest.raises(ValueError):
+        _group_by_key(np.array([3, -1]), 5)

@@ -177,8 +177,83 @@ def _median_of(src, i0, m, buf):  # pragma: no cover - numba
 
 @numba.njit(cache=True, nogil=True)
 def _median_inplace(buf, m):  # pragma: no cover - numba
-    """Median of ``buf[:m]``, reordering it (quickselect, median-of-three pivots)."""
+    """Median of ``buf[:m]`` (exact order statistics, the same value as ``np.median``),
+    reordering it.
+
+    Above 128 values the candidates are first narrowed by buckets: 256 equal-width
+    buckets between the candidates' minimum and maximum, the bucket holding the wanted
+    order statistic kept (compacted in place), repeated. The bucket of ``v`` is
+    ``int((v - lo) * inv)``, monotonic in ``v`` in floating point, so every value in a
+    lower bucket is smaller than every value in a higher one and the order statistic is
+    the same; the largest value dropped below is kept for the lower middle value of an
+    even count. The last few candidates go to :func:`_kth_inplace` (quickselect)."""
     k = m >> 1
+    n = m
+    below = -np.inf             # largest value dropped below the kept candidates
+    if m > 128:
+        lo = buf[0]
+        hi = buf[0]
+        for t in range(1, m):
+            v = buf[t]
+            if v < lo:
+                lo = v
+            if v > hi:
+                hi = v
+        cnt = np.zeros(256, dtype=np.int64)
+        while n > 128 and hi > lo:
+            inv = 256.0 / (hi - lo)
+            if not (inv < np.inf):
+                break
+            cnt[:] = 0
+            for t in range(n):
+                bk = int((buf[t] - lo) * inv)
+                if bk > 255:
+                    bk = 255
+                cnt[bk] += 1
+            j = 0
+            acc = 0
+            while acc + cnt[j] <= k:
+                acc += cnt[j]
+                j += 1
+            k -= acc
+            q = 0
+            nlo = np.inf
+            nhi = -np.inf
+            for t in range(n):
+                v = buf[t]
+                bk = int((v - lo) * inv)
+                if bk > 255:
+                    bk = 255
+                if bk == j:
+                    buf[q] = v
+                    q += 1
+                    if v < nlo:
+                        nlo = v
+                    if v > nhi:
+                        nhi = v
+                elif bk < j and v > below:
+                    below = v
+            n = q
+            lo = nlo
+            hi = nhi
+    _kth_inplace(buf, n, k)
+    upper = buf[k]
+    if m & 1:
+        return upper
+    if k == 0:
+        lower = below
+    else:
+        lower = buf[0]
+        for t in range(1, k):
+            if buf[t] > lower:
+                lower = buf[t]
+    return (lower + upper) / 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _kth_inplace(buf, m, k):  # pragma: no cover - numba
+    """Reorder ``buf[:m]`` so that ``buf[k]`` is its ``k``-th smallest value and
+    ``buf[:k]`` holds smaller or equal ones (quickselect, median-of-three pivots)."""
     lo = 0
     hi = m - 1
     while lo < hi:
@@ -219,14 +294,6 @@ def _median_inplace(buf, m):  # pragma: no cover - numba
             lo = i
         else:
             break
-    upper = buf[k]
-    if m & 1:
-        return upper
-    lower = buf[0]
-    for t in range(1, k):
-        if buf[t] > lower:
-            lower = buf[t]
-    return (lower + upper) / 2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -258,6 +325,21 @@ def _same(a, b):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True, nogil=True)
+def _robust_scale(buf, m, nsmall, min_scale):  # pragma: no cover - numba
+    """``max(1.4826 * median(buf[:m]), min_scale)``, given ``nsmall``, the number of
+    values ``v`` with ``1.4826 * v < min_scale``. When more than half are (``nsmall >
+    m // 2``) the median is at most the upper middle value, one of them, so the floor
+    applies and the selection is skipped (``v -> 1.4826 * v`` is monotonic in floating
+    point, and the mean of the two middle values never exceeds the upper one)."""
+    if nsmall > (m >> 1):
+        return min_scale
+    sc = 1.4826 * _median_inplace(buf, m)
+    if sc < min_scale:
+        sc = min_scale
+    return sc
+
+
+@numba.njit(cache=True, nogil=True)
 def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no cover
     """Per segment (CSR ``starts``): the robust start and ``iterations`` Tukey
     re-weightings of :func:`fit_segment_planes`. The weighted sums run in pixel order
@@ -286,17 +368,17 @@ def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no
         # robust start: the constant plane at the segment's median disparity, with
         # Tukey weights around it (a bimodal segment starts in its majority mode)
         med = _median_of(d, i0, m, buf)
+        nsmall = 0
         for k in range(m):
             v = abs(d[i0 + k] - med)
             res[k] = v
             buf[k] = v
+            if 1.4826 * v < min_scale:
+                nsmall += 1
         weighted = iterations > 0
         lim = 1.0
         if weighted:
-            sc = 1.4826 * _median_inplace(buf, m)
-            if sc < min_scale:
-                sc = min_scale
-            lim = tukey_c * sc
+            lim = tukey_c * _robust_scale(buf, m, nsmall, min_scale)
         sol = np.full(3, np.nan)
         for it in range(iterations + 1):
             a00 = 0.0
@@ -351,15 +433,15 @@ def _irls_kernel(c, r, d, starts, iterations, tukey_c, min_scale):  # pragma: no
             sol = x
             if it == iterations:
                 break
+            nsmall = 0
             for k in range(m):
                 i = i0 + k
                 v = abs(d[i] - (sol[0] * (c[i] - cm) + sol[1] * (r[i] - rm) + sol[2]))
                 res[k] = v
                 buf[k] = v
-            sc = 1.4826 * _median_inplace(buf, m)
-            if sc < min_scale:
-                sc = min_scale
-            lim = tukey_c * sc
+                if 1.4826 * v < min_scale:
+                    nsmall += 1
+            lim = tukey_c * _robust_scale(buf, m, nsmall, min_scale)
             weighted = True
         if not np.isnan(sol[0]):
             out[s, 0] = sol[0]
@@ -466,17 +548,39 @@ def cluster_planes(planes: np.ndarray, *, angle_deg: float = 0.25,
 
     Returns
     -------
-    (K,) int ndarray: cluster id of each plane, ``0 .. n_clusters-1``.
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    (K,) int ndarray: cluster id of each plane, ``0 .. n_clusters-1``, numbered in
+    order of each cluster's lowest plane index.
 
+    Notes
+    -----
+    A compiled pass over the pairs with a union-find (:func:`_cluster_kernel`). It is
+    the same graph as :func:`_cluster_planes_blas` (normals compared through a BLAS
+    matrix product, components by scipy), which it falls back to when a pair's normal
+    dot product lies within ``1e-12`` of ``cos(angle_deg)``: there the two summation
+    orders could round to different sides of the threshold (their difference is below
+    ``4e-16`` for unit normals), anywhere else they agree, so the labels are the same.
+    """
     p = np.asarray(planes, dtype=np.float64).reshape(-1, 3)
     k = len(p)
     if k == 0:
         return np.zeros(0, dtype=np.int64)
     normals, dist = plane_normals(p)
     cos_tol = math.cos(math.radians(angle_deg))
+    if np.all(np.isfinite(normals)) and np.all(np.isfinite(dist)):
+        lab = _cluster_kernel(np.ascontiguousarray(normals), np.ascontiguousarray(dist),
+                              float(cos_tol), float(distance), 1e-12)
+        if lab[0] >= 0:
+            return lab
+    return _cluster_planes_blas(normals, dist, cos_tol, distance)
+
+
+def _cluster_planes_blas(normals, dist, cos_tol, distance) -> np.ndarray:
+    """:func:`cluster_planes` through a BLAS product and scipy's components (the
+    reference, and the fall-back for pairs on the angle threshold)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    k = len(normals)
     rows, cols = [], []
     block = 2048
     for i0 in range(0, k, block):  # blocks of rows bound the memory at k*block
@@ -490,6 +594,54 @@ def cluster_planes(planes: np.ndarray, *, angle_deg: float = 0.25,
     graph = coo_matrix((np.ones(ii.size, dtype=np.int8), (ii, jj)), shape=(k, k)).tocsr()
     _, labels = connected_components(graph, directed=False)
     return labels.astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _cluster_kernel(normals, dist, cos_tol, distance, margin):  # pragma: no cover - numba
+    """Single-linkage clusters of :func:`cluster_planes` by union-find over the pairs,
+    labelled in order of their lowest index; ``[-1, ...]`` when a pair within the
+    distance has a normal dot product within ``margin`` of ``cos_tol`` (undecided)."""
+    k = normals.shape[0]
+    parent = np.arange(k)
+    for i in range(k):
+        n0 = normals[i, 0]
+        n1 = normals[i, 1]
+        n2 = normals[i, 2]
+        di = dist[i]
+        for j in range(i + 1, k):
+            if not (abs(di - dist[j]) < distance):
+                continue
+            dot = n0 * normals[j, 0] + n1 * normals[j, 1] + n2 * normals[j, 2]
+            if abs(dot - cos_tol) <= margin:
+                out = np.empty(k, dtype=np.int64)
+                out[0] = -1
+                return out
+            if dot >= cos_tol:
+                a = _root(parent, i)
+                b = _root(parent, j)
+                if a < b:
+                    parent[b] = a     # the root is the lowest index of its cluster
+                elif b < a:
+                    parent[a] = b
+    lab = np.empty(k, dtype=np.int64)
+    nl = 0
+    for i in range(k):
+        a = _root(parent, i)
+        if a == i:
+            lab[i] = nl
+            nl += 1
+        else:
+            lab[i] = lab[a]
+    return lab
+
+
+@numba.njit(cache=True, nogil=True)
+def _root(parent, x):  # pragma: no cover - numba
+    """Union-find root with path halving."""
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
 
 
 def grey_sum(image: np.ndarray) -> np.ndarray:
@@ -530,43 +682,47 @@ def match_difference(left, right, r, c, x):  # pragma: no cover - numba
 def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover - numba
     """Eq. 4.10-4.11 per plane on the ``stride`` grid; ``left``/``right`` (H, W, C)
     float64. The per-pixel arithmetic is :func:`match_difference`'s, written out for
-    three channels on the flattened rows."""
+    three channels on the flattened rows. Rows are the outer loop (the row of both
+    images stays in cache while every plane is counted on it); the counts are
+    integers, so the visiting order does not change them. The in-view test is one
+    branch-free condition (``a2 * r`` is the same product whether taken per pixel or
+    once per row), which lets the compiler keep the loop tight (2x here)."""
     h, w, nch = left.shape
     k = planes.shape[0]
     out = np.zeros(k, dtype=np.int64)
     L = left.ravel()
     R = right.ravel()
-    wm1 = w - 1
-    for p in range(k):
-        a1, a2, a3 = planes[p, 0], planes[p, 1], planes[p, 2]
-        cnt = 0
-        for r in range(0, h, stride):
-            rowoff = r * w * nch
-            for c in range(0, w, stride):
-                d = a1 * c + a2 * r + a3
-                if not (d >= 0.0):
-                    continue
+    wm1 = float(w - 1)
+    ncol = (w + stride - 1) // stride
+    for r in range(0, h, stride):
+        rowoff = r * w * nch
+        for p in range(k):
+            a1 = planes[p, 0]
+            a2r = planes[p, 1] * r
+            a3 = planes[p, 2]
+            cnt = 0
+            for q in range(ncol):
+                c = q * stride
+                d = a1 * c + a2r + a3
                 x = c - d
-                if x < 0.0 or x > wm1:
-                    continue
-                x0 = int(x)
-                if x0 >= w - 1:
-                    x0 = w - 2
-                t = x - x0
-                u = 1.0 - t
-                i = rowoff + x0 * nch
-                j = rowoff + c * nch
-                if nch == 3:
-                    diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
-                            + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
-                    diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
-                else:
-                    diff = 0.0
-                    for ch in range(nch):
-                        diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
-                if diff < threshold:
-                    cnt += 1
-        out[p] = cnt
+                if (d >= 0.0) & (x >= 0.0) & (x <= wm1):
+                    x0 = int(x)
+                    if x0 >= w - 1:
+                        x0 = w - 2
+                    t = x - x0
+                    u = 1.0 - t
+                    i = rowoff + x0 * nch
+                    j = rowoff + c * nch
+                    if nch == 3:
+                        diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                                + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+                        diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+                    else:
+                        diff = 0.0
+                        for ch in range(nch):
+                            diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+                    cnt += diff < threshold
+            out[p] += cnt
     return out
 
 

@@ -56,9 +56,37 @@ class SegmentGraph:
         """CSR ``(indptr, nbr)`` of each segment's neighbours (both directions)."""
         a = np.concatenate([self.i, self.j])
         b = np.concatenate([self.j, self.i])
-        order = np.argsort(a, kind="stable")
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=self.n))])
-        return indptr.astype(np.int64), b[order]
+        order, indptr = _group_by_key(a, self.n)
+        return indptr, b[order]
+
+
+def _group_by_key(keys: np.ndarray, nkeys: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(np.argsort(keys, kind="stable"), CSR pointers of each key's run)`` for
+    non-negative integer keys, with at least ``nkeys`` runs (more if a key is larger,
+    as ``np.bincount(keys, minlength=nkeys)`` would give)."""
+    k = np.ascontiguousarray(keys, dtype=np.int64)
+    if k.size and int(k.min()) < 0:
+        raise ValueError("_group_by_key: negative key")
+    top = int(k.max()) + 1 if k.size else 0
+    return _stable_argsort(k, max(int(nkeys), top))
+
+
+@numba.njit(cache=True, nogil=True)
+def _stable_argsort(keys, nkeys):  # pragma: no cover - numba
+    """``np.argsort(keys, kind="stable")`` of integer keys in ``0 .. nkeys-1`` by a
+    counting sort, with the CSR pointers ``(nkeys + 1,)`` of each key's run."""
+    ptr = np.zeros(nkeys + 1, dtype=np.int64)
+    for q in range(keys.shape[0]):
+        ptr[keys[q] + 1] += 1
+    for v in range(nkeys):
+        ptr[v + 1] += ptr[v]
+    fill = ptr[:-1].copy()
+    order = np.empty(keys.shape[0], dtype=np.int64)
+    for q in range(keys.shape[0]):
+        v = keys[q]
+        order[fill[v]] = q
+        fill[v] += 1
+    return order, ptr
 
 
 def segment_adjacency(segments: np.ndarray) -> SegmentGraph:
@@ -109,7 +137,9 @@ def _insertion_sort(a):  # pragma: no cover - numba
 @numba.njit(cache=True, nogil=True)
 def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
     """Unordered pairs ``i < j`` of ``(s_from, s_to)`` with their number of
-    occurrences, sorted by ``(i, j)``."""
+    occurrences, sorted by ``(i, j)``. The pairs are grouped by ``i`` (counting sort);
+    within a group the occurrences of each ``j`` are counted in a dense array and the
+    distinct ``j`` sorted."""
     m = s_from.shape[0]
     lo = np.empty(m, dtype=np.int64)
     hi = np.empty(m, dtype=np.int64)
@@ -133,20 +163,29 @@ def _pair_counts(s_from, s_to, n):  # pragma: no cover - numba
     oi = np.empty(m, dtype=np.int64)
     oj = np.empty(m, dtype=np.int64)
     oc = np.empty(m, dtype=np.int64)
+    cnt = np.zeros(n, dtype=np.int64)
+    uniq = np.empty(n, dtype=np.int64)
     u = 0
     for a in range(n):
-        g = grp[ptr[a]:ptr[a + 1]]
-        _insertion_sort(g)
-        t = 0
-        while t < g.shape[0]:
-            t1 = t + 1
-            while t1 < g.shape[0] and g[t1] == g[t]:
-                t1 += 1
+        nu = 0
+        for q in range(ptr[a], ptr[a + 1]):
+            b = grp[q]
+            if cnt[b] == 0:
+                uniq[nu] = b
+                nu += 1
+            cnt[b] += 1
+        g = uniq[:nu]
+        if nu <= 24:
+            _insertion_sort(g)
+        else:
+            g[:] = np.sort(g)
+        for t in range(nu):
+            b = g[t]
             oi[u] = a
-            oj[u] = g[t]
-            oc[u] = t1 - t
+            oj[u] = b
+            oc[u] = cnt[b]
+            cnt[b] = 0
             u += 1
-            t = t1
     return oi[:u], oj[:u], oc[:u]
 
 
@@ -163,6 +202,36 @@ def _boundary_pairs(seg):  # pragma: no cover - numba
     for r in range(h):
         for c in range(w):
             s = seg[r, c]
+            if r > 0 and r < h - 1 and c > 0 and c < w - 1:
+                if (seg[r - 1, c - 1] == s and seg[r - 1, c] == s and seg[r - 1, c + 1] == s
+                        and seg[r, c - 1] == s and seg[r, c + 1] == s
+                        and seg[r + 1, c - 1] == s and seg[r + 1, c] == s
+                        and seg[r + 1, c + 1] == s):
+                    continue
+                # an interior boundary pixel: the eight neighbours without bounds tests
+                if q + 8 > cap:  # grow (rare: many small segments)
+                    cap2 = cap * 2
+                    s2 = np.empty(cap2, dtype=np.int64)
+                    d2 = np.empty(cap2, dtype=np.int64)
+                    s2[:q] = src[:q]
+                    d2[:q] = dst[:q]
+                    src, dst, cap = s2, d2, cap2
+                q0 = q
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        t = seg[r + dr, c + dc]
+                        if t == s:
+                            continue
+                        dup = False
+                        for u in range(q0, q):
+                            if dst[u] == t:
+                                dup = True
+                                break
+                        if not dup:
+                            src[q] = s
+                            dst[q] = t
+                            q += 1
+                continue
             ns = 0
             for dr in range(-1, 2):
                 r2 = r + dr
@@ -256,6 +325,41 @@ def _row_argmin(indptr, labels, costs):  # pragma: no cover - numba
     return out
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _run_in_view(a1, a2, a3, r, c0, c1, w, h):  # pragma: no cover - numba
+    """Whether every pixel ``c0 <= c < c1`` of row ``r`` has a plane disparity
+    ``d >= 0`` and a match ``0 <= c - d < W - 1`` as :func:`_cost_kernel` computes
+    them, decided from the run's two ends. The computed ``d`` is monotonic in ``c``
+    (each rounding is), and the computed ``c - d`` lies within a few ulps of the
+    plane's exact, linear value, so ends inside the limits by ``margin`` (1e-9 of the
+    plane's magnitude, far above those ulps) put the whole run inside."""
+    margin = 1e-9 * (abs(a1) * w + abs(a2) * h + abs(a3) + w)
+    dA = a1 * c0 + a2 * r + a3
+    dB = a1 * (c1 - 1) + a2 * r + a3
+    xA = c0 - dA
+    xB = (c1 - 1) - dB
+    return (min(dA, dB) >= margin and min(xA, xB) >= margin
+            and max(xA, xB) <= (w - 1) - margin)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _in_view_cost(L, R, rowoff, a1, a2, a3, r, c, trunc):  # pragma: no cover - numba
+    """Truncated three-channel matching cost of pixel ``(r, c)`` under plane
+    ``(a1, a2, a3)`` whose match is known to be in view (:func:`_run_in_view`); the
+    arithmetic of :func:`_cost_kernel`'s per-pixel loop."""
+    d = a1 * c + a2 * r + a3
+    x = c - d
+    x0 = int(x)
+    t = x - x0
+    u = 1.0 - t
+    i = rowoff + x0 * 3
+    j = rowoff + c * 3
+    diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+            + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+    diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+    return diff if diff < trunc else trunc
+
+
 @numba.njit(cache=True, nogil=True)
 def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragma: no cover
     """Eq. 4.12 per CSR entry. ``left``/``right`` are (H, W, C) float64. Pixels are
@@ -263,7 +367,9 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
     its segment, so every entry still sums its pixels in raster order (the same sums,
     to the bit, as a per-pixel loop). The per-pixel arithmetic is
     :func:`~safetymap.stereo.disparity_planes.match_difference`'s, written out for
-    three channels."""
+    three channels; a run that :func:`_run_in_view` shows to be in view skips the
+    per-pixel out-of-view tests, and such runs are summed for two planes at once
+    (independent sums, more work in flight per pixel)."""
     h, w, nch = left.shape
     out = np.zeros(labels.shape[0], dtype=np.float64)
     L = left.ravel()
@@ -278,12 +384,32 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
             while c1 < w and seg[r, c1] == s:
                 c1 += 1
             if s >= 0:
+                pend = -1          # an in-view entry waiting for a partner
                 for k in range(indptr[s], indptr[s + 1]):
                     p = labels[k]
                     a1 = planes[p, 0]
                     a2 = planes[p, 1]
                     a3 = planes[p, 2]
                     acc = out[k]
+                    if nch == 3 and _run_in_view(a1, a2, a3, r, c0, c1, w, h):
+                        # every pixel of the run matches inside the right image: the
+                        # same arithmetic without the out-of-view tests, two planes
+                        # side by side (two independent sums, each in column order)
+                        if pend < 0:
+                            pend = k
+                            continue
+                        q = labels[pend]
+                        b1 = planes[q, 0]
+                        b2 = planes[q, 1]
+                        b3 = planes[q, 2]
+                        acc2 = out[pend]
+                        for c in range(c0, c1):
+                            acc += _in_view_cost(L, R, rowoff, a1, a2, a3, r, c, trunc)
+                            acc2 += _in_view_cost(L, R, rowoff, b1, b2, b3, r, c, trunc)
+                        out[k] = acc
+                        out[pend] = acc2
+                        pend = -1
+                        continue
                     j = rowoff + c0 * nch
                     for c in range(c0, c1):
                         d = a1 * c + a2 * r + a3
@@ -309,6 +435,15 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
                         acc += diff if diff < trunc else trunc
                         j += nch
                     out[k] = acc
+                if pend >= 0:
+                    q = labels[pend]
+                    b1 = planes[q, 0]
+                    b2 = planes[q, 1]
+                    b3 = planes[q, 2]
+                    acc2 = out[pend]
+                    for c in range(c0, c1):
+                        acc2 += _in_view_cost(L, R, rowoff, b1, b2, b3, r, c, trunc)
+                    out[pend] = acc2
             c0 = c1
     return out
 
@@ -435,16 +570,15 @@ def alpha_expansion(costs: SparseCosts, graph: SegmentGraph, *, smoothness: floa
     gi, gj, gw = graph.i, graph.j, lam * graph.length
     rows, labs, cst = costs.rows, costs.labels, costs.costs
     # entries grouped by label: for each alpha, the segments that list it and C(S, alpha)
-    order = np.argsort(labs, kind="stable")
-    labs_sorted = labs[order]
-    uniq, start = np.unique(labs_sorted, return_index=True)
-    stop = np.concatenate([start[1:], [labs_sorted.size]])
+    order, lptr = _group_by_key(labs, 0)
+    uniq = np.flatnonzero(np.diff(lptr))            # the labels listed somewhere
+    start = lptr[uniq]
+    stop = lptr[uniq + 1]
     # incident edges of every segment (CSR), for the ragged gathers below
     ends = np.concatenate([gi, gj])
     eids = np.concatenate([np.arange(gi.size), np.arange(gi.size)])
-    eorder = np.argsort(ends, kind="stable")
+    eorder, eptr = _group_by_key(ends, n)
     eids = eids[eorder]
-    eptr = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=n))]).astype(np.int64)
     # CSR of labels listed per segment (rows of ``costs``) for the dirty bookkeeping
     nb_ptr, nb = graph.neighbours()
     cur_cost = costs.cost_of(f)

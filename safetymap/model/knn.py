@@ -144,14 +144,23 @@ def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz,
         half = min(2.0 * half, radius)
 
 
+#: the 27 cell offsets of a 3 x 3 x 3 block, the centre first, then by the number of
+#: non-zero offsets (faces, edges, corners): near cells first tighten the k-th bound
+_OFFSETS = np.array(sorted(((a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1)
+                            for c in (-1, 0, 1)),
+                           key=lambda o: (abs(o[0]) + abs(o[1]) + abs(o[2]), o)),
+                    dtype=np.int64)
+
+
 @numba.njit(cache=True, nogil=True)
 def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k, r2,
-                radius, blk):  # pragma: no cover - numba
-    """All queries. Queries are grouped by cell; the points of the 3 x 3 x 3 block
-    around a group's cell are copied once into a buffer and every query of the group
-    takes its k best from it; that answer is exact when the k-th distance is below the
-    query's distance to the block's faces (>= one cell), otherwise the query is
-    answered by :func:`_search_one`."""
+                radius, offsets):  # pragma: no cover - numba
+    """All queries. Each query first scans the 3 x 3 x 3 cells around its own cell,
+    nearest cells first, skipping a cell whose box lies farther than the current k-th
+    distance (its points could not enter the list; the box is widened by ``margin``);
+    that answer is exact when the k-th distance is below the query's distance to the
+    block's faces (>= one cell), otherwise the query is answered by
+    :func:`_search_one`. Queries are taken grouped by cell (cache locality)."""
     m = queries.shape[0]
     count = np.zeros(m, dtype=np.int64)
     nbr = np.full((m, k), -1, dtype=np.int64)
@@ -170,100 +179,90 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
         else:
             qcell[i] = big            # outside the grid: answered one by one
     order = np.argsort(qcell, kind="mergesort")
-    bx = np.empty(64)
-    by = np.empty(64)
-    bz = np.empty(64)
-    bufi = np.empty(64, dtype=np.int64)
-    dd_buf = np.empty(64)
-    g0 = 0
-    while g0 < m:
-        c = qcell[order[g0]]
-        g1 = g0 + 1
-        while g1 < m and qcell[order[g1]] == c:
-            g1 += 1
+    ex = np.zeros(3)
+    ey = np.zeros(3)
+    ez = np.zeros(3)
+    n_off = offsets.shape[0]
+    for g in range(m):
+        qi = order[g]
+        c = qcell[qi]
+        q0 = queries[qi, 0]
+        q1 = queries[qi, 1]
+        q2 = queries[qi, 2]
+        nb = -1
+        half = 1.5 * cell
         if c < big:
             iz = c % nz
             iy = (c // nz) % ny
             ix = c // (ny * nz)
-            x0 = max(ix - blk, 0)
-            x1 = min(ix + blk, nx - 1)
-            y0 = max(iy - blk, 0)
-            y1 = min(iy + blk, ny - 1)
-            z0 = max(iz - blk, 0)
-            z1 = min(iz + blk, nz - 1)
-            nbuf = 0
-            for gx in range(x0, x1 + 1):
-                for gy in range(y0, y1 + 1):
-                    base = (gx * ny + gy) * nz
-                    nbuf += start[base + z1 + 1] - start[base + z0]
-            if nbuf > bx.shape[0]:
-                bx = np.empty(2 * nbuf)
-                by = np.empty(2 * nbuf)
-                bz = np.empty(2 * nbuf)
-                bufi = np.empty(2 * nbuf, dtype=np.int64)
-                dd_buf = np.empty(2 * nbuf)
-            u = 0
-            for gx in range(x0, x1 + 1):
-                for gy in range(y0, y1 + 1):
-                    base = (gx * ny + gy) * nz
-                    for t in range(start[base + z0], start[base + z1 + 1]):
-                        bx[u] = spts[t, 0]
-                        by[u] = spts[t, 1]
-                        bz[u] = spts[t, 2]
-                        bufi[u] = sidx[t]
-                        u += 1
-            # faces of the block (a clipped side has no points beyond it)
-            lo0 = origin[0] + (ix - blk) * cell if ix - blk > 0 else -np.inf
-            hi0 = origin[0] + (ix + blk + 1) * cell if ix + blk < nx - 1 else np.inf
-            lo1 = origin[1] + (iy - blk) * cell if iy - blk > 0 else -np.inf
-            hi1 = origin[1] + (iy + blk + 1) * cell if iy + blk < ny - 1 else np.inf
-            lo2 = origin[2] + (iz - blk) * cell if iz - blk > 0 else -np.inf
-            hi2 = origin[2] + (iz + blk + 1) * cell if iz + blk < nz - 1 else np.inf
-        for g in range(g0, g1):
-            qi = order[g]
-            q0 = queries[qi, 0]
-            q1 = queries[qi, 1]
-            q2 = queries[qi, 2]
-            nb = -1
-            half = 1.5 * cell
-            if c < big:
-                for t in range(nbuf):
-                    d0 = q0 - bx[t]
-                    d1 = q1 - by[t]
-                    d2 = q2 - bz[t]
+            # squared distances (less the margin) from the query to the neighbour
+            # cells' slabs along each axis: below, its own, above
+            lx = origin[0] + ix * cell
+            ly = origin[1] + iy * cell
+            lz = origin[2] + iz * cell
+            t = max(q0 - lx - margin, 0.0)
+            ex[0] = t * t
+            t = max(lx + cell - q0 - margin, 0.0)
+            ex[2] = t * t
+            t = max(q1 - ly - margin, 0.0)
+            ey[0] = t * t
+            t = max(ly + cell - q1 - margin, 0.0)
+            ey[2] = t * t
+            t = max(q2 - lz - margin, 0.0)
+            ez[0] = t * t
+            t = max(lz + cell - q2 - margin, 0.0)
+            ez[2] = t * t
+            nb = 0
+            thr = r2
+            for o in range(n_off):
+                ox = offsets[o, 0]
+                oy = offsets[o, 1]
+                oz = offsets[o, 2]
+                gx = ix + ox
+                gy = iy + oy
+                gz = iz + oz
+                if gx < 0 or gx >= nx or gy < 0 or gy >= ny or gz < 0 or gz >= nz:
+                    continue
+                if ex[ox + 1] + ey[oy + 1] + ez[oz + 1] > thr:
+                    continue      # every point of the cell is farther than the k-th
+                cc = (gx * ny + gy) * nz + gz
+                for t in range(start[cc], start[cc + 1]):
+                    d0 = q0 - spts[t, 0]
+                    d1 = q1 - spts[t, 1]
+                    d2 = q2 - spts[t, 2]
                     dd = d0 * d0
                     dd += d1 * d1
                     dd += d2 * d2
-                    dd_buf[t] = dd
-                nb = 0
-                thr = r2
-                for t in range(nbuf):
-                    dd = dd_buf[t]
-                    if dd <= thr:
-                        if dd < r2:
-                            nb = _offer(dd, bufi[t], k, nb, bd, bi)
-                            if nb == k:
-                                thr = bd[k - 1]
-                inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
-                if nb == k:
-                    kth = math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin
-                    if not kth < inner:
-                        half = kth      # every answer lies within the buffer's k-th
-                        nb = -1
-                else:
+                    if dd <= thr and dd < r2:
+                        nb = _offer(dd, sidx[t], k, nb, bd, bi)
+                        if nb == k:
+                            thr = bd[k - 1]
+            # faces of the block (a clipped side has no points beyond it)
+            lo0 = origin[0] + (ix - 1) * cell if ix - 1 > 0 else -np.inf
+            hi0 = origin[0] + (ix + 2) * cell if ix + 1 < nx - 1 else np.inf
+            lo1 = origin[1] + (iy - 1) * cell if iy - 1 > 0 else -np.inf
+            hi1 = origin[1] + (iy + 2) * cell if iy + 1 < ny - 1 else np.inf
+            lo2 = origin[2] + (iz - 1) * cell if iz - 1 > 0 else -np.inf
+            hi2 = origin[2] + (iz + 2) * cell if iz + 1 < nz - 1 else np.inf
+            inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
+            if nb == k:
+                kth = math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin
+                if not kth < inner:
+                    half = kth      # every answer lies within the block's k-th
                     nb = -1
-            if nb < 0:
-                nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
-                                 ny, nz, k, r2, radius, margin, bd, bi, half)
-            count[qi] = nb
-            for j in range(nb):
-                nbr[qi, j] = bi[j]
-        g0 = g1
+            else:
+                nb = -1
+        if nb < 0:
+            nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
+                             ny, nz, k, r2, radius, margin, bd, bi, half)
+        count[qi] = nb
+        for j in range(nb):
+            nbr[qi, j] = bi[j]
     return count, nbr
 
 
 def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
-                cell: float | None = None, block: int = 1) -> tuple[np.ndarray, np.ndarray]:
+                cell: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` nearest ``points`` within ``radius`` of each query (see module notes).
 
     Parameters
@@ -309,4 +308,4 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
         h *= 1.25
     start, spts, sidx, coarse = _build_grid(pts, lo, h, nx, ny, nz)
     return _query_grid(start, spts, sidx, coarse, lo, h, nx, ny, nz, q, k, radius * radius,
-                       radius, max(1, int(block)))
+                       radius, _OFFSETS)

@@ -323,6 +323,7 @@ class OccupancyGrid:
         self._n_free = np.zeros(1, dtype=np.int64)
         self._grow_pool(min(32768, n0 * n1 * n2))
         self._buf = np.empty((n0 + n1 + n2 + 8, 3), dtype=np.int64)
+        self._lbuf = np.empty(n0 + n1 + n2 + 8, dtype=np.int64)
         self._frame_id = 0
         self.frames_inserted = 0
         self.rays_cast = 0
@@ -424,7 +425,8 @@ class OccupancyGrid:
                         np.int32(self.decr), float(max_r2), self.clip_rays, deferred,
                         self.point_order == "recent")
         while True:
-            r, start = insert_frame(pts, start, o, lat, upd, vox, self._point_pool(), self._buf)
+            r, start = insert_frame(pts, start, o, lat, upd, vox, self._point_pool(), self._buf,
+                                    self._lbuf)
             rays += r
             if start >= len(pts):
                 break

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from safetymap.model.raycast import _walk
+from safetymap.model.raycast import _walk, _walk_lin
 
 
 class Lattice(NamedTuple):
@@ -103,7 +103,7 @@ class GroundUpdate(NamedTuple):
 
 
 @nb.njit(cache=True, nogil=True)
-def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
+def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
     """Cast every first-in-its-voxel reading from ``points[start:]``.
 
     Parameters
@@ -114,8 +114,8 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
     origin : (3,) float64, metres, world
         The camera centre the rays start from.
     lat : Lattice; upd : RayUpdate; vox : VoxelState; pool : PointPool
-    buf : (L, 3) int64
-        Scratch for one walk.
+    buf : (L, 3) int64; lbuf : (L,) int64
+        Scratch for one walk (voxel indices; linear indices).
 
     Notes
     -----
@@ -139,21 +139,24 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
                                                 vox.n_touched)
     pool_pts, pool_dist, pool_cnt, free, n_free = pool
     rays = 0
-    for j in range(start, points.shape[0]):
+    n_pts = points.shape[0]
+    code = np.empty(_CHUNK, dtype=np.int64)
+    xyz = np.empty((3, _CHUNK))
+    chunk_start = start
+    chunk_end = start
+    for j in range(start, n_pts):
+        if j == chunk_end:   # the voxel codes of the next chunk of points
+            chunk_start = j
+            chunk_end = min(j + _CHUNK, n_pts)
+            _voxel_codes(points, j, chunk_end, o0, o1, o2, g0, g1, g2, res, n0, n1, n2,
+                         max_range2, code, xyz)
+        lin = code[j - chunk_start]
+        if lin == _FAR:
+            continue           # (NaN / inf points fail the grid test below instead)
         p0 = points[j, 0]
         p1 = points[j, 1]
         p2 = points[j, 2]
-        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
-        if r2 > max_range2:
-            continue           # (NaN / inf points fail the grid test below instead)
-        u0 = (p0 - g0) / res
-        u1 = (p1 - g1) / res
-        u2 = (p2 - g2) / res
-        if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
-            f0 = int(u0)       # truncation is floor for u >= 0: the voxel of _voxel_of
-            f1 = int(u1)
-            f2 = int(u2)
-        else:              # outside the grid, or NaN / inf
+        if lin == _OUTSIDE:    # outside the grid, or NaN / inf
             if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
                 continue
             ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
@@ -175,20 +178,19 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
                     else:
                         log_odds[v] += decr
             continue
-        lin = (f0 * n1 + f1) * n2 + f2
         if stamp[lin] == frame_id:
             continue  # one reading per voxel per frame: the first one
         sl = _take_slot(lin, slot, free, n_free, pool_cnt)
         if sl < 0:
             return rays, j  # pool full: grow and resume at this point
         stamp[lin] = frame_id
-        count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
-                             True, buf)
+        count, k_end = _walk_lin(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
+                                 lbuf)
         if k_end < 0:
             continue  # cannot happen for an in-grid end point; defensive
         rays += 1
         for k in range(count):
-            v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
+            v = lbuf[k]
             if k == k_end:
                 log_odds[v] += incr1
                 hit_stamp[v] = frame_id
@@ -201,9 +203,52 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
                 log_odds[v] += decr
         # point database: sorted by distance from the camera, nearest kept (or, with
         # ``recent``, by frame, most recent kept)
+        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
         dj = -float(frame_id) if recent else math.sqrt(r2)
         _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt)
     return rays, points.shape[0]
+
+
+#: points per call of :func:`_voxel_codes`
+_CHUNK = 512
+#: voxel codes of points farther than the range limit / outside the grid or non-finite
+_FAR = -1
+_OUTSIDE = -2
+
+
+@nb.njit(cache=True, nogil=True)
+def _voxel_codes(points, j0, j1, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, max_range2,
+                 code, xyz):
+    """``code[j - j0]`` for the points ``j0 <= j < j1`` (at most ``_CHUNK``): the linear
+    index of the voxel containing the point, ``_FAR`` when its squared distance from
+    ``o`` exceeds ``max_range2``, else ``_OUTSIDE`` when it is outside the grid or not
+    finite.
+
+    The points are first copied to the columns of ``xyz`` ((3, _CHUNK) float64
+    scratch) so that the second loop, without branches, is vectorised by the compiler
+    (the three divisions per point dominate the readings pass). Same arithmetic as
+    the scalar test it replaces (truncation is floor for ``u >= 0``: the voxel of
+    :func:`_voxel_of`; the indices of a point outside are garbage, never used)."""
+    m = j1 - j0
+    x = xyz[0]
+    y = xyz[1]
+    z = xyz[2]
+    for t in range(m):
+        x[t] = points[j0 + t, 0]
+        y[t] = points[j0 + t, 1]
+        z[t] = points[j0 + t, 2]
+    for t in range(m):
+        p0 = x[t]
+        p1 = y[t]
+        p2 = z[t]
+        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
+        u0 = (p0 - g0) / res
+        u1 = (p1 - g1) / res
+        u2 = (p2 - g2) / res
+        inside = ((0.0 <= u0) & (u0 < n0) & (0.0 <= u1) & (u1 < n1) & (0.0 <= u2)
+                  & (u2 < n2))
+        lin = (int(u0) * n1 + int(u1)) * n2 + int(u2)
+        code[t] = _FAR if r2 > max_range2 else (lin if inside else _OUTSIDE)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

@@ -128,6 +128,111 @@ def _walk(o0, o1, o2, e0, e1, e2, g0, g1, g2, res, n0, n1, n2, extend, out):
     return count, k_end
 
 
+@nb.njit(cache=True, nogil=True)
+def _walk_lin(o0, o1, o2, e0, e1, e2, g0, g1, g2, res, n0, n1, n2, out):
+    """:func:`_walk` with ``extend=True`` writing linear voxel indices
+    ``(i * n1 + j) * n2 + k`` into ``out`` (L,) int64 (the occupancy grid's ray walk).
+
+    The same walk, step for step: each plane-crossing parameter is computed by the
+    same formula from the voxel index, but only for the axes the walk steps along (an
+    axis that does not step keeps its index, hence its crossing), and one voxel ahead
+    (the division is then off the step's critical path): a step costs one division
+    instead of three. Returns ``(count, k_end)`` as :func:`_walk`.
+    """
+    u0 = (o0 - g0) / res
+    u1 = (o1 - g1) / res
+    u2 = (o2 - g2) / res
+    w0 = (e0 - g0) / res
+    w1 = (e1 - g1) / res
+    w2 = (e2 - g2) / res
+    big = 1e9
+    if not (abs(u0) < big and abs(u1) < big and abs(u2) < big and abs(w0) < big
+            and abs(w1) < big and abs(w2) < big):
+        return 0, -1
+    f0 = math.floor(u0)
+    f1 = math.floor(u1)
+    f2 = math.floor(u2)
+    h0 = math.floor(w0)
+    h1 = math.floor(w1)
+    h2 = math.floor(w2)
+    if (max(f0, h0) < 0 or min(f0, h0) >= n0 or max(f1, h1) < 0 or min(f1, h1) >= n1
+            or max(f2, h2) < 0 or min(f2, h2) >= n2):
+        return 0, -1
+    i0, i1, i2 = int(f0), int(f1), int(f2)
+    q0, q1, q2 = int(h0), int(h1), int(h2)
+    d0 = e0 - o0
+    d1 = e1 - o1
+    d2 = e2 - o2
+    s0 = 1 if d0 > 0 else (-1 if d0 < 0 else 0)
+    s1 = 1 if d1 > 0 else (-1 if d1 < 0 else 0)
+    s2 = 1 if d2 > 0 else (-1 if d2 < 0 else 0)
+    b0 = 1 if s0 > 0 else 0
+    b1 = 1 if s1 > 0 else 0
+    b2 = 1 if s2 > 0 else 0
+    max_steps = abs(q0 - i0) + abs(q1 - i1) + abs(q2 - i2) + 4
+    cap = out.shape[0]
+    count = 0
+    k_end = -1
+    seen_inside = False
+    inf = np.inf
+    # tmA: the crossing of the current voxel's far plane along axis A; nmA: that of
+    # the next voxel along A, computed ahead (no division on the step's critical path)
+    tm0 = (g0 + (i0 + b0) * res - o0) / d0 if s0 != 0 else inf
+    tm1 = (g1 + (i1 + b1) * res - o1) / d1 if s1 != 0 else inf
+    tm2 = (g2 + (i2 + b2) * res - o2) / d2 if s2 != 0 else inf
+    nm0 = (g0 + (i0 + s0 + b0) * res - o0) / d0 if s0 != 0 else inf
+    nm1 = (g1 + (i1 + s1 + b1) * res - o1) / d1 if s1 != 0 else inf
+    nm2 = (g2 + (i2 + s2 + b2) * res - o2) / d2 if s2 != 0 else inf
+    for _ in range(max_steps):
+        inside = 0 <= i0 < n0 and 0 <= i1 < n1 and 0 <= i2 < n2
+        if inside:
+            if count >= cap:
+                break
+            out[count] = (i0 * n1 + i1) * n2 + i2
+            count += 1
+            seen_inside = True
+        elif seen_inside:
+            break
+        at_end = i0 == q0 and i1 == q1 and i2 == q2
+        if at_end and inside:
+            k_end = count - 1
+        tmin = min(tm0, min(tm1, tm2))
+        if tmin == inf:
+            break
+        if not at_end and tmin >= 1.0 - TIE_EPS:
+            i0, i1, i2 = q0, q1, q2
+            tm0 = (g0 + (i0 + b0) * res - o0) / d0 if s0 != 0 else inf
+            tm1 = (g1 + (i1 + b1) * res - o1) / d1 if s1 != 0 else inf
+            tm2 = (g2 + (i2 + b2) * res - o2) / d2 if s2 != 0 else inf
+            nm0 = (g0 + (i0 + s0 + b0) * res - o0) / d0 if s0 != 0 else inf
+            nm1 = (g1 + (i1 + s1 + b1) * res - o1) / d1 if s1 != 0 else inf
+            nm2 = (g2 + (i2 + s2 + b2) * res - o2) / d2 if s2 != 0 else inf
+            continue
+        lim = tmin + TIE_EPS
+        st0 = tm0 <= lim
+        st1 = tm1 <= lim
+        st2 = tm2 <= lim
+        if st0:
+            i0 += s0
+            tm0 = nm0
+            nm0 = (g0 + (i0 + s0 + b0) * res - o0) / d0
+        if st1:
+            i1 += s1
+            tm1 = nm1
+            nm1 = (g1 + (i1 + s1 + b1) * res - o1) / d1
+        if st2:
+            i2 += s2
+            tm2 = nm2
+            nm2 = (g2 + (i2 + s2 + b2) * res - o2) / d2
+        if at_end:
+            if (inside and count < cap
+                    and 0 <= i0 < n0 and 0 <= i1 < n1 and 0 <= i2 < n2):
+                out[count] = (i0 * n1 + i1) * n2 + i2
+                count += 1
+            break
+    return count, k_end
+
+
 def segment_voxels(origin, end, grid_origin, resolution: float, shape,
                    extend: bool = False) -> np.ndarray:
     """Voxels an exact walk of the segment ``origin -> end`` visits, in order.

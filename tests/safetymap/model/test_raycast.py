@@ -93,3 +93,38 @@ def test_clipping_to_the_grid():
     assert len(segment_voxels([-3, -3, 0.5], [-1, -1, 0.5], g, 1.0, SHAPE)) == 0
     # non-finite input visits nothing
     assert len(segment_voxels([np.nan, 0, 0], [1, 1, 1], g, 1.0, SHAPE)) == 0
+
+
+# ------------------------------------------- the OG's linear-index walk (issue 20)
+def _lin_walks(o, e, g, res, shape=SHAPE):
+    from safetymap.model.raycast import _walk, _walk_lin
+
+    n = [int(v) for v in shape]
+    buf = np.empty((sum(n) + 8, 3), dtype=np.int64)
+    lbuf = np.empty(sum(n) + 8, dtype=np.int64)
+    args = (*o, *e, *g, float(res), *n)
+    c, k = _walk(*args, True, buf)
+    cl, kl = _walk_lin(*args, lbuf)
+    ref = (buf[:c, 0] * n[1] + buf[:c, 1]) * n[2] + buf[:c, 2]
+    return (ref.tolist(), k), (lbuf[:cl].tolist(), kl)
+
+
+@settings(max_examples=400, deadline=None, derandomize=True)
+@given(o=st.tuples(coord, coord, coord), e=st.tuples(coord, coord, coord), res=res_st,
+       g=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
+def test_linear_walk_equals_the_walk(o, e, res, g):
+    ref, lin = _lin_walks(o, e, g, res)
+    assert lin == ref
+
+
+@settings(max_examples=400, deadline=None, derandomize=True)
+@given(ko=st.tuples(*[st.integers(-2, 9)] * 3), ke=st.tuples(*[st.integers(-2, 9)] * 3),
+       half=st.tuples(*[st.sampled_from([0.0, 0.5, 1e-13])] * 3), res=res_st,
+       g=st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
+def test_linear_walk_equals_the_walk_on_planes_and_corners(ko, ke, half, res, g):
+    """Ties: end points on voxel planes, edges and corners, axis-parallel segments."""
+    g = np.array(g)
+    o = g + np.array(ko) * res
+    e = g + (np.array(ke) + np.array(half)) * res
+    ref, lin = _lin_walks(tuple(o), tuple(e), tuple(g), res)
+    assert lin == ref

@@ -202,63 +202,84 @@ def _kalman_inplace(L, P, mu, lcov, x, xcov):  # pragma: no cover - compiled
 
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _location_term(j, i, pts, cov, mu, lcov, euclid_scale2):  # pragma: no cover - compiled
+    """Squared location distance of reading ``j`` and landmark ``i``: Mahalanobis of
+    ``Sigma_p + Sigma_l`` (``inf`` if not positive definite), or Euclidean /
+    ``euclid_scale2`` when that is > 0."""
+    dx = pts[j, 0] - mu[i, 0]
+    dy = pts[j, 1] - mu[i, 1]
+    dz = pts[j, 2] - mu[i, 2]
+    if euclid_scale2 > 0.0:
+        return (dx * dx + dy * dy + dz * dz) / euclid_scale2
+    a = cov[j, 0, 0] + lcov[i, 0, 0]
+    b = cov[j, 0, 1] + lcov[i, 0, 1]
+    c = cov[j, 0, 2] + lcov[i, 0, 2]
+    d = cov[j, 1, 1] + lcov[i, 1, 1]
+    e = cov[j, 1, 2] + lcov[i, 1, 2]
+    f = cov[j, 2, 2] + lcov[i, 2, 2]
+    A = d * f - e * e
+    B = c * e - b * f
+    C = b * e - c * d
+    det = a * A + b * B + c * C
+    if det > 0.0:
+        qf = (A * dx * dx + (a * f - c * c) * dy * dy + (a * d - b * b) * dz * dz
+              + 2.0 * (B * dx * dy + C * dx * dz + (b * c - a * e) * dy * dz))
+        return qf / det
+    return np.inf
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _closest_entry(i, mu, dirs, nfeat, origin):  # pragma: no cover - compiled
+    """The database entry of landmark ``i`` whose viewing direction is closest to the
+    landmark's current one (from ``origin``); 0 for an empty database."""
+    K = dirs.shape[1]
+    vx = mu[i, 0] - origin[0]
+    vy = mu[i, 1] - origin[1]
+    vz = mu[i, 2] - origin[2]
+    nv = max(np.sqrt(vx * vx + vy * vy + vz * vz), 1e-12)
+    n_ok = max(nfeat[i], 1)
+    bk = 0
+    bc = -np.inf
+    for k in range(min(n_ok, K)):
+        cs = (dirs[i, k, 0] * vx + dirs[i, k, 1] * vy + dirs[i, k, 2] * vz) / nv
+        if cs > bc:
+            bc = cs
+            bk = k
+    return bk
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _feature_term(j, i, bk, colors, feat, inv_csig2):  # pragma: no cover - compiled
+    """The feature term of Eq. 5.10: squared RGB distance of reading ``j`` and entry
+    ``bk`` of landmark ``i``, over ``Sigma_d``."""
+    s2 = 0.0
+    for ch in range(3):
+        t = colors[j, ch] - feat[i, bk, ch]
+        s2 += t * t
+    return s2 * inv_csig2
+
+
 @numba.njit(cache=True, nogil=True)
 def _pair_terms(pj, li, pts, cov, mu, lcov, dirs, feat, nfeat, colors, origin,
                 euclid_scale2, use_colors, inv_csig2):  # pragma: no cover - compiled
-    """Per (reading, landmark) pair: squared location distance (Mahalanobis of
-    ``Sigma_p + Sigma_l``, or Euclidean / ``euclid_scale2`` when that is > 0), the feature
-    term of Eq. 5.10, and the database entry whose viewing direction is closest to the
-    landmark's current one."""
+    """Per (reading, landmark) pair: squared location distance (:func:`_location_term`),
+    the feature term of Eq. 5.10 (:func:`_feature_term`), and the database entry whose
+    viewing direction is closest to the landmark's current one
+    (:func:`_closest_entry`). The straightforward form of what :func:`_match`
+    computes only for the pairs inside the gate (kept as its reference)."""
     M = len(pj)
-    K = dirs.shape[1]
     m2 = np.empty(M)
     ft = np.zeros(M)
     best = np.zeros(M, dtype=np.int64)
     for q in range(M):
         j = pj[q]
         i = li[q]
-        dx = pts[j, 0] - mu[i, 0]
-        dy = pts[j, 1] - mu[i, 1]
-        dz = pts[j, 2] - mu[i, 2]
-        if euclid_scale2 > 0.0:
-            m2[q] = (dx * dx + dy * dy + dz * dz) / euclid_scale2
-        else:
-            a = cov[j, 0, 0] + lcov[i, 0, 0]
-            b = cov[j, 0, 1] + lcov[i, 0, 1]
-            c = cov[j, 0, 2] + lcov[i, 0, 2]
-            d = cov[j, 1, 1] + lcov[i, 1, 1]
-            e = cov[j, 1, 2] + lcov[i, 1, 2]
-            f = cov[j, 2, 2] + lcov[i, 2, 2]
-            A = d * f - e * e
-            B = c * e - b * f
-            C = b * e - c * d
-            det = a * A + b * B + c * C
-            if det > 0.0:
-                qf = (A * dx * dx + (a * f - c * c) * dy * dy + (a * d - b * b) * dz * dz
-                      + 2.0 * (B * dx * dy + C * dx * dz + (b * c - a * e) * dy * dz))
-                m2[q] = qf / det
-            else:
-                m2[q] = np.inf
-        # closest viewing direction among the stored entries
-        vx = mu[i, 0] - origin[0]
-        vy = mu[i, 1] - origin[1]
-        vz = mu[i, 2] - origin[2]
-        nv = max(np.sqrt(vx * vx + vy * vy + vz * vz), 1e-12)
-        n_ok = max(nfeat[i], 1)
-        bk = 0
-        bc = -np.inf
-        for k in range(min(n_ok, K)):
-            cs = (dirs[i, k, 0] * vx + dirs[i, k, 1] * vy + dirs[i, k, 2] * vz) / nv
-            if cs > bc:
-                bc = cs
-                bk = k
+        m2[q] = _location_term(j, i, pts, cov, mu, lcov, euclid_scale2)
+        bk = _closest_entry(i, mu, dirs, nfeat, origin)
         best[q] = bk
         if use_colors and nfeat[i] > 0:
-            s2 = 0.0
-            for ch in range(3):
-                t = colors[j, ch] - feat[i, bk, ch]
-                s2 += t * t
-            ft[q] = s2 * inv_csig2
+            ft[q] = _feature_term(j, i, bk, colors, feat, inv_csig2)
     return m2, ft, best
 
 
@@ -340,6 +361,77 @@ def _select_readings(pts, cov, px, has_px, stride, lo, hi):  # pragma: no cover 
 
 
 @numba.njit(cache=True, nogil=True)
+def _count_finite_upto(pts, stop):  # pragma: no cover - compiled
+    """:func:`_count_finite`, stopping once the count reaches ``stop``."""
+    c = 0
+    for i in range(pts.shape[0]):
+        if np.isfinite(pts[i, 0]) and np.isfinite(pts[i, 1]) and np.isfinite(pts[i, 2]):
+            c += 1
+            if c >= stop:
+                break
+    return c
+
+
+def _auto_stride(pts: np.ndarray, max_readings: int) -> int:
+    """``max(1, ceil(sqrt(finite / max_readings)))`` for the number ``finite`` of rows
+    of ``pts`` with three finite coordinates. That stride grows with ``finite`` and is
+    at most its value for ``len(pts)``, so the count stops as soon as it reaches the
+    smallest count with that largest stride (same result, one pass over part of the
+    readings instead of all)."""
+    def f(c: int) -> int:
+        return max(1, math.ceil(math.sqrt(c / max_readings)))
+
+    n = len(pts)
+    top = f(n)
+    lo, hi = 0, n                      # the smallest c with f(c) == top, in (lo, hi]
+    if f(0) == top:
+        return top
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if f(mid) == top:
+            hi = mid
+        else:
+            lo = mid
+    return f(_count_finite_upto(pts, hi))
+
+
+@numba.njit(cache=True, nogil=True)
+def _select_readings_pow2(pts, cov, px, has_px, stride, lo, hi):  # pragma: no cover
+    """:func:`_select_readings` for a power-of-two ``stride`` and integer pixels: the
+    stride test first, by a bit mask (``x % 2**s == x & (2**s - 1)`` for every
+    integer, negative too), then the same tests. Same selection."""
+    n = pts.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    m = 0
+    sm = stride - 1
+    ssm = stride * stride - 1
+    for i in range(n):
+        if has_px:
+            if ((px[i, 0] | px[i, 1]) & sm) != 0:
+                continue
+        elif (i & ssm) != 0:
+            continue
+        x = pts[i, 0]
+        y = pts[i, 1]
+        z = pts[i, 2]
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
+            continue
+        ok = True
+        for a in range(3):
+            for b in range(3):
+                if not np.isfinite(cov[i, a, b]):
+                    ok = False
+        if not ok or not (cov[i, 0, 0] >= 0 and cov[i, 1, 1] >= 0 and cov[i, 2, 2] >= 0):
+            continue
+        if not (x >= lo[0] and y >= lo[1] and z >= lo[2] and x < hi[0] and y < hi[1]
+                and z < hi[2]):
+            continue
+        out[m] = i
+        m += 1
+    return out[:m]
+
+
+@numba.njit(cache=True, nogil=True)
 def _gather_readings(pts, cov, idx, s2):  # pragma: no cover - compiled
     """``pts[idx]`` and ``cov[idx] + s2 I`` (the ``min_sigma`` guard)."""
     m = idx.shape[0]
@@ -377,38 +469,50 @@ def _nearest_landmarks(means, pts, k, radius):
 def _match(count, nbr, cand, pts, cov, mu, lcov, dirs, feat, nfeat, colors, origin,
            euclid_scale2, use_colors, inv_csig2, m2max, n_landmarks):  # pragma: no cover
     """The pairs (reading, candidate landmark) in reading order and nearest first, their
-    Eq. 5.10 terms (:func:`_pair_terms`), the location gate ``m2 <= m2max`` and the
-    selection (:func:`_select_matches`). Returns ``has_match`` (per reading: inside
-    some landmark's gate) and the accepted ``(landmark, reading, database entry)``."""
+    Eq. 5.10 terms, the location gate ``m2 <= m2max`` and the selection
+    (:func:`_select_matches`). Returns ``has_match`` (per reading: inside some
+    landmark's gate) and the accepted ``(landmark, reading, database entry)``.
+
+    One pass over the pairs: the location term first, the feature term and the
+    closest database entry (which depends on the landmark only, so it is found once
+    per landmark) only for the pairs inside the gate: the same values as
+    :func:`_pair_terms` followed by the gate."""
     n = count.shape[0]
     tot = 0
     for j in range(n):
         tot += count[j]
     pj = np.empty(tot, dtype=np.int64)
     li = np.empty(tot, dtype=np.int64)
-    q = 0
-    for j in range(n):
-        for t in range(count[j]):
-            pj[q] = j
-            li[q] = cand[nbr[j, t]]
-            q += 1
-    m2, ft, best = _pair_terms(pj, li, pts, cov, mu, lcov, dirs, feat, nfeat, colors,
-                               origin, euclid_scale2, use_colors, inv_csig2)
+    m2 = np.empty(tot)
+    score = np.empty(tot)
+    best = np.empty(tot, dtype=np.int64)
+    entry_of = np.full(n_landmarks, -1, dtype=np.int64)
     has_match = np.zeros(n, dtype=np.bool_)
     g = 0
-    for q in range(tot):
-        if m2[q] <= m2max:
-            has_match[pj[q]] = True
-            pj[g] = pj[q]
-            li[g] = li[q]
-            m2[g] = m2[q]
-            ft[g] = m2[q] + ft[q]          # the score of Eq. 5.10
-            best[g] = best[q]
+    for j in range(n):
+        for t in range(count[j]):
+            i = cand[nbr[j, t]]
+            m = _location_term(j, i, pts, cov, mu, lcov, euclid_scale2)
+            if not m <= m2max:
+                continue
+            bk = entry_of[i]
+            if bk < 0:
+                bk = _closest_entry(i, mu, dirs, nfeat, origin)
+                entry_of[i] = bk
+            ft = 0.0
+            if use_colors and nfeat[i] > 0:
+                ft = _feature_term(j, i, bk, colors, feat, inv_csig2)
+            has_match[j] = True
+            pj[g] = j
+            li[g] = i
+            m2[g] = m
+            score[g] = m + ft          # the score of Eq. 5.10
+            best[g] = bk
             g += 1
     pj = pj[:g]
     li = li[:g]
     m2 = m2[:g]
-    score = ft[:g]
+    score = score[:g]
     ch = _select_matches(pj, li, score, m2, n, n_landmarks)
     L = np.empty(ch.shape[0], dtype=np.int64)
     P = np.empty(ch.shape[0], dtype=np.int64)
@@ -472,6 +576,32 @@ def _compact_rows(a, mask):  # pragma: no cover - compiled
             if m != i:
                 for j in range(a.shape[1]):
                     a[m, j] = a[i, j]
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _move_row(a, m, i):  # pragma: no cover - compiled
+    for j in range(a.shape[1]):
+        a[m, j] = a[i, j]
+
+
+@numba.njit(cache=True, nogil=True)
+def _compact_landmarks(mask, a0, a1, a2, a3, a4, a5, a6, a7):  # pragma: no cover
+    """:func:`_compact_rows` of the eight landmark buffers (2D views, rows in the
+    order of :data:`_LANDMARK_FIELDS`) in one pass over ``mask``."""
+    m = 0
+    for i in range(mask.shape[0]):
+        if mask[i]:
+            if m != i:
+                _move_row(a0, m, i)
+                _move_row(a1, m, i)
+                _move_row(a2, m, i)
+                _move_row(a3, m, i)
+                _move_row(a4, m, i)
+                _move_row(a5, m, i)
+                _move_row(a6, m, i)
+                _move_row(a7, m, i)
             m += 1
     return m
 
@@ -699,10 +829,8 @@ class DataAssociation:
 
     def _keep(self, mask: np.ndarray) -> None:
         """Keep the landmarks where ``mask`` (in order), compacting the buffers."""
-        m = 0
-        for buf in self._buf.values():
-            m = _compact_rows(buf.reshape(len(buf), -1), mask)
-        self._n = m
+        self._n = _compact_landmarks(np.ascontiguousarray(mask, dtype=np.bool_),
+                                     *(buf.reshape(len(buf), -1) for buf in self._buf.values()))
 
     def _reserve(self, extra: int) -> None:
         """Room for ``extra`` more landmarks (buffers grow by half at least)."""
@@ -763,7 +891,7 @@ class DataAssociation:
                 raise DataAssociationInputError(f"readings.colors: expected ({n}, 3), got shape {colors.shape}")
         stride = self.stride
         if stride is None:
-            stride = max(1, math.ceil(math.sqrt(_count_finite(pts) / self.max_readings)))
+            stride = _auto_stride(pts, self.max_readings)
         has_px = stride > 1 and r.pixels is not None
         px = np.zeros((1, 2), dtype=np.int64)
         if has_px:
@@ -772,7 +900,10 @@ class DataAssociation:
                 raise DataAssociationInputError(f"readings.pixels: expected ({n}, 2), got shape {px.shape}")
         self.last_stride = stride
         lo, hi = self._window()
-        idx = _select_readings(pts, cov, px, has_px, int(stride), lo, hi)
+        if stride & (stride - 1) == 0 and np.issubdtype(px.dtype, np.integer):
+            idx = _select_readings_pow2(pts, cov, px, has_px, int(stride), lo, hi)
+        else:
+            idx = _select_readings(pts, cov, px, has_px, int(stride), lo, hi)
         pts, cov = _gather_readings(pts, cov, idx, float(self.min_sigma) ** 2)
         if colors is not None:
             colors = colors[idx].astype(np.float32)

@@ -144,23 +144,27 @@ def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz,
         half = min(2.0 * half, radius)
 
 
-#: the 27 cell offsets of a 3 x 3 x 3 block, the centre first, then by the number of
-#: non-zero offsets (faces, edges, corners): near cells first tighten the k-th bound
-_OFFSETS = np.array(sorted(((a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1)
-                            for c in (-1, 0, 1)),
-                           key=lambda o: (abs(o[0]) + abs(o[1]) + abs(o[2]), o)),
-                    dtype=np.int64)
+def _block_offsets(blk: int) -> np.ndarray:
+    """The cell offsets of a ``(2 blk + 1)^3`` block, the centre first, then by the
+    Euclidean length of the offset (near cells first tighten the k-th bound)."""
+    r = range(-blk, blk + 1)
+    offs = sorted(((a, b, c) for a in r for b in r for c in r),
+                  key=lambda o: (o[0] ** 2 + o[1] ** 2 + o[2] ** 2, o))
+    return np.array(offs, dtype=np.int64)
 
 
 @numba.njit(cache=True, nogil=True)
 def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k, r2,
-                radius, offsets):  # pragma: no cover - numba
+                radius, offsets, pts):  # pragma: no cover - numba
     """All queries. Each query first scans the 3 x 3 x 3 cells around its own cell,
     nearest cells first, skipping a cell whose box lies farther than the current k-th
     distance (its points could not enter the list; the box is widened by ``margin``);
     that answer is exact when the k-th distance is below the query's distance to the
     block's faces (>= one cell), otherwise the query is answered by
-    :func:`_search_one`. Queries are taken grouped by cell (cache locality)."""
+    :func:`_search_one`. Queries are taken grouped by cell (cache locality); the
+    previous query's ``k`` neighbours (``pts``: the points in their original order)
+    bound the k-th distance before the scan (k points lie within the largest of
+    their distances), so far cells are skipped and few points are offered."""
     m = queries.shape[0]
     count = np.zeros(m, dtype=np.int64)
     nbr = np.full((m, k), -1, dtype=np.int64)
@@ -178,11 +182,17 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
             qcell[i] = (int(fx) * ny + int(fy)) * nz + int(fz)
         else:
             qcell[i] = big            # outside the grid: answered one by one
-    order = np.argsort(qcell, kind="mergesort")
-    ex = np.zeros(3)
-    ey = np.zeros(3)
-    ez = np.zeros(3)
+    order = np.arange(m)
+    blk = 0
+    for o in range(offsets.shape[0]):
+        blk = max(blk, abs(offsets[o, 0]))
+    w2 = 2 * blk + 1
+    ex = np.zeros(w2)
+    ey = np.zeros(w2)
+    ez = np.zeros(w2)
     n_off = offsets.shape[0]
+    prev = np.empty(k, dtype=np.int64)
+    have_prev = False
     for g in range(m):
         qi = order[g]
         c = qcell[qi]
@@ -195,25 +205,39 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
             iz = c % nz
             iy = (c // nz) % ny
             ix = c // (ny * nz)
-            # squared distances (less the margin) from the query to the neighbour
-            # cells' slabs along each axis: below, its own, above
+            # squared distances (less the margin) from the query to the slabs of the
+            # block's cells along each axis (0 for its own slab)
             lx = origin[0] + ix * cell
             ly = origin[1] + iy * cell
             lz = origin[2] + iz * cell
-            t = max(q0 - lx - margin, 0.0)
-            ex[0] = t * t
-            t = max(lx + cell - q0 - margin, 0.0)
-            ex[2] = t * t
-            t = max(q1 - ly - margin, 0.0)
-            ey[0] = t * t
-            t = max(ly + cell - q1 - margin, 0.0)
-            ey[2] = t * t
-            t = max(q2 - lz - margin, 0.0)
-            ez[0] = t * t
-            t = max(lz + cell - q2 - margin, 0.0)
-            ez[2] = t * t
+            for o in range(1, blk + 1):
+                t = max(q0 - (lx - (o - 1) * cell) - margin, 0.0)
+                ex[blk - o] = t * t
+                t = max(lx + o * cell - q0 - margin, 0.0)
+                ex[blk + o] = t * t
+                t = max(q1 - (ly - (o - 1) * cell) - margin, 0.0)
+                ey[blk - o] = t * t
+                t = max(ly + o * cell - q1 - margin, 0.0)
+                ey[blk + o] = t * t
+                t = max(q2 - (lz - (o - 1) * cell) - margin, 0.0)
+                ez[blk - o] = t * t
+                t = max(lz + o * cell - q2 - margin, 0.0)
+                ez[blk + o] = t * t
             nb = 0
             thr = r2
+            if have_prev:
+                w = 0.0
+                for t in range(k):
+                    p = prev[t]
+                    d0 = q0 - pts[p, 0]
+                    d1 = q1 - pts[p, 1]
+                    d2 = q2 - pts[p, 2]
+                    dd = d0 * d0
+                    dd += d1 * d1
+                    dd += d2 * d2
+                    w = max(w, dd)
+                if w < r2:
+                    thr = w
             for o in range(n_off):
                 ox = offsets[o, 0]
                 oy = offsets[o, 1]
@@ -223,7 +247,7 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
                 gz = iz + oz
                 if gx < 0 or gx >= nx or gy < 0 or gy >= ny or gz < 0 or gz >= nz:
                     continue
-                if ex[ox + 1] + ey[oy + 1] + ez[oz + 1] > thr:
+                if ex[ox + blk] + ey[oy + blk] + ez[oz + blk] > thr:
                     continue      # every point of the cell is farther than the k-th
                 cc = (gx * ny + gy) * nz + gz
                 for t in range(start[cc], start[cc + 1]):
@@ -238,12 +262,12 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
                         if nb == k:
                             thr = bd[k - 1]
             # faces of the block (a clipped side has no points beyond it)
-            lo0 = origin[0] + (ix - 1) * cell if ix - 1 > 0 else -np.inf
-            hi0 = origin[0] + (ix + 2) * cell if ix + 1 < nx - 1 else np.inf
-            lo1 = origin[1] + (iy - 1) * cell if iy - 1 > 0 else -np.inf
-            hi1 = origin[1] + (iy + 2) * cell if iy + 1 < ny - 1 else np.inf
-            lo2 = origin[2] + (iz - 1) * cell if iz - 1 > 0 else -np.inf
-            hi2 = origin[2] + (iz + 2) * cell if iz + 1 < nz - 1 else np.inf
+            lo0 = origin[0] + (ix - blk) * cell if ix - blk > 0 else -np.inf
+            hi0 = origin[0] + (ix + blk + 1) * cell if ix + blk < nx - 1 else np.inf
+            lo1 = origin[1] + (iy - blk) * cell if iy - blk > 0 else -np.inf
+            hi1 = origin[1] + (iy + blk + 1) * cell if iy + blk < ny - 1 else np.inf
+            lo2 = origin[2] + (iz - blk) * cell if iz - blk > 0 else -np.inf
+            hi2 = origin[2] + (iz + blk + 1) * cell if iz + blk < nz - 1 else np.inf
             inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
             if nb == k:
                 kth = math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin
@@ -258,11 +282,13 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
         count[qi] = nb
         for j in range(nb):
             nbr[qi, j] = bi[j]
+            prev[j] = bi[j]
+        have_prev = nb == k
     return count, nbr
 
 
 def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
-                cell: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                cell: float | None = None, block: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` nearest ``points`` within ``radius`` of each query (see module notes).
 
     Parameters
@@ -308,4 +334,4 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
         h *= 1.25
     start, spts, sidx, coarse = _build_grid(pts, lo, h, nx, ny, nz)
     return _query_grid(start, spts, sidx, coarse, lo, h, nx, ny, nz, q, k, radius * radius,
-                       radius, _OFFSETS)
+                       radius, _block_offsets(max(1, int(block))), pts)

@@ -144,12 +144,12 @@ def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz,
         half = min(2.0 * half, radius)
 
 
-def _block_offsets(blk: int) -> np.ndarray:
-    """The cell offsets of a ``(2 blk + 1)^3`` block, the centre first, then by the
-    Euclidean length of the offset (near cells first tighten the k-th bound)."""
+def _block_columns(blk: int) -> np.ndarray:
+    """The ``(x, y)`` cell offsets of the columns of a ``(2 blk + 1)^3`` block, the
+    centre first, then by the length of the offset (near cells first tighten the k-th
+    bound)."""
     r = range(-blk, blk + 1)
-    offs = sorted(((a, b, c) for a in r for b in r for c in r),
-                  key=lambda o: (o[0] ** 2 + o[1] ** 2 + o[2] ** 2, o))
+    offs = sorted(((a, b) for a in r for b in r), key=lambda o: (o[0] ** 2 + o[1] ** 2, o))
     return np.array(offs, dtype=np.int64)
 
 
@@ -241,16 +241,23 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
             for o in range(n_off):
                 ox = offsets[o, 0]
                 oy = offsets[o, 1]
-                oz = offsets[o, 2]
                 gx = ix + ox
                 gy = iy + oy
-                gz = iz + oz
-                if gx < 0 or gx >= nx or gy < 0 or gy >= ny or gz < 0 or gz >= nz:
+                if gx < 0 or gx >= nx or gy < 0 or gy >= ny:
                     continue
-                if ex[ox + blk] + ey[oy + blk] + ez[oz + blk] > thr:
-                    continue      # every point of the cell is farther than the k-th
-                cc = (gx * ny + gy) * nz + gz
-                for t in range(start[cc], start[cc + 1]):
+                dxy = ex[ox + blk] + ey[oy + blk]
+                if dxy > thr:
+                    continue      # every point of the column is farther than the k-th
+                # the column's cells nearer than the k-th bound: a run around the
+                # query's layer (the slab distances grow away from it)
+                z0 = iz
+                while z0 > 0 and iz - z0 < blk and dxy + ez[blk - (iz - z0 + 1)] <= thr:
+                    z0 -= 1
+                z1 = iz
+                while z1 < nz - 1 and z1 - iz < blk and dxy + ez[blk + (z1 - iz + 1)] <= thr:
+                    z1 += 1
+                base = (gx * ny + gy) * nz
+                for t in range(start[base + z0], start[base + z1 + 1]):
                     d0 = q0 - spts[t, 0]
                     d1 = q1 - spts[t, 1]
                     d2 = q2 - spts[t, 2]
@@ -334,4 +341,4 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
         h *= 1.25
     start, spts, sidx, coarse = _build_grid(pts, lo, h, nx, ny, nz)
     return _query_grid(start, spts, sidx, coarse, lo, h, nx, ny, nz, q, k, radius * radius,
-                       radius, _block_offsets(max(1, int(block))), pts)
+                       radius, _block_columns(max(1, int(block))), pts)

@@ -313,6 +313,10 @@ class OccupancyGrid:
         self._free_cnt = np.zeros(V, dtype=np.int32)
         self._touched = np.zeros(V, dtype=np.int64)
         self._n_touched = np.zeros(1, dtype=np.int64)
+        # set by the kernels when an update leaves the saturation bounds; while it is
+        # not, the frame's saturation pass is skipped (every voxel is within them)
+        self._out_of_range = np.zeros(1, dtype=np.int64)
+        self._saturate_all = True
         # point database: per-voxel slot into a pool of fixed-length lists, so that
         # scrolling moves 4 bytes per voxel and memory follows the observed surface
         self._slot = np.full(shape, -1, dtype=np.int32)
@@ -386,7 +390,8 @@ class OccupancyGrid:
         V = self._log_odds.size
         return VoxelState(self._log_odds.reshape(V), self._stamp.reshape(V),
                           self._slot.reshape(V), self._hit_stamp, self._free_stamp,
-                          self._free_cnt, self._touched, self._n_touched)
+                          self._free_cnt, self._touched, self._n_touched,
+                          self._out_of_range)
 
     def _point_pool(self) -> PointPool:
         return PointPool(self._pool_pts, self._pool_dist, self._pool_cnt, self._free,
@@ -421,9 +426,11 @@ class OccupancyGrid:
         deferred = self.free_update != "per_ray" or self.hit_wins
         lat = self._lattice()
         vox = self._voxel_state()
+        lo, hi = self.log_odds_limits
         upd = RayUpdate(np.int32(self._frame_id), np.int32(self.incr1), np.int32(self.incr2),
                         np.int32(self.decr), float(max_r2), self.clip_rays, deferred,
-                        self.point_order == "recent")
+                        self.point_order == "recent", np.int32(lo), np.int32(hi))
+        self._out_of_range[0] = 0
         while True:
             r, start = insert_frame(pts, start, o, lat, upd, vox, self._point_pool(), self._buf,
                                     self._lbuf)
@@ -433,9 +440,15 @@ class OccupancyGrid:
             self._grow_pool(max(len(self._pool_cnt), 1024))
         if deferred:
             apply_free(vox, np.int32(self._frame_id), np.int32(self.decr),
-                       self.free_update == "per_frame", self.hit_wins)
-        lo, hi = self.log_odds_limits
-        np.clip(self._log_odds, lo, hi, out=self._log_odds)
+                       self.free_update == "per_frame", self.hit_wins, np.int32(lo),
+                       np.int32(hi))
+        # saturation (§5.2 choice: after summing the frame's updates). Every voxel was
+        # within the bounds after the last frame (and 0, the value of a new or
+        # scrolled-in voxel, is within them), so unless an update of this frame left
+        # them the pass would change nothing
+        if self._out_of_range[0] or self._saturate_all or not lo <= 0 <= hi:
+            np.clip(self._log_odds, lo, hi, out=self._log_odds)
+            self._saturate_all = False
         self.frames_inserted += 1
         self.rays_cast += int(rays)
 
@@ -471,6 +484,8 @@ class OccupancyGrid:
                            np.int32(min(math.floor(self.threshold) + self.incr1,
                                         self.log_odds_limits[1])),
                            np.int32(self.log_odds_limits[1]))
+        if upd.floor_value < self.log_odds_limits[0]:
+            self._saturate_all = True     # may leave values below the lower bound
         start = 0
         while start < len(pts):
             start = insert_ground(pts, start, lat, upd, vox, self._point_pool())

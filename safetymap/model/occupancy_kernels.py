@@ -53,6 +53,10 @@ class VoxelState(NamedTuple):
         frame), for the deferred ``decr`` updates.
     touched : int64; n_touched : (1,) int64
         The voxels counted this frame, ``touched[:n_touched[0]]``.
+    out_of_range : (1,) int64
+        Set to 1 by an update that leaves a log-odds outside the frame's saturation
+        bounds (``RayUpdate.low, high``): the caller then saturates the grid; without
+        it every voxel is still within them (each was at the end of the last frame).
     """
 
     log_odds: np.ndarray
@@ -63,6 +67,7 @@ class VoxelState(NamedTuple):
     free_cnt: np.ndarray
     touched: np.ndarray
     n_touched: np.ndarray
+    out_of_range: np.ndarray
 
 
 class PointPool(NamedTuple):
@@ -80,7 +85,9 @@ class PointPool(NamedTuple):
 class RayUpdate(NamedTuple):
     """One frame's ray-casting parameters (§5.2): increments (int32), the squared
     range limit (m^2), and the switches of :class:`OccupancyGrid` (``clip_rays``,
-    ``deferred`` free updates, ``recent``: point lists keep the most recent readings)."""
+    ``deferred`` free updates, ``recent``: point lists keep the most recent readings),
+    and the saturation bounds ``low, high`` of the log-odds (int32, see
+    ``VoxelState.out_of_range``)."""
 
     frame_id: np.int32
     incr1: np.int32
@@ -90,6 +97,8 @@ class RayUpdate(NamedTuple):
     clip_rays: bool
     deferred: bool
     recent: bool
+    low: np.int32
+    high: np.int32
 
 
 class GroundUpdate(NamedTuple):
@@ -133,7 +142,8 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
     """
     o0, o1, o2 = origin[0], origin[1], origin[2]
     g0, g1, g2, res, n0, n1, n2 = lat
-    frame_id, incr1, incr2, decr, max_range2, clip_rays, deferred, recent = upd
+    frame_id, incr1, incr2, decr, max_range2, clip_rays, deferred, recent, low, high = upd
+    oob = vox.out_of_range
     log_odds, stamp, slot, hit_stamp = vox.log_odds, vox.stamp, vox.slot, vox.hit_stamp
     free_stamp, free_cnt, touched, n_touched = (vox.free_stamp, vox.free_cnt, vox.touched,
                                                 vox.n_touched)
@@ -151,6 +161,8 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
             _voxel_codes(points, j, chunk_end, o0, o1, o2, g0, g1, g2, res, n0, n1, n2,
                          max_range2, code, xyz)
         lin = code[j - chunk_start]
+        if lin >= 0 and stamp[lin] == frame_id:
+            continue  # one reading per voxel per frame: the first one
         if lin == _FAR:
             continue           # (NaN / inf points fail the grid test below instead)
         p0 = points[j, 0]
@@ -171,15 +183,13 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
                     v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
                     if (k == count - 1 and abs(buf[k, 0] - f0) <= 1
                             and abs(buf[k, 1] - f1) <= 1 and abs(buf[k, 2] - f2) <= 1):
-                        log_odds[v] += incr2
+                        _add(log_odds, v, incr2, low, high, oob)
                         hit_stamp[v] = frame_id
                     elif deferred:
                         _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
                     else:
-                        log_odds[v] += decr
+                        _add(log_odds, v, decr, low, high, oob)
             continue
-        if stamp[lin] == frame_id:
-            continue  # one reading per voxel per frame: the first one
         sl = _take_slot(lin, slot, free, n_free, pool_cnt)
         if sl < 0:
             return rays, j  # pool full: grow and resume at this point
@@ -192,15 +202,15 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
         for k in range(count):
             v = lbuf[k]
             if k == k_end:
-                log_odds[v] += incr1
+                _add(log_odds, v, incr1, low, high, oob)
                 hit_stamp[v] = frame_id
             elif k == k_end - 1 or k == k_end + 1:
-                log_odds[v] += incr2
+                _add(log_odds, v, incr2, low, high, oob)
                 hit_stamp[v] = frame_id
             elif deferred:
                 _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
             else:
-                log_odds[v] += decr
+                _add(log_odds, v, decr, low, high, oob)
         # point database: sorted by distance from the camera, nearest kept (or, with
         # ``recent``, by frame, most recent kept)
         r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
@@ -342,6 +352,16 @@ def insert_ground(points, start, lat, upd, vox, pool):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _add(log_odds, v, inc, low, high, oob):
+    """``log_odds[v] += inc``; ``oob[0] = 1`` when the stored value is outside
+    ``[low, high]``."""
+    log_odds[v] += inc
+    y = log_odds[v]
+    if y < low or y > high:
+        oob[0] = 1
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
     """Count one ray through voxel ``v`` in this frame's free-space tally."""
     if free_stamp[v] != frame_id:
@@ -353,12 +373,14 @@ def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
 
 
 @nb.njit(cache=True, nogil=True)
-def apply_free(vox, frame_id, decr, per_frame, hit_wins):
+def apply_free(vox, frame_id, decr, per_frame, hit_wins, low, high):
     """Apply the deferred ``decr`` updates of one frame to the voxels in
     ``vox.touched[:n_touched]`` (:class:`VoxelState`): ``decr`` once (``per_frame``) or
     once per ray through the voxel, and none to a voxel that got a positive update this
-    frame (``hit_wins``). Returns the number of voxels decremented."""
+    frame (``hit_wins``); ``vox.out_of_range`` as in :func:`insert_frame` (bounds
+    ``low, high``). Returns the number of voxels decremented."""
     log_odds, hit_stamp, free_cnt = vox.log_odds, vox.hit_stamp, vox.free_cnt
+    oob = vox.out_of_range
     touched, n_touched = vox.touched, vox.n_touched
     n = 0
     for i in range(n_touched[0]):
@@ -366,9 +388,9 @@ def apply_free(vox, frame_id, decr, per_frame, hit_wins):
         if hit_wins and hit_stamp[v] == frame_id:
             continue
         if per_frame:
-            log_odds[v] += decr
+            _add(log_odds, v, decr, low, high, oob)
         else:
-            log_odds[v] += decr * free_cnt[v]
+            _add(log_odds, v, decr * free_cnt[v], low, high, oob)
         n += 1
     n_touched[0] = 0
     return n

@@ -170,6 +170,8 @@ def frames():
     {"free_update": "per_frame", "hit_wins": True},
     {"clip_rays": True, "hit_wins": True},
     {"resolution": 0.05, "size": (6.0, 6.0, 2.0), "incr1": 7, "incr2": 3, "decr": -2},
+    {"log_odds_limits": (-6, 15)},                  # saturation in both directions
+    {"log_odds_limits": (2, 40), "free_update": "per_frame"},   # 0 outside the bounds
 ])
 def test_insert_equals_the_per_reading_reference_on_rendered_frames(frames, kw):
     args = dict(center=(4.0, 0.0))

@@ -168,6 +168,15 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
         p0 = points[j, 0]
         p1 = points[j, 1]
         p2 = points[j, 2]
+        if lin == _EXACT:      # near a voxel plane (or not finite): by division
+            lin = _OUTSIDE
+            u0 = (p0 - g0) / res
+            u1 = (p1 - g1) / res
+            u2 = (p2 - g2) / res
+            if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
+                lin = (int(u0) * n1 + int(u1)) * n2 + int(u2)
+                if stamp[lin] == frame_id:
+                    continue
         if lin == _OUTSIDE:    # outside the grid, or NaN / inf
             if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
                 continue
@@ -224,21 +233,28 @@ _CHUNK = 512
 #: voxel codes of points farther than the range limit / outside the grid or non-finite
 _FAR = -1
 _OUTSIDE = -2
+_EXACT = -3
 
 
 @nb.njit(cache=True, nogil=True)
 def _voxel_codes(points, j0, j1, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, max_range2,
                  code, xyz):
     """``code[j - j0]`` for the points ``j0 <= j < j1`` (at most ``_CHUNK``): the linear
-    index of the voxel containing the point, ``_FAR`` when its squared distance from
-    ``o`` exceeds ``max_range2``, else ``_OUTSIDE`` when it is outside the grid or not
-    finite.
+    index of the voxel containing the point (the voxel of ``u = (p - g) / res`` by
+    truncation, which is floor for ``u >= 0``: the voxel of :func:`_voxel_of`),
+    ``_FAR`` when its squared distance from ``o`` exceeds ``max_range2``, else
+    ``_OUTSIDE`` when it is outside the grid, else ``_EXACT`` where the caller must
+    divide (below).
 
     The points are first copied to the columns of ``xyz`` ((3, _CHUNK) float64
-    scratch) so that the second loop, without branches, is vectorised by the compiler
-    (the three divisions per point dominate the readings pass). Same arithmetic as
-    the scalar test it replaces (truncation is floor for ``u >= 0``: the voxel of
-    :func:`_voxel_of`; the indices of a point outside are garbage, never used)."""
+    scratch) so that the second loop, without branches, is vectorised. It multiplies
+    by ``1 / res`` instead of dividing: ``y = (p - g) * (1 / res)`` differs from ``u``
+    by at most ``3.4e-16 |y|`` (three roundings), i.e. less than ``3.4e-10`` for
+    ``|y| < 1e6``; so where ``y`` is more than ``1e-9`` from every integer, ``u`` and
+    ``y`` have the same floor and neither is an integer, and the voxel and the grid
+    test ``0 <= u < n`` follow from ``floor(y)`` exactly. The other points (within
+    ``1e-9`` voxel of a plane, ``|y| >= 1e6``, NaN / inf: practically only the last)
+    get ``_EXACT``."""
     m = j1 - j0
     x = xyz[0]
     y = xyz[1]
@@ -247,18 +263,29 @@ def _voxel_codes(points, j0, j1, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, max_ra
         x[t] = points[j0 + t, 0]
         y[t] = points[j0 + t, 1]
         z[t] = points[j0 + t, 2]
+    inv = 1.0 / res
+    eps = 1e-9
     for t in range(m):
         p0 = x[t]
         p1 = y[t]
         p2 = z[t]
         r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
-        u0 = (p0 - g0) / res
-        u1 = (p1 - g1) / res
-        u2 = (p2 - g2) / res
-        inside = ((0.0 <= u0) & (u0 < n0) & (0.0 <= u1) & (u1 < n1) & (0.0 <= u2)
-                  & (u2 < n2))
-        lin = (int(u0) * n1 + int(u1)) * n2 + int(u2)
-        code[t] = _FAR if r2 > max_range2 else (lin if inside else _OUTSIDE)
+        y0 = (p0 - g0) * inv
+        y1 = (p1 - g1) * inv
+        y2 = (p2 - g2) * inv
+        f0 = np.floor(y0)
+        f1 = np.floor(y1)
+        f2 = np.floor(y2)
+        safe = ((np.abs(y0) < 1e6) & (y0 - f0 > eps) & (f0 + 1.0 - y0 > eps)
+                & (np.abs(y1) < 1e6) & (y1 - f1 > eps) & (f1 + 1.0 - y1 > eps)
+                & (np.abs(y2) < 1e6) & (y2 - f2 > eps) & (f2 + 1.0 - y2 > eps))
+        inside = ((0.0 <= f0) & (f0 < n0) & (0.0 <= f1) & (f1 < n1) & (0.0 <= f2)
+                  & (f2 < n2))
+        # the linear index in float64: exact for whole numbers below 2**53
+        lin = int((f0 * n1 + f1) * n2 + f2)
+        c = lin if inside else _OUTSIDE
+        c = c if safe else _EXACT
+        code[t] = _FAR if r2 > max_range2 else c
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

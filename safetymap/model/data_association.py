@@ -155,9 +155,6 @@ def _kalman_inplace(L, P, mu, lcov, x, xcov):  # pragma: no cover - compiled
     """Eq. 5.11 in gain form for landmarks ``L[t]`` with observations ``P[t]``, in place:
     ``S = Sigma_l + Sigma_p`` (inverse by the adjugate, ``inf`` if ``det S <= 0``),
     ``K = Sigma_l S^-1``, ``mu += K (x - mu)``, ``Sigma_l -= K Sigma_l``, symmetrised."""
-    K = np.empty((3, 3))
-    Si = np.empty((3, 3))
-    C = np.empty((3, 3))
     for t in range(L.shape[0]):
         i = L[t]
         j = P[t]
@@ -175,31 +172,51 @@ def _kalman_inplace(L, P, mu, lcov, x, xcov):  # pragma: no cover - compiled
         F = a * d - b * b
         det = a * A + b * B + c * Cc
         inv_det = 1.0 / det if det > 0 else np.inf
-        Si[0, 0] = A * inv_det
-        Si[0, 1] = B * inv_det
-        Si[1, 0] = Si[0, 1]
-        Si[0, 2] = Cc * inv_det
-        Si[2, 0] = Si[0, 2]
-        Si[1, 1] = D * inv_det
-        Si[1, 2] = E * inv_det
-        Si[2, 1] = Si[1, 2]
-        Si[2, 2] = F * inv_det
-        for r in range(3):
-            for q in range(3):
-                K[r, q] = lcov[i, r, 0] * Si[0, q] + lcov[i, r, 1] * Si[1, q] + lcov[i, r, 2] * Si[2, q]
+        # S^-1 (symmetric), K = Sigma_l S^-1, C = Sigma_l - K Sigma_l: in scalars,
+        # each sum in the order of the matrix products (r, then q, then the index)
+        s00 = A * inv_det
+        s01 = B * inv_det
+        s02 = Cc * inv_det
+        s11 = D * inv_det
+        s12 = E * inv_det
+        s22 = F * inv_det
+        # the landmark's covariance, read once (the updates below write it)
+        l00, l01, l02 = lcov[i, 0, 0], lcov[i, 0, 1], lcov[i, 0, 2]
+        l10, l11, l12 = lcov[i, 1, 0], lcov[i, 1, 1], lcov[i, 1, 2]
+        l20, l21, l22 = lcov[i, 2, 0], lcov[i, 2, 1], lcov[i, 2, 2]
+        k00 = l00 * s00 + l01 * s01 + l02 * s02
+        k01 = l00 * s01 + l01 * s11 + l02 * s12
+        k02 = l00 * s02 + l01 * s12 + l02 * s22
+        k10 = l10 * s00 + l11 * s01 + l12 * s02
+        k11 = l10 * s01 + l11 * s11 + l12 * s12
+        k12 = l10 * s02 + l11 * s12 + l12 * s22
+        k20 = l20 * s00 + l21 * s01 + l22 * s02
+        k21 = l20 * s01 + l21 * s11 + l22 * s12
+        k22 = l20 * s02 + l21 * s12 + l22 * s22
         r0 = x[j, 0] - mu[i, 0]
         r1 = x[j, 1] - mu[i, 1]
         r2 = x[j, 2] - mu[i, 2]
-        for r in range(3):
-            for q in range(3):
-                C[r, q] = lcov[i, r, q] - (K[r, 0] * lcov[i, 0, q] + K[r, 1] * lcov[i, 1, q]
-                                           + K[r, 2] * lcov[i, 2, q])
-        for r in range(3):
-            mu[i, r] = mu[i, r] + (K[r, 0] * r0 + K[r, 1] * r1 + K[r, 2] * r2)
-        for r in range(3):
-            for q in range(3):
-                lcov[i, r, q] = 0.5 * (C[r, q] + C[q, r])
-
+        c00 = l00 - (k00 * l00 + k01 * l10 + k02 * l20)
+        c01 = l01 - (k00 * l01 + k01 * l11 + k02 * l21)
+        c02 = l02 - (k00 * l02 + k01 * l12 + k02 * l22)
+        c10 = l10 - (k10 * l00 + k11 * l10 + k12 * l20)
+        c11 = l11 - (k10 * l01 + k11 * l11 + k12 * l21)
+        c12 = l12 - (k10 * l02 + k11 * l12 + k12 * l22)
+        c20 = l20 - (k20 * l00 + k21 * l10 + k22 * l20)
+        c21 = l21 - (k20 * l01 + k21 * l11 + k22 * l21)
+        c22 = l22 - (k20 * l02 + k21 * l12 + k22 * l22)
+        mu[i, 0] = mu[i, 0] + (k00 * r0 + k01 * r1 + k02 * r2)
+        mu[i, 1] = mu[i, 1] + (k10 * r0 + k11 * r1 + k12 * r2)
+        mu[i, 2] = mu[i, 2] + (k20 * r0 + k21 * r1 + k22 * r2)
+        lcov[i, 0, 0] = 0.5 * (c00 + c00)
+        lcov[i, 0, 1] = 0.5 * (c01 + c10)
+        lcov[i, 0, 2] = 0.5 * (c02 + c20)
+        lcov[i, 1, 0] = 0.5 * (c10 + c01)
+        lcov[i, 1, 1] = 0.5 * (c11 + c11)
+        lcov[i, 1, 2] = 0.5 * (c12 + c21)
+        lcov[i, 2, 0] = 0.5 * (c20 + c02)
+        lcov[i, 2, 1] = 0.5 * (c21 + c12)
+        lcov[i, 2, 2] = 0.5 * (c22 + c22)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -97,9 +97,11 @@ def _offer(dd, p, k, nb, bd, bi):  # pragma: no cover - numba
 
 @numba.njit(cache=True, nogil=True)
 def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz, k, r2,
-                radius, margin, bd, bi, half):  # pragma: no cover - numba
+                radius, margin, bd, bi, half, bound):  # pragma: no cover - numba
     """One query by cubes of growing half-width (from ``half``, doubled up to the
-    radius); returns the number of neighbours left in ``bd, bi``."""
+    radius); returns the number of neighbours left in ``bd, bi``. ``bound``: a squared
+    distance within which ``k`` points are known to lie (or ``r2``): points farther
+    are not offered (they cannot be among the answer)."""
     cy = (ny + _COARSE - 1) // _COARSE
     cz = (nz + _COARSE - 1) // _COARSE
     inv = 1.0 / cell
@@ -136,8 +138,10 @@ def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz,
                                     dd = d0 * d0
                                     dd += d1 * d1
                                     dd += d2 * d2
-                                    if dd < r2:
+                                    if dd <= bound and dd < r2:
                                         nb = _offer(dd, sidx[t], k, nb, bd, bi)
+                                        if nb == k:
+                                            bound = bd[k - 1]
         # done when the scanned cube holds every point up to the k-th distance
         if full or (nb == k and math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin <= half):
             return nb
@@ -201,6 +205,7 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
         q2 = queries[qi, 2]
         nb = -1
         half = 1.5 * cell
+        thr = r2
         if c < big:
             iz = c % nz
             iy = (c // nz) % ny
@@ -285,7 +290,7 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
                 nb = -1
         if nb < 0:
             nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
-                             ny, nz, k, r2, radius, margin, bd, bi, half)
+                             ny, nz, k, r2, radius, margin, bd, bi, half, thr)
         count[qi] = nb
         for j in range(nb):
             nbr[qi, j] = bi[j]

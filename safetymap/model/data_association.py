@@ -29,7 +29,7 @@ import numpy as np
 
 from safetygrid.errors import InputError
 from safetymap.model.base import FrameReadings, OccupiedVoxels
-from safetymap.model.knn import bounded_knn
+from safetymap.model.knn import bounded_knn, column_bounds
 
 __all__ = ["DataAssociation", "DataAssociationInputError", "kalman_update",
            "mahalanobis_sq", "sym3_inverse"]
@@ -1003,8 +1003,9 @@ class DataAssociation:
         n = len(pts)
         r = self.search_radius
         # candidate landmarks: inside the readings' bounding box (+ search radius)
-        lo = pts.min(axis=0) - r
-        hi = pts.max(axis=0) + r
+        lo, hi = column_bounds(pts)
+        lo -= r
+        hi += r
         cand = _in_box(self._mu, lo, hi)
         if len(cand) == 0:
             return np.zeros(n, dtype=bool)

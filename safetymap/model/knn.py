@@ -43,6 +43,22 @@ _MAX_CELLS = 4_000_000
 
 
 @numba.njit(cache=True, nogil=True)
+def column_bounds(pts):  # pragma: no cover - numba
+    """``(lo, hi)``: the per-column minimum and maximum of the finite ``(n >= 1, 3)``
+    array ``pts`` (``pts.min(axis=0)``, ``pts.max(axis=0)``, in one pass)."""
+    lo = pts[0].copy()
+    hi = pts[0].copy()
+    for i in range(1, pts.shape[0]):
+        for a in range(3):
+            v = pts[i, a]
+            if v < lo[a]:
+                lo[a] = v
+            if v > hi[a]:
+                hi[a] = v
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
 def _build_grid(pts, origin, cell, nx, ny, nz):  # pragma: no cover - numba
     """Counting sort of ``pts`` into cells: ``start`` (ncells + 1), the sorted points and
     their original indices, and the per-coarse-cell counts."""
@@ -335,8 +351,7 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
             raise KNNInputError(f"{name}: coordinates must be finite")
     if not (math.isfinite(radius) and radius > 0):
         raise KNNInputError(f"radius: must be a finite number > 0, got {radius!r}")
-    lo = pts.min(axis=0)
-    hi = pts.max(axis=0)
+    lo, hi = column_bounds(pts)
     h = float(cell) if cell is not None else radius / 12.0
     ext = np.maximum(hi - lo, 0.0)
     while True:

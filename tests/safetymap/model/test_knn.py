@@ -86,3 +86,14 @@ def test_bad_input_raises_input_error():
         bounded_knn(np.array([[np.nan, 0, 0]]), np.zeros((1, 3)), 1, 1.0)
     with pytest.raises(InputError, match="radius"):
         bounded_knn(np.zeros((1, 3)), np.zeros((1, 3)), 1, 0.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(n=st.integers(1, 400), seed=st.integers(0, 10_000), scale=st.sampled_from([1e-3, 1.0, 1e4]))
+def test_column_bounds_are_numpys_min_and_max(n, seed, scale):
+    from safetymap.model.knn import column_bounds
+
+    P = (np.random.default_rng(seed).standard_normal((n, 3)) * scale)
+    lo, hi = column_bounds(P)
+    np.testing.assert_array_equal(lo, P.min(axis=0))
+    np.testing.assert_array_equal(hi, P.max(axis=0))

@@ -43,6 +43,22 @@ _MAX_CELLS = 4_000_000
 
 
 @numba.njit(cache=True, nogil=True)
+def column_bounds(pts):  # pragma: no cover - numba
+    """``(lo, hi)``: the per-column minimum and maximum of the finite ``(n >= 1, 3)``
+    array ``pts`` (``pts.min(axis=0)``, ``pts.max(axis=0)``, in one pass)."""
+    lo = pts[0].copy()
+    hi = pts[0].copy()
+    for i in range(1, pts.shape[0]):
+        for a in range(3):
+            v = pts[i, a]
+            if v < lo[a]:
+                lo[a] = v
+            if v > hi[a]:
+                hi[a] = v
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
 def _build_grid(pts, origin, cell, nx, ny, nz):  # pragma: no cover - numba
     """Counting sort of ``pts`` into cells: ``start`` (ncells + 1), the sorted points and
     their original indices, and the per-coarse-cell counts."""
@@ -97,9 +113,11 @@ def _offer(dd, p, k, nb, bd, bi):  # pragma: no cover - numba
 
 @numba.njit(cache=True, nogil=True)
 def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz, k, r2,
-                radius, margin, bd, bi, half):  # pragma: no cover - numba
+                radius, margin, bd, bi, half, bound):  # pragma: no cover - numba
     """One query by cubes of growing half-width (from ``half``, doubled up to the
-    radius); returns the number of neighbours left in ``bd, bi``."""
+    radius); returns the number of neighbours left in ``bd, bi``. ``bound``: a squared
+    distance within which ``k`` points are known to lie (or ``r2``): points farther
+    are not offered (they cannot be among the answer)."""
     cy = (ny + _COARSE - 1) // _COARSE
     cz = (nz + _COARSE - 1) // _COARSE
     inv = 1.0 / cell
@@ -136,22 +154,37 @@ def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz,
                                     dd = d0 * d0
                                     dd += d1 * d1
                                     dd += d2 * d2
-                                    if dd < r2:
+                                    if dd <= bound and dd < r2:
                                         nb = _offer(dd, sidx[t], k, nb, bd, bi)
+                                        if nb == k:
+                                            bound = bd[k - 1]
         # done when the scanned cube holds every point up to the k-th distance
         if full or (nb == k and math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin <= half):
             return nb
         half = min(2.0 * half, radius)
 
 
+def _block_columns(blk: int) -> np.ndarray:
+    """The ``(x, y)`` cell offsets of the columns of a ``(2 blk + 1)^3`` block, the
+    centre first, then by the length of the offset (near cells first tighten the k-th
+    bound)."""
+    r = range(-blk, blk + 1)
+    offs = sorted(((a, b) for a in r for b in r), key=lambda o: (o[0] ** 2 + o[1] ** 2, o))
+    return np.array(offs, dtype=np.int64)
+
+
 @numba.njit(cache=True, nogil=True)
 def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k, r2,
-                radius, blk):  # pragma: no cover - numba
-    """All queries. Queries are grouped by cell; the points of the 3 x 3 x 3 block
-    around a group's cell are copied once into a buffer and every query of the group
-    takes its k best from it; that answer is exact when the k-th distance is below the
-    query's distance to the block's faces (>= one cell), otherwise the query is
-    answered by :func:`_search_one`."""
+                radius, offsets, pts):  # pragma: no cover - numba
+    """All queries. Each query first scans the 3 x 3 x 3 cells around its own cell,
+    nearest cells first, skipping a cell whose box lies farther than the current k-th
+    distance (its points could not enter the list; the box is widened by ``margin``);
+    that answer is exact when the k-th distance is below the query's distance to the
+    block's faces (>= one cell), otherwise the query is answered by
+    :func:`_search_one`. Queries are taken grouped by cell (cache locality); the
+    previous query's ``k`` neighbours (``pts``: the points in their original order)
+    bound the k-th distance before the scan (k points lie within the largest of
+    their distances), so far cells are skipped and few points are offered."""
     m = queries.shape[0]
     count = np.zeros(m, dtype=np.int64)
     nbr = np.full((m, k), -1, dtype=np.int64)
@@ -169,49 +202,93 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
             qcell[i] = (int(fx) * ny + int(fy)) * nz + int(fz)
         else:
             qcell[i] = big            # outside the grid: answered one by one
-    order = np.argsort(qcell, kind="mergesort")
-    bx = np.empty(64)
-    by = np.empty(64)
-    bz = np.empty(64)
-    bufi = np.empty(64, dtype=np.int64)
-    dd_buf = np.empty(64)
-    g0 = 0
-    while g0 < m:
-        c = qcell[order[g0]]
-        g1 = g0 + 1
-        while g1 < m and qcell[order[g1]] == c:
-            g1 += 1
+    order = np.arange(m)
+    blk = 0
+    for o in range(offsets.shape[0]):
+        blk = max(blk, abs(offsets[o, 0]))
+    w2 = 2 * blk + 1
+    ex = np.zeros(w2)
+    ey = np.zeros(w2)
+    ez = np.zeros(w2)
+    n_off = offsets.shape[0]
+    prev = np.empty(k, dtype=np.int64)
+    have_prev = False
+    for g in range(m):
+        qi = order[g]
+        c = qcell[qi]
+        q0 = queries[qi, 0]
+        q1 = queries[qi, 1]
+        q2 = queries[qi, 2]
+        nb = -1
+        half = 1.5 * cell
+        thr = r2
         if c < big:
             iz = c % nz
             iy = (c // nz) % ny
             ix = c // (ny * nz)
-            x0 = max(ix - blk, 0)
-            x1 = min(ix + blk, nx - 1)
-            y0 = max(iy - blk, 0)
-            y1 = min(iy + blk, ny - 1)
-            z0 = max(iz - blk, 0)
-            z1 = min(iz + blk, nz - 1)
-            nbuf = 0
-            for gx in range(x0, x1 + 1):
-                for gy in range(y0, y1 + 1):
-                    base = (gx * ny + gy) * nz
-                    nbuf += start[base + z1 + 1] - start[base + z0]
-            if nbuf > bx.shape[0]:
-                bx = np.empty(2 * nbuf)
-                by = np.empty(2 * nbuf)
-                bz = np.empty(2 * nbuf)
-                bufi = np.empty(2 * nbuf, dtype=np.int64)
-                dd_buf = np.empty(2 * nbuf)
-            u = 0
-            for gx in range(x0, x1 + 1):
-                for gy in range(y0, y1 + 1):
-                    base = (gx * ny + gy) * nz
-                    for t in range(start[base + z0], start[base + z1 + 1]):
-                        bx[u] = spts[t, 0]
-                        by[u] = spts[t, 1]
-                        bz[u] = spts[t, 2]
-                        bufi[u] = sidx[t]
-                        u += 1
+            # squared distances (less the margin) from the query to the slabs of the
+            # block's cells along each axis (0 for its own slab)
+            lx = origin[0] + ix * cell
+            ly = origin[1] + iy * cell
+            lz = origin[2] + iz * cell
+            for o in range(1, blk + 1):
+                t = max(q0 - (lx - (o - 1) * cell) - margin, 0.0)
+                ex[blk - o] = t * t
+                t = max(lx + o * cell - q0 - margin, 0.0)
+                ex[blk + o] = t * t
+                t = max(q1 - (ly - (o - 1) * cell) - margin, 0.0)
+                ey[blk - o] = t * t
+                t = max(ly + o * cell - q1 - margin, 0.0)
+                ey[blk + o] = t * t
+                t = max(q2 - (lz - (o - 1) * cell) - margin, 0.0)
+                ez[blk - o] = t * t
+                t = max(lz + o * cell - q2 - margin, 0.0)
+                ez[blk + o] = t * t
+            nb = 0
+            thr = r2
+            if have_prev:
+                w = 0.0
+                for t in range(k):
+                    p = prev[t]
+                    d0 = q0 - pts[p, 0]
+                    d1 = q1 - pts[p, 1]
+                    d2 = q2 - pts[p, 2]
+                    dd = d0 * d0
+                    dd += d1 * d1
+                    dd += d2 * d2
+                    w = max(w, dd)
+                if w < r2:
+                    thr = w
+            for o in range(n_off):
+                ox = offsets[o, 0]
+                oy = offsets[o, 1]
+                gx = ix + ox
+                gy = iy + oy
+                if gx < 0 or gx >= nx or gy < 0 or gy >= ny:
+                    continue
+                dxy = ex[ox + blk] + ey[oy + blk]
+                if dxy > thr:
+                    continue      # every point of the column is farther than the k-th
+                # the column's cells nearer than the k-th bound: a run around the
+                # query's layer (the slab distances grow away from it)
+                z0 = iz
+                while z0 > 0 and iz - z0 < blk and dxy + ez[blk - (iz - z0 + 1)] <= thr:
+                    z0 -= 1
+                z1 = iz
+                while z1 < nz - 1 and z1 - iz < blk and dxy + ez[blk + (z1 - iz + 1)] <= thr:
+                    z1 += 1
+                base = (gx * ny + gy) * nz
+                for t in range(start[base + z0], start[base + z1 + 1]):
+                    d0 = q0 - spts[t, 0]
+                    d1 = q1 - spts[t, 1]
+                    d2 = q2 - spts[t, 2]
+                    dd = d0 * d0
+                    dd += d1 * d1
+                    dd += d2 * d2
+                    if dd <= thr and dd < r2:
+                        nb = _offer(dd, sidx[t], k, nb, bd, bi)
+                        if nb == k:
+                            thr = bd[k - 1]
             # faces of the block (a clipped side has no points beyond it)
             lo0 = origin[0] + (ix - blk) * cell if ix - blk > 0 else -np.inf
             hi0 = origin[0] + (ix + blk + 1) * cell if ix + blk < nx - 1 else np.inf
@@ -219,46 +296,22 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
             hi1 = origin[1] + (iy + blk + 1) * cell if iy + blk < ny - 1 else np.inf
             lo2 = origin[2] + (iz - blk) * cell if iz - blk > 0 else -np.inf
             hi2 = origin[2] + (iz + blk + 1) * cell if iz + blk < nz - 1 else np.inf
-        for g in range(g0, g1):
-            qi = order[g]
-            q0 = queries[qi, 0]
-            q1 = queries[qi, 1]
-            q2 = queries[qi, 2]
-            nb = -1
-            half = 1.5 * cell
-            if c < big:
-                for t in range(nbuf):
-                    d0 = q0 - bx[t]
-                    d1 = q1 - by[t]
-                    d2 = q2 - bz[t]
-                    dd = d0 * d0
-                    dd += d1 * d1
-                    dd += d2 * d2
-                    dd_buf[t] = dd
-                nb = 0
-                thr = r2
-                for t in range(nbuf):
-                    dd = dd_buf[t]
-                    if dd <= thr:
-                        if dd < r2:
-                            nb = _offer(dd, bufi[t], k, nb, bd, bi)
-                            if nb == k:
-                                thr = bd[k - 1]
-                inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
-                if nb == k:
-                    kth = math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin
-                    if not kth < inner:
-                        half = kth      # every answer lies within the buffer's k-th
-                        nb = -1
-                else:
+            inner = min(q0 - lo0, hi0 - q0, q1 - lo1, hi1 - q1, q2 - lo2, hi2 - q2)
+            if nb == k:
+                kth = math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin
+                if not kth < inner:
+                    half = kth      # every answer lies within the block's k-th
                     nb = -1
-            if nb < 0:
-                nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
-                                 ny, nz, k, r2, radius, margin, bd, bi, half)
-            count[qi] = nb
-            for j in range(nb):
-                nbr[qi, j] = bi[j]
-        g0 = g1
+            else:
+                nb = -1
+        if nb < 0:
+            nb = _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx,
+                             ny, nz, k, r2, radius, margin, bd, bi, half, thr)
+        count[qi] = nb
+        for j in range(nb):
+            nbr[qi, j] = bi[j]
+            prev[j] = bi[j]
+        have_prev = nb == k
     return count, nbr
 
 
@@ -298,8 +351,7 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
             raise KNNInputError(f"{name}: coordinates must be finite")
     if not (math.isfinite(radius) and radius > 0):
         raise KNNInputError(f"radius: must be a finite number > 0, got {radius!r}")
-    lo = pts.min(axis=0)
-    hi = pts.max(axis=0)
+    lo, hi = column_bounds(pts)
     h = float(cell) if cell is not None else radius / 12.0
     ext = np.maximum(hi - lo, 0.0)
     while True:
@@ -309,4 +361,4 @@ def bounded_knn(points: np.ndarray, queries: np.ndarray, k: int, radius: float,
         h *= 1.25
     start, spts, sidx, coarse = _build_grid(pts, lo, h, nx, ny, nz)
     return _query_grid(start, spts, sidx, coarse, lo, h, nx, ny, nz, q, k, radius * radius,
-                       radius, max(1, int(block)))
+                       radius, _block_columns(max(1, int(block))), pts)

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from safetymap.model.raycast import _walk
+from safetymap.model.raycast import _walk, _walk_lin
 
 
 class Lattice(NamedTuple):
@@ -53,6 +53,10 @@ class VoxelState(NamedTuple):
         frame), for the deferred ``decr`` updates.
     touched : int64; n_touched : (1,) int64
         The voxels counted this frame, ``touched[:n_touched[0]]``.
+    out_of_range : (1,) int64
+        Set to 1 by an update that leaves a log-odds outside the frame's saturation
+        bounds (``RayUpdate.low, high``): the caller then saturates the grid; without
+        it every voxel is still within them (each was at the end of the last frame).
     """
 
     log_odds: np.ndarray
@@ -63,6 +67,7 @@ class VoxelState(NamedTuple):
     free_cnt: np.ndarray
     touched: np.ndarray
     n_touched: np.ndarray
+    out_of_range: np.ndarray
 
 
 class PointPool(NamedTuple):
@@ -80,7 +85,9 @@ class PointPool(NamedTuple):
 class RayUpdate(NamedTuple):
     """One frame's ray-casting parameters (§5.2): increments (int32), the squared
     range limit (m^2), and the switches of :class:`OccupancyGrid` (``clip_rays``,
-    ``deferred`` free updates, ``recent``: point lists keep the most recent readings)."""
+    ``deferred`` free updates, ``recent``: point lists keep the most recent readings),
+    and the saturation bounds ``low, high`` of the log-odds (int32, see
+    ``VoxelState.out_of_range``)."""
 
     frame_id: np.int32
     incr1: np.int32
@@ -90,6 +97,8 @@ class RayUpdate(NamedTuple):
     clip_rays: bool
     deferred: bool
     recent: bool
+    low: np.int32
+    high: np.int32
 
 
 class GroundUpdate(NamedTuple):
@@ -103,7 +112,7 @@ class GroundUpdate(NamedTuple):
 
 
 @nb.njit(cache=True, nogil=True)
-def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
+def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
     """Cast every first-in-its-voxel reading from ``points[start:]``.
 
     Parameters
@@ -114,8 +123,8 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
     origin : (3,) float64, metres, world
         The camera centre the rays start from.
     lat : Lattice; upd : RayUpdate; vox : VoxelState; pool : PointPool
-    buf : (L, 3) int64
-        Scratch for one walk.
+    buf : (L, 3) int64; lbuf : (L,) int64
+        Scratch for one walk (voxel indices; linear indices).
 
     Notes
     -----
@@ -133,27 +142,42 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
     """
     o0, o1, o2 = origin[0], origin[1], origin[2]
     g0, g1, g2, res, n0, n1, n2 = lat
-    frame_id, incr1, incr2, decr, max_range2, clip_rays, deferred, recent = upd
+    frame_id, incr1, incr2, decr, max_range2, clip_rays, deferred, recent, low, high = upd
+    oob = vox.out_of_range
     log_odds, stamp, slot, hit_stamp = vox.log_odds, vox.stamp, vox.slot, vox.hit_stamp
     free_stamp, free_cnt, touched, n_touched = (vox.free_stamp, vox.free_cnt, vox.touched,
                                                 vox.n_touched)
     pool_pts, pool_dist, pool_cnt, free, n_free = pool
     rays = 0
-    for j in range(start, points.shape[0]):
+    n_pts = points.shape[0]
+    code = np.empty(_CHUNK, dtype=np.int64)
+    xyz = np.empty((3, _CHUNK))
+    chunk_start = start
+    chunk_end = start
+    for j in range(start, n_pts):
+        if j == chunk_end:   # the voxel codes of the next chunk of points
+            chunk_start = j
+            chunk_end = min(j + _CHUNK, n_pts)
+            _voxel_codes(points, j, chunk_end, o0, o1, o2, g0, g1, g2, res, n0, n1, n2,
+                         max_range2, code, xyz)
+        lin = code[j - chunk_start]
+        if lin >= 0 and stamp[lin] == frame_id:
+            continue  # one reading per voxel per frame: the first one
+        if lin == _FAR:
+            continue           # (NaN / inf points fail the grid test below instead)
         p0 = points[j, 0]
         p1 = points[j, 1]
         p2 = points[j, 2]
-        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
-        if r2 > max_range2:
-            continue           # (NaN / inf points fail the grid test below instead)
-        u0 = (p0 - g0) / res
-        u1 = (p1 - g1) / res
-        u2 = (p2 - g2) / res
-        if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
-            f0 = int(u0)       # truncation is floor for u >= 0: the voxel of _voxel_of
-            f1 = int(u1)
-            f2 = int(u2)
-        else:              # outside the grid, or NaN / inf
+        if lin == _EXACT:      # near a voxel plane (or not finite): by division
+            lin = _OUTSIDE
+            u0 = (p0 - g0) / res
+            u1 = (p1 - g1) / res
+            u2 = (p2 - g2) / res
+            if 0.0 <= u0 < n0 and 0.0 <= u1 < n1 and 0.0 <= u2 < n2:
+                lin = (int(u0) * n1 + int(u1)) * n2 + int(u2)
+                if stamp[lin] == frame_id:
+                    continue
+        if lin == _OUTSIDE:    # outside the grid, or NaN / inf
             if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)):
                 continue
             ok, f0, f1, f2 = _voxel_of(p0, p1, p2, g0, g1, g2, res)
@@ -168,42 +192,100 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf):
                     v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
                     if (k == count - 1 and abs(buf[k, 0] - f0) <= 1
                             and abs(buf[k, 1] - f1) <= 1 and abs(buf[k, 2] - f2) <= 1):
-                        log_odds[v] += incr2
+                        _add(log_odds, v, incr2, low, high, oob)
                         hit_stamp[v] = frame_id
                     elif deferred:
                         _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
                     else:
-                        log_odds[v] += decr
+                        _add(log_odds, v, decr, low, high, oob)
             continue
-        lin = (f0 * n1 + f1) * n2 + f2
-        if stamp[lin] == frame_id:
-            continue  # one reading per voxel per frame: the first one
         sl = _take_slot(lin, slot, free, n_free, pool_cnt)
         if sl < 0:
             return rays, j  # pool full: grow and resume at this point
         stamp[lin] = frame_id
-        count, k_end = _walk(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
-                             True, buf)
+        count, k_end = _walk_lin(o0, o1, o2, p0, p1, p2, g0, g1, g2, res, n0, n1, n2,
+                                 lbuf)
         if k_end < 0:
             continue  # cannot happen for an in-grid end point; defensive
         rays += 1
         for k in range(count):
-            v = (buf[k, 0] * n1 + buf[k, 1]) * n2 + buf[k, 2]
+            v = lbuf[k]
             if k == k_end:
-                log_odds[v] += incr1
+                _add(log_odds, v, incr1, low, high, oob)
                 hit_stamp[v] = frame_id
             elif k == k_end - 1 or k == k_end + 1:
-                log_odds[v] += incr2
+                _add(log_odds, v, incr2, low, high, oob)
                 hit_stamp[v] = frame_id
             elif deferred:
                 _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched)
             else:
-                log_odds[v] += decr
+                _add(log_odds, v, decr, low, high, oob)
         # point database: sorted by distance from the camera, nearest kept (or, with
         # ``recent``, by frame, most recent kept)
+        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
         dj = -float(frame_id) if recent else math.sqrt(r2)
         _store_point(sl, p0, p1, p2, dj, pool_pts, pool_dist, pool_cnt)
     return rays, points.shape[0]
+
+
+#: points per call of :func:`_voxel_codes`
+_CHUNK = 512
+#: voxel codes of points farther than the range limit / outside the grid or non-finite
+_FAR = -1
+_OUTSIDE = -2
+_EXACT = -3
+
+
+@nb.njit(cache=True, nogil=True)
+def _voxel_codes(points, j0, j1, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, max_range2,
+                 code, xyz):
+    """``code[j - j0]`` for the points ``j0 <= j < j1`` (at most ``_CHUNK``): the linear
+    index of the voxel containing the point (the voxel of ``u = (p - g) / res`` by
+    truncation, which is floor for ``u >= 0``: the voxel of :func:`_voxel_of`),
+    ``_FAR`` when its squared distance from ``o`` exceeds ``max_range2``, else
+    ``_OUTSIDE`` when it is outside the grid, else ``_EXACT`` where the caller must
+    divide (below).
+
+    The points are first copied to the columns of ``xyz`` ((3, _CHUNK) float64
+    scratch) so that the second loop, without branches, is vectorised. It multiplies
+    by ``1 / res`` instead of dividing: ``y = (p - g) * (1 / res)`` differs from ``u``
+    by at most ``3.4e-16 |y|`` (three roundings), i.e. less than ``3.4e-10`` for
+    ``|y| < 1e6``; so where ``y`` is more than ``1e-9`` from every integer, ``u`` and
+    ``y`` have the same floor and neither is an integer, and the voxel and the grid
+    test ``0 <= u < n`` follow from ``floor(y)`` exactly. The other points (within
+    ``1e-9`` voxel of a plane, ``|y| >= 1e6``, NaN / inf: practically only the last)
+    get ``_EXACT``."""
+    m = j1 - j0
+    x = xyz[0]
+    y = xyz[1]
+    z = xyz[2]
+    for t in range(m):
+        x[t] = points[j0 + t, 0]
+        y[t] = points[j0 + t, 1]
+        z[t] = points[j0 + t, 2]
+    inv = 1.0 / res
+    eps = 1e-9
+    for t in range(m):
+        p0 = x[t]
+        p1 = y[t]
+        p2 = z[t]
+        r2 = (p0 - o0) ** 2 + (p1 - o1) ** 2 + (p2 - o2) ** 2
+        y0 = (p0 - g0) * inv
+        y1 = (p1 - g1) * inv
+        y2 = (p2 - g2) * inv
+        f0 = np.floor(y0)
+        f1 = np.floor(y1)
+        f2 = np.floor(y2)
+        safe = ((np.abs(y0) < 1e6) & (y0 - f0 > eps) & (f0 + 1.0 - y0 > eps)
+                & (np.abs(y1) < 1e6) & (y1 - f1 > eps) & (f1 + 1.0 - y1 > eps)
+                & (np.abs(y2) < 1e6) & (y2 - f2 > eps) & (f2 + 1.0 - y2 > eps))
+        inside = ((0.0 <= f0) & (f0 < n0) & (0.0 <= f1) & (f1 < n1) & (0.0 <= f2)
+                  & (f2 < n2))
+        # the linear index in float64: exact for whole numbers below 2**53
+        lin = int((f0 * n1 + f1) * n2 + f2)
+        c = lin if inside else _OUTSIDE
+        c = c if safe else _EXACT
+        code[t] = _FAR if r2 > max_range2 else c
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -297,6 +379,16 @@ def insert_ground(points, start, lat, upd, vox, pool):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _add(log_odds, v, inc, low, high, oob):
+    """``log_odds[v] += inc``; ``oob[0] = 1`` when the stored value is outside
+    ``[low, high]``."""
+    log_odds[v] += inc
+    y = log_odds[v]
+    if y < low or y > high:
+        oob[0] = 1
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
     """Count one ray through voxel ``v`` in this frame's free-space tally."""
     if free_stamp[v] != frame_id:
@@ -308,12 +400,14 @@ def _count_free(v, frame_id, free_stamp, free_cnt, touched, n_touched):
 
 
 @nb.njit(cache=True, nogil=True)
-def apply_free(vox, frame_id, decr, per_frame, hit_wins):
+def apply_free(vox, frame_id, decr, per_frame, hit_wins, low, high):
     """Apply the deferred ``decr`` updates of one frame to the voxels in
     ``vox.touched[:n_touched]`` (:class:`VoxelState`): ``decr`` once (``per_frame``) or
     once per ray through the voxel, and none to a voxel that got a positive update this
-    frame (``hit_wins``). Returns the number of voxels decremented."""
+    frame (``hit_wins``); ``vox.out_of_range`` as in :func:`insert_frame` (bounds
+    ``low, high``). Returns the number of voxels decremented."""
     log_odds, hit_stamp, free_cnt = vox.log_odds, vox.hit_stamp, vox.free_cnt
+    oob = vox.out_of_range
     touched, n_touched = vox.touched, vox.n_touched
     n = 0
     for i in range(n_touched[0]):
@@ -321,9 +415,9 @@ def apply_free(vox, frame_id, decr, per_frame, hit_wins):
         if hit_wins and hit_stamp[v] == frame_id:
             continue
         if per_frame:
-            log_odds[v] += decr
+            _add(log_odds, v, decr, low, high, oob)
         else:
-            log_odds[v] += decr * free_cnt[v]
+            _add(log_odds, v, decr * free_cnt[v], low, high, oob)
         n += 1
     n_touched[0] = 0
     return n

@@ -639,13 +639,15 @@ class FrameInsert:
         self._picked.wait()
         sel = self._record._selected
         n = 0
+        # alone (no background thread): every ray in one call
+        chunk = self.CHUNK if self._job is not None else max(1, self._n_sel)
         while True:
             with self._lock:
                 j = self._next
-                self._next = j + self.CHUNK
+                self._next = j + chunk
             if j >= self._n_sel:
                 return n
-            m = min(self.CHUNK, self._n_sel - j)
+            m = min(chunk, self._n_sel - j)
             n += int(_walk_rays(self._points, sel[j:j + m], m, *self._walk_args, fbits,
                                 *self._walk_tail))
 

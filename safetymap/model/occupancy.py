@@ -67,6 +67,7 @@ from safetymap.model.occupancy_kernels import (
     RayUpdate,
     VoxelState,
     apply_free,
+    at_least_flat,
     gather_points,
     insert_frame,
     insert_ground,
@@ -532,7 +533,8 @@ class OccupancyGrid:
         lv = float(min_log_odds)
         if not (math.isfinite(lv) and lv > 0):
             raise OccupancyInputError(f"min_log_odds: must be > 0, got {min_log_odds!r}")
-        return np.argwhere(self._log_odds >= lv)
+        flat = at_least_flat(self._log_odds.reshape(-1), lv)   # == np.argwhere(L >= lv)
+        return np.stack(np.unravel_index(flat, self.shape), axis=1).astype(np.int64, copy=False)
 
     def evidence_readings(self, min_log_odds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The voxels of :meth:`evidence_centers` (same order) with their readings.

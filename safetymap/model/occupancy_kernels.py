@@ -432,23 +432,44 @@ def occupied_flat(L, n2, thresholds, split):  # pragma: no cover - compiled
     threshold."""
     out = np.empty(L.shape[0], dtype=np.int64)
     n = 0
-    for v in range(L.shape[0]):
-        lv = L[v]
-        k = v % n2
-        threshold = thresholds[k]
-        if lv > threshold:
-            out[n] = v
-            n += 1
-            continue
-        if not split or not lv > 0.5 * threshold:
-            continue
-        up = L[v + 1] if k + 1 < n2 else 0
-        down = L[v - 1] if k > 0 else 0
-        partner = max(max(up, down), 0)
-        if lv >= partner and float(lv) + float(partner) > threshold:
-            out[n] = v
-            n += 1
+    # column by column, layer by layer (v = c * n2 + k): no division per voxel
+    for c in range(L.shape[0] // n2):
+        base = c * n2
+        for k in range(n2):
+            v = base + k
+            lv = L[v]
+            threshold = thresholds[k]
+            if lv > threshold:
+                out[n] = v
+                n += 1
+                continue
+            if not split or not lv > 0.5 * threshold:
+                continue
+            up = L[v + 1] if k + 1 < n2 else 0
+            down = L[v - 1] if k > 0 else 0
+            partner = max(max(up, down), 0)
+            if lv >= partner and float(lv) + float(partner) > threshold:
+                out[n] = v
+                n += 1
     return out[:n]
+
+
+@nb.njit(cache=True, nogil=True)
+def at_least_flat(L, level):  # pragma: no cover - compiled
+    """Linear indices (ascending) of the entries of the flat log-odds ``L`` that are
+    ``>= level``: ``np.flatnonzero(L >= level)`` in one pass, without the boolean
+    array."""
+    n = 0
+    for v in range(L.shape[0]):
+        if L[v] >= level:
+            n += 1
+    out = np.empty(n, dtype=np.int64)
+    n = 0
+    for v in range(L.shape[0]):
+        if L[v] >= level:
+            out[n] = v
+            n += 1
+    return out
 
 
 @nb.njit(cache=True, nogil=True)

@@ -203,3 +203,37 @@ def test_readings_on_voxel_planes_and_grid_faces_equal_the_reference():
         fast.insert(fr)
         _reference_insert(ref, fr)
         _assert_same(fast, ref)
+
+
+def _occupied_reference(L: np.ndarray, thresholds: np.ndarray, split: bool) -> np.ndarray:
+    """The occupancy rule of :meth:`OccupancyGrid.occupied_mask` in numpy, (nx, ny, nz)
+    log-odds, one threshold per layer: the flat indices of the occupied voxels."""
+    thr = thresholds[None, None, :]
+    occ = L > thr
+    if split:
+        up = np.concatenate([L[:, :, 1:], np.zeros_like(L[:, :, :1])], axis=2)
+        down = np.concatenate([np.zeros_like(L[:, :, :1]), L[:, :, :-1]], axis=2)
+        partner = np.maximum(np.maximum(up, down), 0)
+        occ |= ((L > 0.5 * thr) & (L >= partner)
+                & (L.astype(np.float64) + partner.astype(np.float64) > thr))
+    return np.flatnonzero(occ)
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_occupied_and_evidence_scans_equal_numpy(split):
+    """occupied_flat (column by column, no division per voxel) and at_least_flat (the
+    evidence scan replacing np.argwhere) against numpy on random log-odds with
+    per-layer thresholds (an obstacle band's lower one)."""
+    from safetymap.model.occupancy_kernels import at_least_flat, occupied_flat
+
+    rng = np.random.default_rng(4)
+    L = rng.integers(-200, 260, (30, 20, 12)).astype(np.int32)
+    thresholds = np.full(12, 100.0)
+    thresholds[3:6] = 40.0
+    got = occupied_flat(L.reshape(-1), L.shape[2], thresholds, split)
+    want = _occupied_reference(L, thresholds, split)
+    assert len(want) > 100
+    np.testing.assert_array_equal(got, want)
+    for level in (10.0, 100.0, 1e9):
+        np.testing.assert_array_equal(at_least_flat(L.reshape(-1), level),
+                                      np.flatnonzero(L >= level))

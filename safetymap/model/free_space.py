@@ -614,6 +614,7 @@ class FrameInsert:
         self._lock = threading.Lock()
         self._picked = threading.Event()
         self._job: Job | None = None
+        self._shared = bool(background)        # set before the thread starts
         if points is None:
             return
         record._vbits[:] = 0
@@ -640,7 +641,7 @@ class FrameInsert:
         sel = self._record._selected
         n = 0
         # alone (no background thread): every ray in one call
-        chunk = self.CHUNK if self._job is not None else max(1, self._n_sel)
+        chunk = self.CHUNK if self._shared else max(1, self._n_sel)
         while True:
             with self._lock:
                 j = self._next

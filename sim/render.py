@@ -4,7 +4,9 @@ A mocap body carrying two cameras (the stereo rig) is inserted into the scene's 
 Both cameras have the same orientation; the right one sits ``baseline`` metres along the
 left camera's -y axis (our camera frame, Eq. 4.1), so the pair is rectified by
 construction and the disparity is ``d = c_L - c_R = b f / depth``. One
-``mujoco.Renderer`` is created per scene and reused for every frame.
+set of GL resources is made per renderer and reused for every frame: one
+``MjrContext`` per eye on the thread's shared GL context (:mod:`sim.gl_context`), read
+back into reused buffers (docs/env.md "Speed").
 
 The robot's own body is never modelled, so it can never appear in the images.
 """
@@ -276,13 +278,53 @@ class StereoRenderer:
         self._mocap = int(self.model.body_mocapid[body])
         self._left = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, LEFT_CAMERA)
         self._right = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, RIGHT_CAMERA)
-        try:
-            self._renderer = mujoco.Renderer(self.model, intr.height, intr.width)
-        except Exception as exc:  # GL back ends raise FatalError, RuntimeError, OSError...
-            raise GLContextError(gl_error_message(_backend_in_use(), _one_line(exc))) from None
+        self._setup_gl(mujoco, intr)
         # MuJoCo reports the far plane where nothing is hit; beyond zfar is "none".
         self._far_threshold = np.float32(self.zfar)
         self._quat = np.zeros(4)
+
+    def _setup_gl(self, mujoco, intr: Intrinsics) -> None:
+        """GL resources: the thread's shared context (:mod:`sim.gl_context`), one
+        ``MjrContext`` per eye with an off-screen framebuffer of exactly ``W x H``
+        (``mujoco.Renderer`` sizes it to the model's ``offwidth x offheight``, which
+        does not change the pixels of a ``(0, 0, W, H)`` viewport; checked in the
+        tests), one ``MjvScene``, the two cameras and the read-back buffers."""
+        from sim import gl_context
+
+        self._gl = None
+        self._cons: list[Any] = []
+        try:
+            self._gl = gl_context.acquire(intr.width, intr.height)
+            vis = self.model.vis.global_
+            off = (vis.offwidth, vis.offheight)
+            vis.offwidth, vis.offheight = intr.width, intr.height
+            try:
+                # fonts as mujoco.Renderer's (mjFONTSCALE_150); one context per eye so
+                # that both eyes are submitted before either is read back
+                self._cons = [mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
+                              for _ in range(2)]
+            finally:
+                vis.offwidth, vis.offheight = off
+        except Exception as exc:  # GL back ends raise FatalError, RuntimeError, OSError...
+            self.close()
+            raise GLContextError(gl_error_message(_backend_in_use(), _one_line(exc))) from None
+        for con in self._cons:
+            con.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        self._scene = mujoco.MjvScene(self.model, maxgeom=10000)
+        self._option = mujoco.MjvOption()
+        self._cams = []
+        for cam_id in (self._left, self._right):
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            cam.fixedcamid = cam_id
+            self._cams.append(cam)
+        self._rect = mujoco.MjrRect(0, 0, intr.width, intr.height)
+        self._rgb = np.empty((2, intr.height, intr.width, 3), dtype=np.uint8)
+        self._grey = np.empty((2, intr.height, intr.width), dtype=np.uint8)
+        self._depth = np.empty((intr.height, intr.width), dtype=np.float32)
+        self._offscreen = mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value
+        self._catmask = mujoco.mjtCatBit.mjCAT_ALL.value
+        self._pending = False
 
     # ------------------------------------------------------------------ API
     def set_pose(self, T_world_camera) -> None:
@@ -298,6 +340,68 @@ class StereoRenderer:
         self.data.mocap_quat[self._mocap] = self._quat
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
+
+    def _live(self) -> None:
+        if self._gl is None:
+            raise RuntimeError("StereoRenderer: render called after close()")
+
+    def _draw(self, eye: int, con) -> None:
+        """Update the scene for camera ``eye`` (0 left, 1 right) and draw it into
+        ``con``'s off-screen buffer (GL commands only; nothing is read back)."""
+        mujoco = self._mujoco
+        mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._cams[eye],
+                               self._catmask, self._scene)
+        mujoco.mjr_setBuffer(self._offscreen, con)
+        mujoco.mjr_render(self._rect, self._scene, con)
+
+    def submit_rgb(self, T_world_camera) -> None:
+        """Place the rig and issue both eyes' draws without waiting for them; the images
+        are read by :meth:`collect_rgb` / :meth:`collect_grey`. Between the two, other
+        renderers of the thread may draw (their work then overlaps on the GL side:
+        how a vector env batches its envs' renders)."""
+        self._live()
+        self.set_pose(T_world_camera)
+        self._gl.make_current()
+        self._draw(0, self._cons[0])
+        self._draw(1, self._cons[1])
+        self._pending = True
+
+    def _read_rgb(self) -> np.ndarray:
+        """Read both eyes into the reused ``(2, H, W, 3)`` buffer, bottom row first
+        (OpenGL order)."""
+        if not self._pending:
+            raise RuntimeError("StereoRenderer: collect without a submitted frame")
+        self._live()
+        mujoco = self._mujoco
+        self._gl.make_current()
+        for eye, con in enumerate(self._cons):
+            mujoco.mjr_setBuffer(self._offscreen, con)
+            mujoco.mjr_readPixels(self._rgb[eye], None, self._rect, con)
+        self._pending = False
+        return self._rgb
+
+    def collect_rgb(self) -> tuple[np.ndarray, np.ndarray]:
+        """The submitted frame's left and right RGB, new ``(H, W, 3)`` uint8 arrays."""
+        rgb = self._read_rgb()
+        return rgb[0, ::-1].copy(), rgb[1, ::-1].copy()
+
+    def collect_grey(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The submitted frame as ``(2, H, W)`` uint8 grey (left, right), written into
+        ``out`` when given: ``cv2.cvtColor(RGB2GRAY)`` of exactly the images
+        :meth:`collect_rgb` returns, without making them."""
+        import cv2
+
+        rgb = self._read_rgb()
+        h, w = rgb.shape[1:3]
+        if out is None:
+            out = np.empty((2, h, w), dtype=np.uint8)
+        elif out.shape != (2, h, w) or out.dtype != np.uint8 or not out.flags.c_contiguous:
+            raise ValueError(f"out: expected a C-contiguous (2, {h}, {w}) uint8 array")
+        grey = self._grey
+        for eye in range(2):
+            cv2.cvtColor(rgb[eye], cv2.COLOR_RGB2GRAY, dst=grey[eye])
+        np.copyto(out, grey[:, ::-1])   # OpenGL rows are bottom-up (per pixel: same grey)
+        return out
 
     def render(self, T_world_camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render one stereo frame.
@@ -316,15 +420,38 @@ class StereoRenderer:
             nothing is hit within ``zfar``.
         """
         left, right = self.render_rgb(T_world_camera)
-        r = self._renderer
-        r.update_scene(self.data, camera=self._left)
-        r.enable_depth_rendering()
-        try:
-            depth = r.render()
-        finally:
-            r.disable_depth_rendering()
+        depth = self._render_depth()
         depth[depth > self._far_threshold] = np.inf
         return left, right, depth
+
+    def _render_depth(self) -> np.ndarray:
+        """Metric depth of the left camera at the placed pose, a new float32 array: the
+        steps of ``mujoco.Renderer.render`` with depth rendering on (segmented drawing,
+        reversed-Z read back and undone in float64)."""
+        mujoco = self._mujoco
+        scn = self._scene
+        con = self._cons[0]
+        self._gl.make_current()
+        mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._cams[0],
+                               self._catmask, scn)
+        flags = scn.flags.copy()
+        try:
+            scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+            scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+            mujoco.mjr_setBuffer(self._offscreen, con)
+            mujoco.mjr_render(self._rect, scn, con)
+            mujoco.mjr_readPixels(None, self._depth, self._rect, con)
+        finally:
+            np.copyto(scn.flags, flags)
+        extent = self.model.stat.extent
+        zfar = np.float32(self.model.vis.map.zfar * extent)
+        znear = np.float32(self.model.vis.map.znear * extent)
+        c_coef = -(zfar + znear) / (zfar - znear)
+        d_coef = -(np.float32(2) * zfar * znear) / (zfar - znear)
+        c_coef = np.float32(-0.5) * c_coef - np.float32(0.5)
+        d_coef = np.float32(-0.5) * d_coef
+        depth = (d_coef / (self._depth.astype(np.float64) + c_coef)).astype(np.float32)
+        return depth[::-1].copy()
 
     def render_rgb(self, T_world_camera) -> tuple[np.ndarray, np.ndarray]:
         """Left and right RGB only (no depth pass: a third less GL work), for callers
@@ -332,19 +459,39 @@ class StereoRenderer:
 
         Parameters and returned images as :meth:`render`.
         """
-        self.set_pose(T_world_camera)
-        r = self._renderer
-        r.update_scene(self.data, camera=self._left)
-        left = r.render()
-        r.update_scene(self.data, camera=self._right)
-        return left, r.render()
+        self.submit_rgb(T_world_camera)
+        return self.collect_rgb()
+
+    def render_grey(self, T_world_camera, out: np.ndarray | None = None) -> np.ndarray:
+        """Left and right as ``(2, H, W)`` uint8 grey (``cv2.COLOR_RGB2GRAY`` of the
+        :meth:`render_rgb` images), into ``out`` when given (a reused buffer)."""
+        self.submit_rgb(T_world_camera)
+        return self.collect_grey(out)
 
     def close(self) -> None:
-        """Free the GL context (also done when the renderer is garbage-collected)."""
-        r = getattr(self, "_renderer", None)
-        if r is not None:
-            r.close()
-            self._renderer = None
+        """Free this renderer's GL resources (its ``MjrContext`` pair) and give back its
+        use of the thread's shared GL context (:mod:`sim.gl_context`, freed with its
+        last user). Also done when the renderer is garbage-collected."""
+        gl = getattr(self, "_gl", None)
+        cons = getattr(self, "_cons", [])
+        self._cons = []
+        self._gl = None
+        if gl is None:
+            return
+        from sim import gl_context
+
+        try:
+            gl.make_current()
+            for con in cons:
+                con.free()
+        finally:
+            gl_context.release(gl)
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # pragma: no cover - interpreter shutdown, other thread
+            pass
 
     def __enter__(self) -> StereoRenderer:
         return self

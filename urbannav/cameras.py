@@ -1,6 +1,7 @@
 """The stereo cameras of :class:`urbannav.env.UrbanNavEnv`: one MuJoCo renderer per
-image size (:class:`sim.StereoRenderer`), rebuilt when the scene changes, and the
-per-frame image noise of :mod:`sim.frame` (seeded by episode and frame index)."""
+image size (:class:`sim.StereoRenderer`, all on the thread's one shared GL context,
+:mod:`sim.gl_context`), rebuilt when the scene changes, and the per-frame image noise of
+:mod:`sim.frame` (seeded by episode and frame index)."""
 
 from __future__ import annotations
 
@@ -47,6 +48,29 @@ class StereoCameras:
             left = add_image_noise(left, sigma, rng)
             right = add_image_noise(right, sigma, rng)
         return left, right, depth
+
+    def stereo_grey(self, scene, size: tuple[int, int], T: np.ndarray, *, sigma: float,
+                    noise_seed: int, frame_index: int, out: np.ndarray | None = None,
+                    keep_left: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """``obs["stereo"]``: ``(2, H, W)`` uint8 grey left/right at pose ``T``, into
+        ``out`` when given, and the left RGB image when ``keep_left`` (else None).
+
+        Exactly ``cv2.cvtColor(RGB2GRAY)`` of the :meth:`render_pair` images (same noise):
+        without noise the grey is converted straight from the renderer's read-back
+        buffer (:meth:`sim.StereoRenderer.render_grey`), making no RGB arrays.
+        """
+        rnd = self.renderer(scene, size)
+        if sigma <= 0 and not keep_left:
+            return rnd.render_grey(T, out), None
+        import cv2
+
+        left, right, _ = self.render_pair(scene, size, T, sigma=sigma, noise_seed=noise_seed,
+                                          frame_index=frame_index, need_depth=False)
+        if out is None:
+            out = np.empty((2, size[1], size[0]), dtype=np.uint8)
+        cv2.cvtColor(left, cv2.COLOR_RGB2GRAY, dst=out[0])
+        cv2.cvtColor(right, cv2.COLOR_RGB2GRAY, dst=out[1])
+        return out, (left if keep_left else None)
 
     def scan(self, scene, pose, *, noise_seed: int, frame_index: int):
         """The planar laser's scan (:class:`sim.laser.PlanarLaser`) of ``scene`` at robot

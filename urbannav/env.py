@@ -648,14 +648,23 @@ class UrbanNavEnv(gymnasium.Env):
             self._oracle.see(self._pose, self._camera_T() if T is None else T)
         if self.stereo_size is not None and not (self.perception == "pipeline"
                                                  and self.stereo_size == self.image_size):
-            import cv2
-
-            left, right, _ = self._render_pair(self.stereo_size, T, need_depth=False)
-            self._stereo = np.stack([cv2.cvtColor(left, cv2.COLOR_RGB2GRAY),
-                                     cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)])
+            # grey straight into the reused buffer (the RGB only for render())
+            self._stereo, left = self._cameras.stereo_grey(
+                self.scene, self.stereo_size, T, sigma=self._sigma(), noise_seed=self._noise_seed,
+                frame_index=self._frame_index, out=self._stereo_buffer(),
+                keep_left=self.render_mode is not None)
             self._left_rgb = left
         self._last_T = T
         self._frame_index += 1
+
+    def _stereo_buffer(self) -> np.ndarray:
+        """The reused ``(2, H, W)`` grey buffer behind ``obs["stereo"]`` (observations
+        get copies)."""
+        w, h = self.stereo_size
+        buf = self._stereo
+        if buf is None or buf.shape != (2, h, w):
+            buf = np.empty((2, h, w), dtype=np.uint8)
+        return buf
 
     # ------------------------------------------------------------------ outputs
     def _obs(self) -> dict[str, np.ndarray]:

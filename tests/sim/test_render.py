@@ -190,11 +190,11 @@ def test_back_projected_points_lie_on_the_surfaces(renderer, pose):
 
 
 def test_same_pose_same_images_and_one_renderer(renderer):
-    inner = renderer._renderer
+    inner = list(renderer._cons), renderer._gl
     a = renderer.render(camera_T(POSES[1]))
     renderer.render(camera_T(POSES[2]))
     b = renderer.render(camera_T(POSES[1]))
-    assert renderer._renderer is inner
+    assert renderer._cons == inner[0] and renderer._gl is inner[1]
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
     # the two cameras see different things (the baseline is there)

@@ -47,10 +47,38 @@ class SharedGLContext:
         self.context = context
         self.kind = kind
         self.users = 0
+        handle = getattr(context, "_context", None)       # EGL contexts (mujoco's, ours)
+        self._handle = getattr(handle, "address", None) if _egl_current() is not None else None
 
     def make_current(self) -> None:
-        """Make the context current in the calling thread (the thread that made it)."""
+        """Make the context current in the calling thread (the thread that made it).
+
+        A no-op when it already is (asked of libEGL directly: PyOpenGL's
+        ``eglMakeCurrent`` wrapper costs tens of microseconds a call, a renderer makes
+        its context current twice a frame, and other code may switch contexts between).
+        """
+        if self._handle is not None and _egl_current()() == self._handle:
+            return
         self.context.make_current()
+
+
+_EGL_GET_CURRENT: Any = None
+
+
+def _egl_current():
+    """``eglGetCurrentContext`` of libEGL through ctypes (None without EGL)."""
+    global _EGL_GET_CURRENT
+    if _EGL_GET_CURRENT is None:
+        _EGL_GET_CURRENT = False
+        if os.environ.get("MUJOCO_GL", "").strip().lower() == "egl":
+            try:
+                fn = ctypes.CDLL("libEGL.so.1").eglGetCurrentContext
+                fn.restype = ctypes.c_void_p
+                fn.argtypes = []
+                _EGL_GET_CURRENT = fn
+            except (OSError, AttributeError):
+                pass
+    return _EGL_GET_CURRENT or None
 
 
 class _SurfacelessContext:

@@ -222,3 +222,53 @@ def current_users() -> dict[str, int]:
     """Renderers holding each of the calling thread's contexts (by kind)."""
     return {s.kind: s.users for s in (getattr(_local, "standard", None),
                                       getattr(_local, "tile", None)) if s is not None}
+
+
+class DrawTargets:
+    """What renderers of one model at one image size share on one context: an
+    ``MjrContext`` per eye (textures, meshes, an off-screen framebuffer) and the
+    ``MjvScene`` they are drawn from (rebuilt before every draw).
+
+    Renderers compiled from the same MJCF at the same size and clip planes (the envs of
+    a vector env, one scene) draw into the same framebuffers: ``pending`` is the
+    renderer whose submitted frame has not been read back yet; another renderer about
+    to draw first has it read into that renderer's own buffer
+    (:meth:`sim.render.StereoRenderer.submit_rgb`).
+    """
+
+    def __init__(self, shared: SharedGLContext, key: Any, cons: list, scene: Any) -> None:
+        self.shared = shared
+        self.key = key
+        self.cons = cons
+        self.scene = scene
+        self.users = 0
+        self.pending: Any = None
+
+    def free(self) -> None:
+        self.shared.make_current()
+        for con in self.cons:
+            con.free()
+        self.cons = []
+
+
+def acquire_targets(shared: SharedGLContext, key: Any, make) -> DrawTargets:
+    """The :class:`DrawTargets` of ``key`` on ``shared`` (made with ``make()`` returning
+    ``(cons, scene)`` when there are none), with one more user."""
+    table = shared.__dict__.setdefault("targets", {})
+    targets = table.get(key)
+    if targets is None:
+        cons, scene = make()
+        targets = table[key] = DrawTargets(shared, key, cons, scene)
+    targets.users += 1
+    return targets
+
+
+def release_targets(targets: DrawTargets) -> None:
+    """One user fewer; the targets' GL objects are freed when none is left."""
+    targets.users -= 1
+    if targets.users > 0:
+        return
+    table = targets.shared.__dict__.get("targets", {})
+    if table.get(targets.key) is targets:
+        del table[targets.key]
+    targets.free()

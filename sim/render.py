@@ -202,6 +202,20 @@ def scene_mjcf(scene) -> tuple[str, dict[str, bytes]]:
 
 
 # ---------------------------------------------------------------------- renderer
+def _content_key(xml: str, assets: dict[str, Any]) -> str:
+    """Digest of an MJCF and its asset files: renderers whose models compile from the
+    same content can share GL objects (:class:`sim.gl_context.DrawTargets`)."""
+    import hashlib
+
+    h = hashlib.sha1(xml.encode())
+    for name in sorted(assets):
+        h.update(name.encode() + b"\0")
+        data = assets[name]
+        h.update(data if isinstance(data, (bytes, bytearray)) else str(data).encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
 class StereoRenderer:
     """Off-screen stereo renderer for one scene, reused across frames.
 
@@ -278,39 +292,49 @@ class StereoRenderer:
         self._mocap = int(self.model.body_mocapid[body])
         self._left = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, LEFT_CAMERA)
         self._right = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, RIGHT_CAMERA)
-        self._setup_gl(mujoco, intr)
+        self._setup_gl(mujoco, intr, _content_key(rig_xml, assets))
         # MuJoCo reports the far plane where nothing is hit; beyond zfar is "none".
         self._far_threshold = np.float32(self.zfar)
         self._quat = np.zeros(4)
 
-    def _setup_gl(self, mujoco, intr: Intrinsics) -> None:
+    def _setup_gl(self, mujoco, intr: Intrinsics, content_key: Any) -> None:
         """GL resources: the thread's shared context (:mod:`sim.gl_context`), one
         ``MjrContext`` per eye with an off-screen framebuffer of exactly ``W x H``
         (``mujoco.Renderer`` sizes it to the model's ``offwidth x offheight``, which
         does not change the pixels of a ``(0, 0, W, H)`` viewport; checked in the
-        tests), one ``MjvScene``, the two cameras and the read-back buffers."""
+        tests) and one ``MjvScene``, all shared with the thread's other renderers of
+        the same model content and size (:class:`sim.gl_context.DrawTargets`); this
+        renderer's own cameras and read-back buffers."""
         from sim import gl_context
 
         self._gl = None
-        self._cons: list[Any] = []
-        try:
-            self._gl = gl_context.acquire(intr.width, intr.height)
-            vis = self.model.vis.global_
+        self._targets = None
+        model = self.model
+
+        def make():
+            vis = model.vis.global_
             off = (vis.offwidth, vis.offheight)
             vis.offwidth, vis.offheight = intr.width, intr.height
             try:
                 # fonts as mujoco.Renderer's (mjFONTSCALE_150); one context per eye so
-                # that both eyes are submitted before either is read back
-                self._cons = [mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
-                              for _ in range(2)]
+                # that both eyes are drawn before either is read back
+                cons = [mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
+                        for _ in range(2)]
             finally:
                 vis.offwidth, vis.offheight = off
+            for con in cons:
+                con.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+            return cons, mujoco.MjvScene(model, maxgeom=10000)
+
+        key = (content_key, intr.width, intr.height, self.samples, self.znear, self.zfar)
+        try:
+            self._gl = gl_context.acquire(intr.width, intr.height)
+            self._targets = gl_context.acquire_targets(self._gl, key, make)
         except Exception as exc:  # GL back ends raise FatalError, RuntimeError, OSError...
             self.close()
             raise GLContextError(gl_error_message(_backend_in_use(), _one_line(exc))) from None
-        for con in self._cons:
-            con.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
-        self._scene = mujoco.MjvScene(self.model, maxgeom=10000)
+        self._cons = self._targets.cons
+        self._scene = self._targets.scene
         self._option = mujoco.MjvOption()
         self._cams = []
         for cam_id in (self._left, self._right):
@@ -324,7 +348,7 @@ class StereoRenderer:
         self._depth = np.empty((intr.height, intr.width), dtype=np.float32)
         self._offscreen = mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value
         self._catmask = mujoco.mjtCatBit.mjCAT_ALL.value
-        self._pending = False
+        self._read_early = False      # this renderer's frame was read before its collect
 
     # ------------------------------------------------------------------ API
     def set_pose(self, T_world_camera) -> None:
@@ -342,7 +366,7 @@ class StereoRenderer:
         mujoco.mj_camlight(self.model, self.data)
 
     def _live(self) -> None:
-        if self._gl is None:
+        if getattr(self, "_gl", None) is None:
             raise RuntimeError("StereoRenderer: render called after close()")
 
     def _draw(self, eye: int, con) -> None:
@@ -357,27 +381,40 @@ class StereoRenderer:
     def submit_rgb(self, T_world_camera) -> None:
         """Place the rig and issue both eyes' draws without waiting for them; the images
         are read by :meth:`collect_rgb` / :meth:`collect_grey`. Between the two, other
-        renderers of the thread may draw (their work then overlaps on the GL side:
-        how a vector env batches its envs' renders)."""
+        renderers of the thread may draw (a renderer sharing this one's framebuffers,
+        :class:`sim.gl_context.DrawTargets`, first has this frame read back into this
+        renderer's buffer)."""
         self._live()
         self.set_pose(T_world_camera)
         self._gl.make_current()
+        self._settle()
+        self._read_early = False
         self._draw(0, self._cons[0])
         self._draw(1, self._cons[1])
-        self._pending = True
+        self._targets.pending = self
+
+    def _settle(self) -> None:
+        """Read back the frame another renderer left in the shared framebuffers."""
+        other = self._targets.pending
+        if other is not None and other is not self:
+            other._read_rgb()
+            other._read_early = True
 
     def _read_rgb(self) -> np.ndarray:
-        """Read both eyes into the reused ``(2, H, W, 3)`` buffer, bottom row first
-        (OpenGL order)."""
-        if not self._pending:
-            raise RuntimeError("StereoRenderer: collect without a submitted frame")
+        """Both eyes in the reused ``(2, H, W, 3)`` buffer, bottom row first (OpenGL
+        order): read back now, or earlier by :meth:`_settle`."""
         self._live()
+        if self._read_early:
+            self._read_early = False
+            return self._rgb
+        if self._targets.pending is not self:
+            raise RuntimeError("StereoRenderer: collect without a submitted frame")
         mujoco = self._mujoco
         self._gl.make_current()
         for eye, con in enumerate(self._cons):
             mujoco.mjr_setBuffer(self._offscreen, con)
             mujoco.mjr_readPixels(self._rgb[eye], None, self._rect, con)
-        self._pending = False
+        self._targets.pending = None
         return self._rgb
 
     def collect_rgb(self) -> tuple[np.ndarray, np.ndarray]:
@@ -432,6 +469,7 @@ class StereoRenderer:
         scn = self._scene
         con = self._cons[0]
         self._gl.make_current()
+        self._settle()
         mujoco.mjv_updateScene(self.model, self.data, self._option, None, self._cams[0],
                                self._catmask, scn)
         flags = scn.flags.copy()
@@ -469,21 +507,24 @@ class StereoRenderer:
         return self.collect_grey(out)
 
     def close(self) -> None:
-        """Free this renderer's GL resources (its ``MjrContext`` pair) and give back its
-        use of the thread's shared GL context (:mod:`sim.gl_context`, freed with its
-        last user). Also done when the renderer is garbage-collected."""
+        """Give back this renderer's share of the GL resources (the ``MjrContext`` pair
+        and scene, freed with their last renderer) and of the thread's shared GL context
+        (:mod:`sim.gl_context`, freed with its last user). Also done when the renderer
+        is garbage-collected."""
         gl = getattr(self, "_gl", None)
-        cons = getattr(self, "_cons", [])
-        self._cons = []
+        targets = getattr(self, "_targets", None)
         self._gl = None
+        self._targets = None
+        self._cons = []
         if gl is None:
             return
         from sim import gl_context
 
         try:
-            gl.make_current()
-            for con in cons:
-                con.free()
+            if targets is not None:
+                if targets.pending is self:
+                    targets.pending = None
+                gl_context.release_targets(targets)
         finally:
             gl_context.release(gl)
 

@@ -91,6 +91,14 @@ def test_renderers_share_one_context_per_thread_and_free_it(drive):
     kinds = {r._gl.kind for r in small}
     assert len({id(r._gl) for r in small}) == 1 and len({id(r._gl) for r in big}) == 1
     assert big[0]._gl.kind == "standard" and len(kinds) == 1
+    # one MjrContext pair and scene per model content and size, shared
+    assert all(r._targets is small[0]._targets for r in small)
+    assert big[0]._targets is big[1]._targets and big[0]._targets is not small[0]._targets
+    assert small[0]._targets.users == 3
+    other = StereoRenderer(scene, 64, 64, zfar=100.0)     # other clip planes: its own
+    assert other._targets is not small[0]._targets
+    other.close()
+    targets = small[0]._targets
     assert users()[small[0]._gl.kind] == before.get(small[0]._gl.kind, 0) + 3 + \
         (2 if small[0]._gl is big[0]._gl else 0)
     # every renderer still draws its own scene state after the others have drawn
@@ -99,7 +107,7 @@ def test_renderers_share_one_context_per_thread_and_free_it(drive):
         np.testing.assert_array_equal(r.render_rgb(Ts[k])[0], imgs[k])
     for r in small + big:
         r.close()
-    assert users() == before
+    assert users() == before and targets.users == 0 and targets.cons == []
     with pytest.raises(RuntimeError, match="close"):
         small[0].render_rgb(Ts[0])
     small[0].close()                       # closing twice is harmless
@@ -148,3 +156,27 @@ def test_each_thread_has_its_own_context(drive):
         assert seen["ctx"] is not here._gl
         np.testing.assert_array_equal(seen["img"][0], ref[0])
         np.testing.assert_array_equal(here.render_rgb(Ts[1])[1], ref[1])
+
+
+def test_frames_in_flight_on_shared_framebuffers_each_read_their_own(drive):
+    """Three renderers of one scene share their framebuffers: frames submitted one
+    after another and collected in another order (and a depth render between) still
+    come back as each renderer's own."""
+    scene, Ts = drive
+    rs = [StereoRenderer(scene, 64, 64) for _ in range(3)]
+    try:
+        assert rs[0]._targets is rs[1]._targets is rs[2]._targets
+        ref = [r.render_rgb(Ts[3 + k]) for k, r in enumerate(rs)]
+        for k, r in enumerate(rs):
+            r.submit_rgb(Ts[3 + k])
+        depth = rs[1].render(Ts[0])[2]               # draws into the shared buffers too
+        got = {k: rs[k].collect_rgb() for k in (2, 0)}
+        with pytest.raises(RuntimeError, match="collect"):
+            rs[1].collect_rgb()                      # its render() read its own frame
+        for k in (2, 0):
+            np.testing.assert_array_equal(got[k][0], ref[k][0])
+            np.testing.assert_array_equal(got[k][1], ref[k][1])
+        np.testing.assert_array_equal(depth, rs[2].render(Ts[0])[2])
+    finally:
+        for r in rs:
+            r.close()

@@ -74,7 +74,8 @@ def test_vector_env_shares_one_context_and_matches_single_envs():
     obs, _ = venv.reset(seed=11)
     single_obs = [e.reset(seed=11 + i)[0] for i, e in enumerate(singles)]
     contexts = {id(e._renderer(size)._gl) for e in venv.envs}
-    assert len(contexts) == 1
+    targets = {id(e._renderer(size)._targets) for e in venv.envs}
+    assert len(contexts) == 1 and len(targets) == 1      # one GL context, one MjrContext pair
     rng = np.random.default_rng(0)
     for _ in range(6):
         for i in range(3):

@@ -18,7 +18,8 @@ only with ``MUJOCO_GL=egl`` on Mesa's software renderer and when ``LP_NUM_THREAD
 not set by the user; otherwise small images use the ordinary shared context.
 
 The contexts are per *thread* because a GL context can be current in one thread at a
-time; processes (gymnasium's ``AsyncVectorEnv``) each make their own.
+time; processes (gymnasium's ``AsyncVectorEnv``) each make their own, forked ones too
+(the parent's are forgotten in the child).
 """
 
 from __future__ import annotations
@@ -38,6 +39,17 @@ _EGL_PLATFORM_SURFACELESS_MESA = 0x31DD
 _local = threading.local()
 _lock = threading.Lock()
 _tile_display: Any = None        # None: not tried yet; False: not available
+
+
+def _forget_after_fork() -> None:
+    """In a forked child (``AsyncVectorEnv``'s workers): drop the parent's contexts
+    without freeing them (their llvmpipe threads did not survive the fork); the child's
+    renderers make their own."""
+    global _local
+    _local = threading.local()
+
+
+os.register_at_fork(after_in_child=_forget_after_fork)
 
 
 class SharedGLContext:

@@ -90,3 +90,30 @@ def test_vector_env_shares_one_context_and_matches_single_envs():
     venv.close()
     for e in singles:
         e.close()
+
+
+def test_async_vector_env_after_the_parent_rendered():
+    """Forked workers make their own GL contexts (the parent's, made by its own
+    renders before the fork, are not used there) and observe the same images.
+
+    Only at 64 x 64 (the single-threaded screen): with the threaded llvmpipe screen a
+    forked child of a process that has rendered hangs, before issue 20 as after
+    (docs/env.md "Speed")."""
+    size = (64, 64)
+
+    def make():
+        return UrbanNavEnv("aces-ramp", perception="noisy", stereo_size=size, pixel_sigma=0.0)
+
+    sync = gymnasium.vector.SyncVectorEnv([make for _ in range(2)])
+    ref, _ = sync.reset(seed=3)           # the parent now holds shared contexts
+    venv = gymnasium.vector.AsyncVectorEnv([make for _ in range(2)], context="fork")
+    try:
+        obs, _ = venv.reset(seed=3)
+        np.testing.assert_array_equal(obs["stereo"], ref["stereo"])
+        act = np.array([[0.3, 0.2], [0.2, -0.3]], np.float32)
+        obs, *_ = venv.step(act)
+        ref, *_ = sync.step(act)
+        np.testing.assert_array_equal(obs["stereo"], ref["stereo"])
+    finally:
+        venv.close()
+        sync.close()

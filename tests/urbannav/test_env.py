@@ -374,6 +374,12 @@ def test_bench_env_keys():
         key = "env_steps_per_s_" + k.removeprefix("env_step_")
         assert ctx.ratios[key] == pytest.approx(1.0 / ctx.times_s[k])
     assert ctx.ratios["env_stereo64_vs_render"] > 0
+    for n in (4, 8):
+        assert ctx.ratios[f"env_steps_per_s_stereo64_vec{n}"] == pytest.approx(
+            n / ctx.times_s[f"env_step_stereo64_vec{n}"])
+    assert ctx.ratios["env_render_pair_64_vs_mujoco"] == pytest.approx(
+        ctx.times_s["env_render_pair_64_mujoco"] / ctx.times_s["env_render_pair_64"])
+    assert ctx.info["env_cpu_ms_per_step_stereo64"] > 0
     assert ctx.ratios["env_noisy_occlusion_vs_footprint"] == pytest.approx(
         ctx.times_s["env_step_noisy_footprint"] / ctx.times_s["env_step_noisy"])
 

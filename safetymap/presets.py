@@ -234,6 +234,20 @@ AUDIT["cs"].update(pad_left=_X, disp12_max_diff=_X)
 AUDIT["og"].update(obstacle_threshold=_X, obstacle_band=_X)
 # --- end issue 22
 
+# ---- issue 17 / ramp class (h15-slope): the local steep-surface rule of PlaneAnalysis
+# (safetymap/analysis/steep_cells.py; docs/analysis.md "Steep cells"); off in paper
+EXTENSIONS += (
+    Extension("pf", "steep_cells", False, False,
+              "cells on surfaces steeper than theta_max by a local plane fit are NON_GROUND"),
+)
+SUBPARAMETERS.update(dict.fromkeys(
+    ("steep_window", "steep_margin", "steep_depth", "steep_max_rms", "steep_max_dev",
+     "steep_min_cells", "steep_grow"), ("pf", "steep_cells")))
+AUDIT["pf"].update(dict.fromkeys(
+    ("steep_cells", "steep_window", "steep_margin", "steep_depth", "steep_max_rms",
+     "steep_max_dev", "steep_min_cells", "steep_grow"), _X))
+# ---- end ramp class
+
 #: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time
 #: version (§8.5, :mod:`safetymap.realtime`), as ``(component, parameter, value)``;
 #: a method gets those of the components it uses.

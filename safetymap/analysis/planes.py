@@ -58,6 +58,7 @@ from safetymap.analysis.islands import remove_islands as _remove_islands
 from safetymap.analysis.overhangs import overhang_cells
 from safetymap.analysis.plane_fit import PlaneFits, fit_planes
 from safetymap.analysis.segments import traversable_segments
+from safetymap.analysis.steep_cells import steep_cells as _steep_cells
 from safetymap.analysis.traversability import traversability_labels
 from safetymap.model.base import OccupiedVoxels
 
@@ -469,6 +470,32 @@ class PlaneAnalysis:
         Bottom of the band above the cell's surface.
     overhang_min_voxels : int
         Weak voxels in the band that make the cell NON_GROUND.
+    steep_cells : bool
+        Extension (off by default; off in ``paper``): a local plane per segment cell
+        over ``(2 steep_window + 1)^2`` cells of the model's surface points
+        (:mod:`safetymap.analysis.steep_cells`); cells whose local slope exceeds
+        ``theta_max + steep_margin`` with an RMS residual of at most ``steep_max_rms``
+        (and, with ``steep_grow``, the cells of their window on that plane) leave their
+        segments before the planes are fitted and are NON_GROUND, so a platform reached
+        only over such a ramp becomes unreachable in Algorithm 2. Against §6.2's bands
+        cutting a ramp so that no segment's plane sees its slope (docs/analysis.md
+        "Steep cells").
+    steep_window : int, cells
+        ``k``: half-width of the window (2: 0.5 m at 10 cm cells).
+    steep_margin : float, rad
+        Added to ``theta_max`` for the local test.
+    steep_depth : float, m
+        Only points within this of their column's top surface enter the fit.
+    steep_max_rms : float, m
+        Largest RMS residual of a steep window's points about its local plane.
+    steep_max_dev : float, m
+        Largest gap between a window column's mean point and the local plane (a step
+        between two levels, such as a ramp's side above the floor, leaves columns half
+        the step off); with ``steep_grow`` also the grown cells' gap.
+    steep_min_cells : int
+        Fewest columns with points in the window.
+    steep_grow : bool
+        Also the window cells on a steep cell's plane (the ramp's ends).
 
     References
     ----------
@@ -503,7 +530,12 @@ class PlaneAnalysis:
                  edge_cell_depth: float = 0.1,
                  overhang_evidence: bool = True,
                  overhang_log_odds: float = 10.0, overhang_min_height: float = 0.2,
-                 overhang_min_voxels: int = 1, overhang_free_check: bool = True) -> None:
+                 overhang_min_voxels: int = 1, overhang_free_check: bool = True,
+                 steep_cells: bool = False, steep_window: int = 2,
+                 steep_margin: float = 0.0, steep_depth: float = 0.05,
+                 steep_max_rms: float = 0.03, steep_max_dev: float = 0.02,
+                 steep_min_cells: int = 13,
+                 steep_grow: bool = True) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -557,6 +589,18 @@ class PlaneAnalysis:
         self.overhang_min_height = check_positive("overhang_min_height", overhang_min_height)
         self.overhang_min_voxels = check_count("overhang_min_voxels", overhang_min_voxels,
                                                minimum=1)
+        self.steep_cells = check_bool("steep_cells", steep_cells)
+        self.steep_window = check_count("steep_window", steep_window, minimum=1)
+        self.steep_margin = check_angle("steep_margin", steep_margin)
+        self.steep_depth = check_positive("steep_depth", steep_depth)
+        self.steep_max_rms = check_positive("steep_max_rms", steep_max_rms)
+        self.steep_max_dev = check_positive("steep_max_dev", steep_max_dev)
+        self.steep_min_cells = check_count("steep_min_cells", steep_min_cells, minimum=3)
+        if self.steep_min_cells > (2 * self.steep_window + 1) ** 2:
+            raise AnalysisInputError(f"steep_min_cells: must be at most the window's "
+                                     f"{(2 * self.steep_window + 1) ** 2} cells, got "
+                                     f"{steep_min_cells!r}")
+        self.steep_grow = check_bool("steep_grow", steep_grow)
 
     @property
     def needs(self) -> frozenset[str]:
@@ -607,6 +651,11 @@ class PlaneAnalysis:
             "overhang_min_height": self.overhang_min_height,
             "overhang_min_voxels": self.overhang_min_voxels,
             "overhang_free_check": self.overhang_free_check,
+            "steep_cells": self.steep_cells, "steep_window": self.steep_window,
+            "steep_margin": self.steep_margin, "steep_depth": self.steep_depth,
+            "steep_max_rms": self.steep_max_rms, "steep_max_dev": self.steep_max_dev,
+            "steep_min_cells": self.steep_min_cells,
+            "steep_grow": self.steep_grow,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -667,6 +716,17 @@ class PlaneAnalysis:
         labels = traversability_labels(hm, segs, examined)
         S = segs.n_segments
         seg = segs.labels
+        steep = None
+        if self.steep_cells and S:
+            # cells on surfaces steeper than theta_max, whatever band they fall in:
+            # out of their segments before the planes and Algorithm 2
+            steep, local = _steep_cells(
+                vox.points, hm.point_cell, hm.surface_z, grid, candidates=seg >= 0,
+                theta=p["theta_max"] + self.steep_margin, window=self.steep_window,
+                depth=self.steep_depth, max_rms=self.steep_max_rms, max_dev=self.steep_max_dev,
+                min_cells=self.steep_min_cells, grow=self.steep_grow)
+            seg = np.where(steep, -1, seg)
+            labels[steep] = NON_GROUND
         flat_seg = seg.ravel()
         point_seg = np.where(hm.point_cell >= 0, flat_seg[np.maximum(hm.point_cell, 0)], -1)
         fits = fit_planes(vox.points, point_seg, S, robust=self.robust_fit, reference=pose[:2])
@@ -691,6 +751,8 @@ class PlaneAnalysis:
             safe_cells = on_plane & ((labels == LEVEL) | (labels == INCLINED))
             height[safe_cells] = plane_h[safe_cells]
             slope[on_plane] = fits.slope[sid][on_plane]
+        if steep is not None:
+            slope[steep] = local.slope[steep]           # the local plane's (NaN: grown)
 
         if self.edge_support or self.edge_cells:
             dx, dy, _ = point_offsets(vox.points, hm.point_cell, hm.surface_z, grid,

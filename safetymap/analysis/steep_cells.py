@@ -19,10 +19,10 @@ traversable segments), to the model's points in the ``(2k+1) x (2k+1)`` cells ar
    lower surface under an overhang and stray readings below the surface stay out;
 2. per column, the point count and the first and second moments of the points'
    offsets from the column (``du, dv`` from the cell centre, ``dz`` from the column's
-   surface) are summed once (``np.bincount``); the window's normal equations for
+   surface) are summed in one compiled pass over the points; the window's normal equations for
    ``z = a x + b y + e`` (x, y from ``c``'s centre, z from ``c``'s surface) are then
-   assembled from those per-column sums, one shifted array per window offset (no
-   per-point or per-cell Python loop), and solved as one batch of 3x3 systems;
+   assembled from those per-column sums and solved (Cramer's rule) per cell in one
+   compiled pass (numba);
 3. ``c`` is *steep* when the window holds at least ``min_points`` points in at least
    ``min_cells`` columns (more than half of the window by default, so the fit spans
    both directions), the fitted slope ``atan(hypot(a, b))`` exceeds ``theta``
@@ -40,14 +40,14 @@ and labels them NON_GROUND: the platform's plane is then fitted to the platform 
 and a platform reached only over the ramp has no boundary with the floor's segments left
 and becomes NON_GROUND through Algorithm 2's reachability (step 27).
 
-Cost: one pass over the points (10 ``bincount``), ``(2k+1)^2`` shifted array updates of
-10 moments on the grid and a batched 3x3 solve (docs/analysis.md "Steep cells").
+Cost: one compiled pass over the points and one over the candidate cells, ``2 (2k+1)^2`` columns each (docs/analysis.md "Steep cells").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from safetygrid import GridSpec
@@ -80,16 +80,6 @@ class LocalPlanes:
     gradient: np.ndarray
     n_points: np.ndarray
     n_cells: np.ndarray
-
-
-def _shift(a: np.ndarray, dy: int, dx: int) -> np.ndarray:
-    """``a[iy + dy, ix + dx]`` at every cell (zero outside the grid)."""
-    ny, nx = a.shape
-    out = np.zeros_like(a)
-    ys, yd = (slice(dy, ny), slice(0, ny - dy)) if dy >= 0 else (slice(0, ny + dy), slice(-dy, ny))
-    xs, xd = (slice(dx, nx), slice(0, nx - dx)) if dx >= 0 else (slice(0, nx + dx), slice(-dx, nx))
-    out[yd, xd] = a[ys, xs]
-    return out
 
 
 def local_planes(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,
@@ -125,90 +115,133 @@ def local_planes(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarr
     cand = np.asarray(candidates, dtype=bool)
     sz = np.asarray(surface_z, dtype=np.float64)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    pc = np.asarray(point_cell, dtype=np.int64).ravel()
-    ok = pc >= 0
-    pc0 = np.maximum(pc, 0)
-    flat_sz = sz.ravel()
-    with np.errstate(invalid="ignore"):
-        dz = pts[:, 2] - flat_sz[pc0]
-        ok &= cand.ravel()[pc0] & (np.abs(dz) <= depth)
-    pc, dz, p = pc[ok], dz[ok], pts[ok]
-    iy, ix = pc // nx, pc % nx
-    du = p[:, 0] - (grid.origin[0] + (ix + 0.5) * res)
-    dv = p[:, 1] - (grid.origin[1] + (iy + 0.5) * res)
-    n_cells = ny * nx
-
-    def cellsum(w=None):
-        return np.bincount(pc, weights=w, minlength=n_cells).reshape(ny, nx).astype(np.float64)
-
-    n = cellsum()
-    su, sv, sz_ = cellsum(du), cellsum(dv), cellsum(dz)
-    suu, svv, suv = cellsum(du * du), cellsum(dv * dv), cellsum(du * dv)
-    suz, svz, szz = cellsum(du * dz), cellsum(dv * dz), cellsum(dz * dz)
+    pc = np.ascontiguousarray(np.asarray(point_cell, dtype=np.int64).ravel())
+    m = _column_moments(np.ascontiguousarray(pts), pc,
+                        np.ascontiguousarray(sz.ravel()), np.ascontiguousarray(cand.ravel()),
+                        nx, float(grid.origin[0]), float(grid.origin[1]), res, float(depth))
+    n, su, sv, sz_, suu, svv, suv, suz, svz, szz = (m[i].reshape(ny, nx) for i in range(10))
     surf = np.where(n > 0, sz, 0.0)
-    has = (n > 0).astype(np.int64)
+    fit0 = cand & np.isfinite(sz)
+    slope, rms, dev, ga, gb, N, cells = _window_fits(
+        n, su, sv, sz_, suu, svv, suv, suz, svz, szz, surf, fit0, int(window), res,
+        int(min_points), int(min_cells))
+    grad = np.stack([ga, gb], axis=-1)
+    return LocalPlanes(slope=slope, rms=rms, deviation=dev, gradient=grad, n_points=N,
+                       n_cells=cells)
 
-    # window sums in the centre cell's frame: X = ox + du, Y = oy + dv, Z = oz + dz with
-    # (ox, oy) the column's offset from the centre and oz = surface_q - surface_c
-    N = np.zeros((ny, nx))
-    SX, SY, SZ, SXX, SYY, SXY, SXZ, SYZ, SZZ = (np.zeros((ny, nx)) for _ in range(9))
-    cells = np.zeros((ny, nx), dtype=np.int64)
-    centre = np.where(cand & np.isfinite(sz), sz, 0.0)
-    for dy in range(-window, window + 1):
-        for dx in range(-window, window + 1):
-            m = _shift(n, dy, dx)
-            u, v, w = _shift(su, dy, dx), _shift(sv, dy, dx), _shift(sz_, dy, dx)
-            ox, oy = dx * res, dy * res
-            oz = np.where(m > 0, _shift(surf, dy, dx) - centre, 0.0)
-            N += m
-            SX += m * ox + u
-            SY += m * oy + v
-            SZ += m * oz + w
-            SXX += m * ox * ox + 2 * ox * u + _shift(suu, dy, dx)
-            SYY += m * oy * oy + 2 * oy * v + _shift(svv, dy, dx)
-            SXY += m * ox * oy + ox * v + oy * u + _shift(suv, dy, dx)
-            SXZ += m * ox * oz + ox * w + oz * u + _shift(suz, dy, dx)
-            SYZ += m * oy * oz + oy * w + oz * v + _shift(svz, dy, dx)
-            SZZ += m * oz * oz + 2 * oz * w + _shift(szz, dy, dx)
-            cells += _shift(has, dy, dx)
 
-    slope = np.full((ny, nx), np.nan)
-    rms = np.full((ny, nx), np.nan)
-    grad = np.full((ny, nx, 2), np.nan)
-    dev = np.full((ny, nx), np.nan)
-    fit = cand & np.isfinite(sz) & (N >= min_points) & (cells >= min_cells)
-    if fit.any():
-        A = np.stack([np.stack([SXX[fit], SXY[fit], SX[fit]], -1),
-                      np.stack([SXY[fit], SYY[fit], SY[fit]], -1),
-                      np.stack([SX[fit], SY[fit], N[fit]], -1)], -2)
-        rhs = np.stack([SXZ[fit], SYZ[fit], SZ[fit]], -1)
-        det = np.linalg.det(A)
-        good = np.abs(det) > 1e-12 * np.maximum(N[fit], 1.0) ** 3 * res ** 4
-        beta = np.full(rhs.shape, np.nan)
-        if good.any():
-            beta[good] = np.linalg.solve(A[good], rhs[good][..., None])[..., 0]
-        sse = SZZ[fit] - np.einsum("ij,ij->i", beta, rhs)
-        slope[fit] = np.arctan(np.hypot(beta[:, 0], beta[:, 1]))
-        rms[fit] = np.sqrt(np.maximum(sse, 0.0) / N[fit])
-        grad[fit] = beta[:, :2]
-        coef = np.zeros((3, ny, nx))
-        coef[:, fit] = np.nan_to_num(beta.T)
-        # each column's mean point against the centre's plane: the largest gap
-        mean_u = np.divide(su, n, out=np.zeros_like(su), where=n > 0)
-        mean_v = np.divide(sv, n, out=np.zeros_like(sv), where=n > 0)
-        mean_z = np.where(n > 0, surf + np.divide(sz_, n, out=np.zeros_like(sz_), where=n > 0),
-                          np.nan)
-        worst = np.zeros((ny, nx))
-        for dy in range(-window, window + 1):
-            for dx in range(-window, window + 1):
-                zq = _shift(np.nan_to_num(mean_z), dy, dx) - centre
-                pred = (coef[0] * (dx * res + _shift(mean_u, dy, dx))
-                        + coef[1] * (dy * res + _shift(mean_v, dy, dx)) + coef[2])
-                gap = np.where(_shift(n, dy, dx) > 0, np.abs(zq - pred), 0.0)
-                worst = np.maximum(worst, gap)
-        dev[fit] = np.where(np.isfinite(beta[:, 0]), worst[fit], np.nan)
-    return LocalPlanes(slope=slope, rms=rms, deviation=dev, gradient=grad,
-                       n_points=N.astype(np.int64), n_cells=cells)
+@nb.njit(cache=True, nogil=True)
+def _column_moments(pts, pc, sz, cand, nx, x0, y0, res, depth):  # pragma: no cover - compiled
+    """One pass over the points: per candidate column, the count and the sums of ``du,
+    dv, dz, du^2, dv^2, du dv, du dz, dv dz, dz^2`` of its points within ``depth`` of
+    its surface (``du, dv`` from the cell centre, ``dz`` from ``sz``), shape (10, cells)."""
+    out = np.zeros((10, sz.shape[0]))
+    for i in range(pts.shape[0]):
+        c = pc[i]
+        if c < 0 or not cand[c]:
+            continue
+        dz = pts[i, 2] - sz[c]
+        if not abs(dz) <= depth:
+            continue
+        du = pts[i, 0] - (x0 + (c % nx + 0.5) * res)
+        dv = pts[i, 1] - (y0 + (c // nx + 0.5) * res)
+        out[0, c] += 1.0
+        out[1, c] += du
+        out[2, c] += dv
+        out[3, c] += dz
+        out[4, c] += du * du
+        out[5, c] += dv * dv
+        out[6, c] += du * dv
+        out[7, c] += du * dz
+        out[8, c] += dv * dz
+        out[9, c] += dz * dz
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _window_fits(n, su, sv, sz, suu, svv, suv, suz, svz, szz, surf, fit0, k, res,
+                 min_points, min_cells):  # pragma: no cover - compiled
+    """Per cell with ``fit0``: the window's normal equations from the per-column sums
+    (X = ox + du, Y = oy + dv, Z = oz + dz, ``(ox, oy)`` the column's offset from the
+    centre, ``oz`` its surface minus the centre's), the 3x3 solve (Cramer), the RMS
+    residual and the largest column gap."""
+    ny, nx = n.shape
+    nan = np.nan
+    slope = np.full((ny, nx), nan)
+    rms = np.full((ny, nx), nan)
+    dev = np.full((ny, nx), nan)
+    ga = np.full((ny, nx), nan)
+    gb = np.full((ny, nx), nan)
+    N_out = np.zeros((ny, nx), dtype=np.int64)
+    C_out = np.zeros((ny, nx), dtype=np.int64)
+    for cy in range(ny):
+        for cx in range(nx):
+            if not fit0[cy, cx]:
+                continue
+            zc = surf[cy, cx]
+            N = 0.0
+            X = 0.0
+            Y = 0.0
+            Z = 0.0
+            XX = 0.0
+            YY = 0.0
+            XY = 0.0
+            XZ = 0.0
+            YZ = 0.0
+            ZZ = 0.0
+            cnt = 0
+            for qy in range(max(cy - k, 0), min(cy + k + 1, ny)):
+                oy = (qy - cy) * res
+                for qx in range(max(cx - k, 0), min(cx + k + 1, nx)):
+                    m = n[qy, qx]
+                    if m <= 0:
+                        continue
+                    ox = (qx - cx) * res
+                    oz = surf[qy, qx] - zc
+                    u = su[qy, qx]
+                    v = sv[qy, qx]
+                    w = sz[qy, qx]
+                    cnt += 1
+                    N += m
+                    X += m * ox + u
+                    Y += m * oy + v
+                    Z += m * oz + w
+                    XX += m * ox * ox + 2 * ox * u + suu[qy, qx]
+                    YY += m * oy * oy + 2 * oy * v + svv[qy, qx]
+                    XY += m * ox * oy + ox * v + oy * u + suv[qy, qx]
+                    XZ += m * ox * oz + ox * w + oz * u + suz[qy, qx]
+                    YZ += m * oy * oz + oy * w + oz * v + svz[qy, qx]
+                    ZZ += m * oz * oz + 2 * oz * w + szz[qy, qx]
+            N_out[cy, cx] = np.int64(N)
+            C_out[cy, cx] = cnt
+            if N < min_points or cnt < min_cells:
+                continue
+            # [[XX, XY, X], [XY, YY, Y], [X, Y, N]] (a, b, e) = (XZ, YZ, Z)
+            det = XX * (YY * N - Y * Y) - XY * (XY * N - Y * X) + X * (XY * Y - YY * X)
+            if abs(det) <= 1e-12 * N * N * N * res ** 4:
+                continue
+            a = (XZ * (YY * N - Y * Y) - XY * (YZ * N - Y * Z) + X * (YZ * Y - YY * Z)) / det
+            b = (XX * (YZ * N - Y * Z) - XZ * (XY * N - Y * X) + X * (XY * Z - YZ * X)) / det
+            e = (XX * (YY * Z - YZ * Y) - XY * (XY * Z - YZ * X) + XZ * (XY * Y - YY * X)) / det
+            sse = ZZ - (a * XZ + b * YZ + e * Z)
+            slope[cy, cx] = np.arctan(np.hypot(a, b))
+            rms[cy, cx] = np.sqrt(max(sse, 0.0) / N)
+            ga[cy, cx] = a
+            gb[cy, cx] = b
+            worst = 0.0
+            for qy in range(max(cy - k, 0), min(cy + k + 1, ny)):
+                for qx in range(max(cx - k, 0), min(cx + k + 1, nx)):
+                    m = n[qy, qx]
+                    if m <= 0:
+                        continue
+                    mx = (qx - cx) * res + su[qy, qx] / m
+                    my = (qy - cy) * res + sv[qy, qx] / m
+                    mz = surf[qy, qx] - zc + sz[qy, qx] / m
+                    g = abs(mz - (a * mx + b * my + e))
+                    if g > worst:
+                        worst = g
+            dev[cy, cx] = worst
+    return slope, rms, dev, ga, gb, N_out, C_out
 
 
 def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,

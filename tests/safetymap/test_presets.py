@@ -73,8 +73,9 @@ def test_paper_pipeline_has_every_extension_off(method):
     if method in ("cs+og+pf", "exact+og+pf"):
         # 11 pipeline / og / pf rows; issue 17: pf free_space_edges, edge_cells,
         # overhang_evidence, gap_seed_evidence; issue 22: og obstacle_threshold, cs
-        # pad_left and disp12_max_diff; issue 17 deliverable 3: pipeline motion_dropoffs
-        assert n == {"cs+og+pf": 19, "exact+og+pf": 17}[method]
+        # pad_left and disp12_max_diff; issue 17 deliverable 3: pipeline motion_dropoffs;
+        # the ramp class (h15-slope): pf steep_cells
+        assert n == {"cs+og+pf": 20, "exact+og+pf": 18}[method]
 
 
 def test_preset_strings_and_overrides():

@@ -479,7 +479,12 @@ class PlaneAnalysis:
         segments before the planes are fitted and are NON_GROUND, so a platform reached
         only over such a ramp becomes unreachable in Algorithm 2. Against §6.2's bands
         cutting a ramp so that no segment's plane sees its slope (docs/analysis.md
-        "Steep cells").
+        "Steep cells"). Off by default: on ``urban-hazards-v1`` / ``mini-tune``,
+        320x240, exact poses, default preset, commits 15a70cb / 9d1ec8f, cs+og+pf
+        misses 19 (±1 cell 10) -> 17 (8) of 52, hazard FN 22.5 -> 8.1 %, FP 18.6 ->
+        21.4 %; exact+og+pf 16 (7) -> 14 (5), ramp FN 60.2 -> 4.3 %, FP 11.8 -> 12.1 %;
+        but on by default it fails the CI baseline (nano-ramp cell FP, sidewalk-cars
+        boundary FP) and the landing-edge drop-off flag test with CS.
     steep_window : int, cells
         ``k``: half-width of the window (2: 0.5 m at 10 cm cells).
     steep_margin : float, rad

@@ -1,0 +1,299 @@
+"""Steep cells: a local slope test per cell, independent of how §6.2's equal-height
+bands cut a surface (extension, not in the dissertation; issue 17, the ramp class).
+
+Algorithm 1 (§6.2) groups cells into segments by their indexed height ``w_c``, one
+voxel band (10 cm) per segment, and §6.3 fits one plane per segment. A ramp rising more
+than one voxel is cut into bands, and the bands join whatever else lies in the same
+voxel band: the top band of a ramp leading onto a platform at its top height joins the
+platform's segment, whose plane (platform and ramp together) comes out nearly level,
+and the lower bands' planes, fitted over a band only a few cells deep, underestimate
+the slope. No segment's plane then sees the ramp's slope and step 2 of Algorithm 2
+(``slope > theta_max`` -> NON_GROUND) never fires (urban-hazards-v1 / mini-tune seed
+1060: a 10.6 deg ramp, robot limit 10 deg, labelled safe with exact depth too).
+
+The rule here fits a *local* plane per candidate cell ``c`` (the cells of the
+traversable segments), to the model's points in the ``(2k+1) x (2k+1)`` cells around it:
+
+1. a point counts when its column is a candidate and the point lies within ``depth``
+   of its own column's top surface (``HeightMap.surface_z``), so walls' faces, the
+   lower surface under an overhang and stray readings below the surface stay out;
+2. per column, the point count and the first and second moments of the points'
+   offsets from the column (``du, dv`` from the cell centre, ``dz`` from the column's
+   surface) are summed in one compiled pass over the points; the window's normal equations for
+   ``z = a x + b y + e`` (x, y from ``c``'s centre, z from ``c``'s surface) are then
+   assembled from those per-column sums and solved (Cramer's rule) per cell in one
+   compiled pass (numba);
+3. ``c`` is *steep* when the window holds at least ``min_points`` points in at least
+   ``min_cells`` columns (more than half of the window by default, so the fit spans
+   both directions), the fitted slope ``atan(hypot(a, b))`` exceeds ``theta``
+   (``theta_max`` plus a margin) and the points' RMS residual about the plane is at
+   most ``max_rms``: a ramp, not a step between two levels (a step of height ``h``
+   across the window fits a plane with an RMS residual of about ``h / 4``; steps below
+   ``h_T`` give slopes under the limit anyway, with 0.5 m windows);
+4. with ``grow``, the candidate cells inside a steep cell's window whose surface lies
+   within ``max_dev`` of that cell's local plane are steep too: the ramp's first and
+   last ``k`` cells, whose own windows straddle the floor or the platform.
+
+:class:`~safetymap.analysis.planes.PlaneAnalysis` (``steep_cells=True``) removes the
+steep cells from their segments *before* the planes are fitted and Algorithm 2 runs,
+and labels them NON_GROUND: the platform's plane is then fitted to the platform alone,
+and a platform reached only over the ramp has no boundary with the floor's segments left
+and becomes NON_GROUND through Algorithm 2's reachability (step 27).
+
+Cost: one compiled pass over the points and one over the candidate cells, ``2 (2k+1)^2`` columns each (docs/analysis.md "Steep cells").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from safetygrid import GridSpec
+
+__all__ = ["LocalPlanes", "local_planes", "steep_cells"]
+
+
+@dataclass
+class LocalPlanes:
+    """Per-cell local plane fits (all ``(ny, nx)``).
+
+    Attributes
+    ----------
+    slope : float64 ndarray, rad
+        Slope of the local plane (NaN where not fitted).
+    rms : float64 ndarray, m
+        RMS residual of the window's points about it (NaN where not fitted).
+    deviation : float64 ndarray, m
+        Largest gap between a window column's mean point and the plane (NaN where not
+        fitted): a step between two levels leaves its columns half the step off.
+    gradient : (ny, nx, 2) float64 ndarray
+        ``(dz/dx, dz/dy)`` of the local plane (NaN where not fitted).
+    n_points, n_cells : int64 ndarrays
+        Points and columns with points in the window.
+    """
+
+    slope: np.ndarray
+    rms: np.ndarray
+    deviation: np.ndarray
+    gradient: np.ndarray
+    n_points: np.ndarray
+    n_cells: np.ndarray
+
+
+def local_planes(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,
+                 grid: GridSpec, *, candidates: np.ndarray, window: int = 2,
+                 depth: float = 0.05, min_points: int = 20,
+                 min_cells: int = 13) -> LocalPlanes:
+    """Least-squares plane per candidate cell over its ``(2 window + 1)^2`` cells.
+
+    Parameters
+    ----------
+    points : (K, 3) float ndarray, metres, world frame
+        Model points (:attr:`OccupiedVoxels.points`).
+    point_cell : (K,) int ndarray
+        Flat cell index of each point, -1 none (:attr:`HeightMap.point_cell`).
+    surface_z : (ny, nx) float ndarray, metres
+        Each column's top surface (NaN none).
+    grid : GridSpec
+    candidates : (ny, nx) bool ndarray
+        Cells that are fitted and whose points count.
+    window : int, cells
+        ``k``: half-width of the window.
+    depth : float, metres
+        Points farther than this from their column's surface do not count.
+    min_points, min_cells : int
+        Fewest points, and columns holding them, for a fit.
+
+    Returns
+    -------
+    LocalPlanes
+    """
+    ny, nx = grid.shape
+    res = float(grid.resolution)
+    cand = np.asarray(candidates, dtype=bool)
+    sz = np.asarray(surface_z, dtype=np.float64)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pc = np.ascontiguousarray(np.asarray(point_cell, dtype=np.int64).ravel())
+    m = _column_moments(np.ascontiguousarray(pts), pc,
+                        np.ascontiguousarray(sz.ravel()), np.ascontiguousarray(cand.ravel()),
+                        nx, float(grid.origin[0]), float(grid.origin[1]), res, float(depth))
+    n, su, sv, sz_, suu, svv, suv, suz, svz, szz = (m[i].reshape(ny, nx) for i in range(10))
+    surf = np.where(n > 0, sz, 0.0)
+    fit0 = cand & np.isfinite(sz)
+    slope, rms, dev, ga, gb, N, cells = _window_fits(
+        n, su, sv, sz_, suu, svv, suv, suz, svz, szz, surf, fit0, int(window), res,
+        int(min_points), int(min_cells))
+    grad = np.stack([ga, gb], axis=-1)
+    return LocalPlanes(slope=slope, rms=rms, deviation=dev, gradient=grad, n_points=N,
+                       n_cells=cells)
+
+
+@nb.njit(cache=True, nogil=True)
+def _column_moments(pts, pc, sz, cand, nx, x0, y0, res, depth):  # pragma: no cover - compiled
+    """One pass over the points: per candidate column, the count and the sums of ``du,
+    dv, dz, du^2, dv^2, du dv, du dz, dv dz, dz^2`` of its points within ``depth`` of
+    its surface (``du, dv`` from the cell centre, ``dz`` from ``sz``), shape (10, cells)."""
+    out = np.zeros((10, sz.shape[0]))
+    for i in range(pts.shape[0]):
+        c = pc[i]
+        if c < 0 or not cand[c]:
+            continue
+        dz = pts[i, 2] - sz[c]
+        if not abs(dz) <= depth:
+            continue
+        du = pts[i, 0] - (x0 + (c % nx + 0.5) * res)
+        dv = pts[i, 1] - (y0 + (c // nx + 0.5) * res)
+        out[0, c] += 1.0
+        out[1, c] += du
+        out[2, c] += dv
+        out[3, c] += dz
+        out[4, c] += du * du
+        out[5, c] += dv * dv
+        out[6, c] += du * dv
+        out[7, c] += du * dz
+        out[8, c] += dv * dz
+        out[9, c] += dz * dz
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _window_fits(n, su, sv, sz, suu, svv, suv, suz, svz, szz, surf, fit0, k, res,
+                 min_points, min_cells):  # pragma: no cover - compiled
+    """Per cell with ``fit0``: the window's normal equations from the per-column sums
+    (X = ox + du, Y = oy + dv, Z = oz + dz, ``(ox, oy)`` the column's offset from the
+    centre, ``oz`` its surface minus the centre's), the 3x3 solve (Cramer), the RMS
+    residual and the largest column gap."""
+    ny, nx = n.shape
+    nan = np.nan
+    slope = np.full((ny, nx), nan)
+    rms = np.full((ny, nx), nan)
+    dev = np.full((ny, nx), nan)
+    ga = np.full((ny, nx), nan)
+    gb = np.full((ny, nx), nan)
+    N_out = np.zeros((ny, nx), dtype=np.int64)
+    C_out = np.zeros((ny, nx), dtype=np.int64)
+    for cy in range(ny):
+        for cx in range(nx):
+            if not fit0[cy, cx]:
+                continue
+            zc = surf[cy, cx]
+            N = 0.0
+            X = 0.0
+            Y = 0.0
+            Z = 0.0
+            XX = 0.0
+            YY = 0.0
+            XY = 0.0
+            XZ = 0.0
+            YZ = 0.0
+            ZZ = 0.0
+            cnt = 0
+            for qy in range(max(cy - k, 0), min(cy + k + 1, ny)):
+                oy = (qy - cy) * res
+                for qx in range(max(cx - k, 0), min(cx + k + 1, nx)):
+                    m = n[qy, qx]
+                    if m <= 0:
+                        continue
+                    ox = (qx - cx) * res
+                    oz = surf[qy, qx] - zc
+                    u = su[qy, qx]
+                    v = sv[qy, qx]
+                    w = sz[qy, qx]
+                    cnt += 1
+                    N += m
+                    X += m * ox + u
+                    Y += m * oy + v
+                    Z += m * oz + w
+                    XX += m * ox * ox + 2 * ox * u + suu[qy, qx]
+                    YY += m * oy * oy + 2 * oy * v + svv[qy, qx]
+                    XY += m * ox * oy + ox * v + oy * u + suv[qy, qx]
+                    XZ += m * ox * oz + ox * w + oz * u + suz[qy, qx]
+                    YZ += m * oy * oz + oy * w + oz * v + svz[qy, qx]
+                    ZZ += m * oz * oz + 2 * oz * w + szz[qy, qx]
+            N_out[cy, cx] = np.int64(N)
+            C_out[cy, cx] = cnt
+            if N < min_points or cnt < min_cells:
+                continue
+            # [[XX, XY, X], [XY, YY, Y], [X, Y, N]] (a, b, e) = (XZ, YZ, Z)
+            det = XX * (YY * N - Y * Y) - XY * (XY * N - Y * X) + X * (XY * Y - YY * X)
+            if abs(det) <= 1e-12 * N * N * N * res ** 4:
+                continue
+            a = (XZ * (YY * N - Y * Y) - XY * (YZ * N - Y * Z) + X * (YZ * Y - YY * Z)) / det
+            b = (XX * (YZ * N - Y * Z) - XZ * (XY * N - Y * X) + X * (XY * Z - YZ * X)) / det
+            e = (XX * (YY * Z - YZ * Y) - XY * (XY * Z - YZ * X) + XZ * (XY * Y - YY * X)) / det
+            sse = ZZ - (a * XZ + b * YZ + e * Z)
+            slope[cy, cx] = np.arctan(np.hypot(a, b))
+            rms[cy, cx] = np.sqrt(max(sse, 0.0) / N)
+            ga[cy, cx] = a
+            gb[cy, cx] = b
+            worst = 0.0
+            for qy in range(max(cy - k, 0), min(cy + k + 1, ny)):
+                for qx in range(max(cx - k, 0), min(cx + k + 1, nx)):
+                    m = n[qy, qx]
+                    if m <= 0:
+                        continue
+                    mx = (qx - cx) * res + su[qy, qx] / m
+                    my = (qy - cy) * res + sv[qy, qx] / m
+                    mz = surf[qy, qx] - zc + sz[qy, qx] / m
+                    g = abs(mz - (a * mx + b * my + e))
+                    if g > worst:
+                        worst = g
+            dev[cy, cx] = worst
+    return slope, rms, dev, ga, gb, N_out, C_out
+
+
+def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,
+                grid: GridSpec, *, candidates: np.ndarray, theta: float, window: int = 2,
+                depth: float = 0.05, max_rms: float = 0.03, max_dev: float = 0.02,
+                min_points: int = 20,
+                min_cells: int = 13, grow: bool = True) -> tuple[np.ndarray, LocalPlanes]:
+    """Candidate cells on a surface steeper than ``theta`` (module docstring).
+
+    Parameters
+    ----------
+    points, point_cell, surface_z, grid, candidates, window, depth, min_points, min_cells
+        As :func:`local_planes`.
+    theta : float, rad
+        Slope above which a cell is steep (``theta_max`` plus a margin).
+    max_rms : float, metres
+        Largest RMS residual of a steep cell's window's points about its plane.
+    max_dev : float, metres
+        Largest gap between a window column's mean point and the plane; with ``grow``
+        also the largest gap between a neighbour's surface and that plane.
+    grow : bool
+        Also mark the candidates in a steep cell's window that lie on its plane.
+
+    Returns
+    -------
+    steep : (ny, nx) bool ndarray
+    planes : LocalPlanes
+        The local fits (for the map's ``slope`` layer).
+    """
+    lp = local_planes(points, point_cell, surface_z, grid, candidates=candidates,
+                      window=window, depth=depth, min_points=min_points, min_cells=min_cells)
+    with np.errstate(invalid="ignore"):
+        core = (lp.slope > theta) & (lp.rms <= max_rms) & (lp.deviation <= max_dev)
+    steep = core.copy()
+    if grow and core.any():
+        res = float(grid.resolution)
+        sz = np.where(np.asarray(candidates, dtype=bool), np.asarray(surface_z, float), np.nan)
+        a = np.where(core, lp.gradient[..., 0], 0.0)
+        b = np.where(core, lp.gradient[..., 1], 0.0)
+        zc = np.where(core, sz, np.nan)
+        ny, nx = sz.shape
+        padded = np.full((ny + 2 * window, nx + 2 * window), np.nan)
+        padded[window:window + ny, window:window + nx] = sz
+        for dy in range(-window, window + 1):
+            for dx in range(-window, window + 1):
+                if dy == 0 and dx == 0:
+                    continue
+                # at each steep centre: does the neighbour (dy, dx) lie on its plane?
+                zq = padded[window + dy:window + dy + ny, window + dx:window + dx + nx]
+                with np.errstate(invalid="ignore"):
+                    on = core & (np.abs(zq - (zc + a * dx * res + b * dy * res)) <= max_dev)
+                if on.any():
+                    cy, cx = np.nonzero(on)
+                    steep[cy + dy, cx + dx] = True
+    return steep, lp

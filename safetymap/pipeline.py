@@ -445,19 +445,19 @@ class Pipeline:
                 insert_ground(footprint_points(pose, self.limits.radius, self.lattice),
                               stationary=readings.stationary)
             voxels = self.model.occupied()
+            extra = {}
+            if self.needs_evidence:
+                lv = float(self.analysis.overhang_log_odds)
+                with_readings = (getattr(self.analysis, "overhang_free_check", False)
+                                 and callable(getattr(self.model, "evidence_readings", None)))
+                extra["weak_voxels"] = (self.model.evidence_readings(lv) if with_readings
+                                        else self.model.evidence_centers(lv))
         finally:
             if free_space_job is not None:
                 free_space_job.finish()
         grid = self.window(pose[:2])
-        extra = {}
         if self.free_space is not None:
             extra["free_space"] = self.free_space.snapshot(grid)
-        if self.needs_evidence:
-            lv = float(self.analysis.overhang_log_odds)
-            with_readings = (getattr(self.analysis, "overhang_free_check", False)
-                             and callable(getattr(self.model, "evidence_readings", None)))
-            extra["weak_voxels"] = (self.model.evidence_readings(lv) if with_readings
-                                    else self.model.evidence_centers(lv))
         t3 = time.perf_counter()
         smap = self.analysis(voxels, pose, grid, self.limits, **extra)
         t4 = time.perf_counter()

@@ -617,8 +617,6 @@ class FrameInsert:
         self._shared = bool(background)        # set before the thread starts
         if points is None:
             return
-        record._vbits[:] = 0
-        record._fbits[:] = 0
         if background:
             self._job = Job(self._pick_and_walk, record._fbits)
         else:
@@ -629,6 +627,8 @@ class FrameInsert:
         nx, ny, nz = r.shape
         g = r._origin
         try:
+            r._vbits[:] = 0                    # on the background thread when there is one
+            r._fbits[:] = 0
             self._n_sel = int(_select_rays(self._points, float(g[0]), float(g[1]),
                                            float(g[2]), r.resolution, nx, ny, nz, r._vbits,
                                            r._selected, r._xyz, r._code))

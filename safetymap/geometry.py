@@ -112,17 +112,18 @@ def _rotate_cov_kernel(cov, R):
 
 
 @nb.njit(cache=True, nogil=True)
-def _count_valid(disp, r_begin, r_end):
-    """Number of valid readings (finite and > 0) in rows ``r_begin:r_end`` of a
-    disparity image."""
-    n = 0
-    w = disp.shape[1]
-    for r in range(r_begin, r_end):
+def _row_counts(disp):
+    """Valid readings (finite and > 0) per row of a disparity image, ``(H,)`` int64."""
+    h, w = disp.shape
+    out = np.zeros(h, dtype=np.int64)
+    for r in range(h):
+        n = 0
         for c in range(w):
             v = disp[r, c]
             if v > 0 and v < np.inf:
                 n += 1
-    return n
+        out[r] = n
+    return out
 
 
 @nb.njit(cache=True, nogil=True)
@@ -367,10 +368,14 @@ def frame_readings(disparity, intr: Intrinsics, T_world_camera, left_rgb=None,
     # any number of bands
     h, w = disp.shape
     n_bands = max(1, min(int(threads), h, (h * w) // BAND_PIXELS))
-    edges = np.linspace(0, h, n_bands + 1).astype(np.int64)
-    counts = [_count_valid(disp, int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
-    starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    n = int(starts[-1])
+    cum = np.concatenate([[0], np.cumsum(_row_counts(disp))])
+    n = int(cum[-1])
+    # band edges at rows that split the valid readings evenly (the sky has none)
+    edges = np.searchsorted(cum, np.arange(n_bands + 1) * (n / n_bands), side="left")
+    edges[0], edges[-1] = 0, h
+    edges = np.maximum.accumulate(np.minimum(edges, h)).astype(np.int64)
+    starts = cum[edges].astype(np.int64)
+    counts = np.diff(starts)
     points = np.empty((n, 3))
     pixels = np.empty((n if with_pixels else 0, 2), dtype=np.int64)
     colors = np.empty((n if want_colors else 0, 3), dtype=np.uint8)

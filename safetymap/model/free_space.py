@@ -57,6 +57,7 @@ from safetygrid import GridSpec, InputError
 from safetygrid.errors import check_positive
 from safetymap.concurrency import Job
 from safetymap.model.occupancy import _shift_axis
+from safetymap.model.occupancy_kernels import floor_agrees
 
 __all__ = ["FrameInsert", "FreeSpaceColumns", "FreeSpaceInputError", "FreeSpaceMap"]
 
@@ -165,7 +166,6 @@ def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out, xyz, code):  #
     wx = nx + 2 * ex
     wy = ny + 2 * ey
     inv = 1.0 / res
-    eps = 1e-9
     x = xyz[0]
     y = xyz[1]
     z = xyz[2]
@@ -185,9 +185,7 @@ def _select_rays(points, g0, g1, g2, res, nx, ny, nz, vbits, out, xyz, code):  #
             f0 = np.floor(y0)
             f1 = np.floor(y1)
             f2 = np.floor(y2)
-            safe = ((np.abs(y0) < 1e6) & (y0 - f0 > eps) & (f0 + 1.0 - y0 > eps)
-                    & (np.abs(y1) < 1e6) & (y1 - f1 > eps) & (f1 + 1.0 - y1 > eps)
-                    & (np.abs(y2) < 1e6) & (y2 - f2 > eps) & (f2 + 1.0 - y2 > eps))
+            safe = floor_agrees(y0, f0) & floor_agrees(y1, f1) & floor_agrees(y2, f2)
             vi = min(max(f0 + ex, 0.0), wx - 1.0)
             vj = min(max(f1 + ey, 0.0), wy - 1.0)
             vk = min(max(f2, 0.0), nz - 1.0)

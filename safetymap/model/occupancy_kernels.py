@@ -228,6 +228,20 @@ def insert_frame(points, start, origin, lat, upd, vox, pool, buf, lbuf):
     return rays, points.shape[0]
 
 
+#: Voxels within which a product ``(p - g) * (1 / res)`` is too close to a lattice plane
+#: for its floor to be the quotient's (:func:`floor_agrees`).
+RECIPROCAL_EPS = 1e-9
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def floor_agrees(y, f):  # pragma: no cover - compiled
+    """Whether ``f = floor(y)`` of the product ``y = (p - g) * (1 / res)`` is the floor
+    of the quotient ``(p - g) / res`` for certain: ``|y| < 1e6`` and ``y`` more than
+    :data:`RECIPROCAL_EPS` from both integers around it (the two differ by at most
+    ``3.4e-16 |y|``, see :func:`_voxel_codes`). Branch-free, for vectorised loops."""
+    return (np.abs(y) < 1e6) & (y - f > RECIPROCAL_EPS) & (f + 1.0 - y > RECIPROCAL_EPS)
+
+
 #: points per call of :func:`_voxel_codes`
 _CHUNK = 512
 #: voxel codes of points farther than the range limit / outside the grid or non-finite
@@ -264,7 +278,6 @@ def _voxel_codes(points, j0, j1, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, max_ra
         y[t] = points[j0 + t, 1]
         z[t] = points[j0 + t, 2]
     inv = 1.0 / res
-    eps = 1e-9
     for t in range(m):
         p0 = x[t]
         p1 = y[t]
@@ -276,9 +289,7 @@ def _voxel_codes(points, j0, j1, o0, o1, o2, g0, g1, g2, res, n0, n1, n2, max_ra
         f0 = np.floor(y0)
         f1 = np.floor(y1)
         f2 = np.floor(y2)
-        safe = ((np.abs(y0) < 1e6) & (y0 - f0 > eps) & (f0 + 1.0 - y0 > eps)
-                & (np.abs(y1) < 1e6) & (y1 - f1 > eps) & (f1 + 1.0 - y1 > eps)
-                & (np.abs(y2) < 1e6) & (y2 - f2 > eps) & (f2 + 1.0 - y2 > eps))
+        safe = floor_agrees(y0, f0) & floor_agrees(y1, f1) & floor_agrees(y2, f2)
         inside = ((0.0 <= f0) & (f0 < n0) & (0.0 <= f1) & (f1 < n1) & (0.0 <= f2)
                   & (f2 < n2))
         # the linear index in float64: exact for whole numbers below 2**53

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from skimage import measure
 
@@ -133,14 +134,33 @@ def crosses_cells(grid, robot_xy, blocked: np.ndarray, targets: np.ndarray) -> n
     end = grid.cell_to_world(iy, ix)
     start = np.asarray(robot_xy, dtype=np.float64).reshape(1, 2)
     n = int(np.ceil(np.hypot(*(end - start).T).max() / (0.25 * grid.resolution))) + 1
-    t = np.linspace(0.0, 1.0, n)[None, :, None]
-    pts = start[:, None, :] + t * (end - start)[:, None, :]            # (K, n, 2)
-    cy, cx = grid.world_to_cell(pts.reshape(-1, 2))
-    cy, cx = np.asarray(cy).reshape(-1, n), np.asarray(cx).reshape(-1, n)
-    inside = grid.contains_cell(cy, cx) & ~((cy == iy[:, None]) & (cx == ix[:, None]))
-    hit = np.zeros(cy.shape, dtype=bool)
-    hit[inside] = blocked[cy[inside], cx[inside]]
-    out[iy, ix] = hit.any(axis=1)
+    t = np.linspace(0.0, 1.0, n)
+    hit = _crosses(np.ascontiguousarray(blocked, dtype=np.bool_), iy.astype(np.int64),
+                   ix.astype(np.int64), np.ascontiguousarray(end), float(start[0, 0]),
+                   float(start[0, 1]), t, float(grid.origin[0]), float(grid.origin[1]),
+                   float(grid.resolution))
+    out[iy, ix] = hit
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _crosses(blocked, iy, ix, end, s0, s1, t, o0, o1, res):  # pragma: no cover - compiled
+    """Per target ``k``: does a sample ``start + t[j] (end[k] - start)`` fall in a
+    blocked cell other than the target's own (cells as ``GridSpec.world_to_cell``:
+    ``floor((p - origin) / res)``)? The samples of the vectorised version, one
+    target at a time, stopping at the first blocked one."""
+    ny, nx = blocked.shape
+    out = np.zeros(iy.shape[0], dtype=np.bool_)
+    for k in range(iy.shape[0]):
+        d0 = end[k, 0] - s0
+        d1 = end[k, 1] - s1
+        for j in range(t.shape[0]):
+            cx = math.floor(((s0 + t[j] * d0) - o0) / res)
+            cy = math.floor(((s1 + t[j] * d1) - o1) / res)
+            if 0 <= cy < ny and 0 <= cx < nx and not (cy == iy[k] and cx == ix[k]) \
+                    and blocked[cy, cx]:
+                out[k] = True
+                break
     return out
 
 

@@ -124,6 +124,41 @@ def test_crosses_cells():
     assert not out[~targets].any()
 
 
+def _crosses_reference(grid, robot_xy, blocked, targets):
+    """crosses_cells as first written: every target's samples at once, (K, n, 2)."""
+    out = np.zeros(grid.shape, dtype=bool)
+    if not blocked.any() or not targets.any():
+        return out
+    iy, ix = np.nonzero(targets)
+    end = grid.cell_to_world(iy, ix)
+    start = np.asarray(robot_xy, dtype=np.float64).reshape(1, 2)
+    n = int(np.ceil(np.hypot(*(end - start).T).max() / (0.25 * grid.resolution))) + 1
+    t = np.linspace(0.0, 1.0, n)[None, :, None]
+    pts = start[:, None, :] + t * (end - start)[:, None, :]
+    cy, cx = grid.world_to_cell(pts.reshape(-1, 2))
+    cy, cx = np.asarray(cy).reshape(-1, n), np.asarray(cx).reshape(-1, n)
+    inside = grid.contains_cell(cy, cx) & ~((cy == iy[:, None]) & (cx == ix[:, None]))
+    hit = np.zeros(cy.shape, dtype=bool)
+    hit[inside] = blocked[cy[inside], cx[inside]]
+    out[iy, ix] = hit.any(axis=1)
+    return out
+
+
+def test_crosses_cells_equals_the_vectorised_version():
+    """The compiled line test (one target at a time, stopping at the first blocked
+    sample; issue 20) answers as the (targets x samples) version did, robots inside
+    and outside the grid, sparse and dense blocked cells."""
+    rng = np.random.default_rng(8)
+    grid = GridSpec((-4.0, -3.0), 0.1, (60, 80))
+    for trial in range(12):
+        blocked = rng.random(grid.shape) < (0.01 if trial % 2 else 0.08)
+        targets = rng.random(grid.shape) < 0.3
+        robot = (rng.uniform(-5.0, 5.0), rng.uniform(-4.0, 4.0))
+        want = _crosses_reference(grid, robot, blocked, targets)
+        assert np.array_equal(crosses_cells(grid, robot, blocked, targets), want)
+    assert want.any() and (targets & ~want).any()
+
+
 def test_gap_seed_bridges_only_unobserved_gaps():
     grid, hm = _ditch_map()
     robot = (0.25, 0.05)

@@ -457,7 +457,7 @@ class Pipeline:
                 free_space_job.finish()
         grid = self.window(pose[:2])
         if self.free_space is not None:
-            extra["free_space"] = self.free_space.snapshot(grid)
+            extra["free_space"] = self.free_space.snapshot(grid, copy=False)
         t3 = time.perf_counter()
         smap = self.analysis(voxels, pose, grid, self.limits, **extra)
         t4 = time.perf_counter()

@@ -570,16 +570,22 @@ class FreeSpaceColumns:
         v.flags.writeable = False
         return v
 
-    def snapshot(self, grid: GridSpec) -> FreeSpaceMap:
-        """The counts on ``grid`` (a window of the same lattice), ``(ny, nx, B)``."""
+    def snapshot(self, grid: GridSpec, *, copy: bool = True) -> FreeSpaceMap:
+        """The counts on ``grid`` (a window of the same lattice), ``(ny, nx, B)``.
+
+        With ``copy=False`` and ``grid`` exactly the record's own window, the map holds
+        a read-only view of the record instead of a copy (the pipeline's case: the
+        analysis reads it before the next frame changes it); otherwise a copy."""
         if not isinstance(grid, GridSpec):
             raise FreeSpaceInputError(f"grid: expected a GridSpec, got {type(grid).__name__}")
+        nx, ny, _ = self.shape
+        res = self.resolution
+        du = int(round((grid.origin[0] - self._origin[0]) / res))
+        dv = int(round((grid.origin[1] - self._origin[1]) / res))
+        if not copy and self._placed and du == 0 and dv == 0 and (grid.nx, grid.ny) == (nx, ny):
+            return FreeSpaceMap(self.counts(), float(self.z_min), self.bin_size, grid)
         out = np.zeros((grid.ny, grid.nx, self.n_bins), dtype=np.uint8)
         if self._placed:
-            res = self.resolution
-            du = int(round((grid.origin[0] - self._origin[0]) / res))
-            dv = int(round((grid.origin[1] - self._origin[1]) / res))
-            nx, ny, _ = self.shape
             x0, x1 = max(0, -du), min(grid.nx, nx - du)
             y0, y1 = max(0, -dv), min(grid.ny, ny - dv)
             if x1 > x0 and y1 > y0:
@@ -608,7 +614,6 @@ class FrameInsert:
         self._walk_tail = walk_tail
         self._next = 0
         self._n_sel = 0
-        self._rays = 0
         self._lock = threading.Lock()
         self._picked = threading.Event()
         self._job: Job | None = None

@@ -363,3 +363,17 @@ def test_ray_pick_divides_where_the_reciprocal_could_round_across_a_plane():
                      np.zeros((3, _CHUNK)), np.zeros(_CHUNK, dtype=np.int64))
     assert len(want) > 500 and max(want) < len(centres)   # the centres took every voxel
     assert out[:n].tolist() == want
+
+
+def test_snapshot_without_copy_is_a_read_only_view_of_the_own_window_only():
+    fs = _record(range_sigmas=0.0)
+    _ray(fs, (0.05, 0.05, 1.2), (2.05, 0.05, 0.0))
+    own = fs.snapshot(GRID, copy=False)
+    assert np.array_equal(own.counts, fs.snapshot(GRID).counts)
+    assert not own.counts.flags.writeable and np.shares_memory(own.counts, fs.counts())
+    with pytest.raises(ValueError):
+        own.counts[0, 0, 0] = 1
+    other = GridSpec((-4.9, -5.0), 0.1, (100, 100))        # one column over: a copy
+    shifted = fs.snapshot(other, copy=False)
+    assert shifted.counts.flags.writeable and not np.shares_memory(shifted.counts, fs.counts())
+    assert np.array_equal(shifted.counts[:, :99], own.counts[:, 1:])

@@ -59,6 +59,7 @@ from safetymap.analysis.overhangs import overhang_cells
 from safetymap.analysis.plane_fit import PlaneFits, fit_planes
 from safetymap.analysis.segments import traversable_segments
 from safetymap.analysis.steep_cells import steep_cells as _steep_cells
+from safetymap.analysis.steep_cells import steep_edge_drop_offs
 from safetymap.analysis.traversability import traversability_labels
 from safetymap.model.base import OccupiedVoxels
 
@@ -831,6 +832,23 @@ class PlaneAnalysis:
                              np.where(flags == 0, ff, flags)).astype(np.uint8)
         if edge_drop is not None:
             flags[edge_drop] = (flags[edge_drop] & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF
+        if steep is not None and steep.any():
+            # a drop-off edge smeared into a slope: the drop-off rules run once more with
+            # the steep cells as safe ground; a safe cell above a flagged steep region
+            # is the edge's higher side
+            virtual = np.where(steep & (labels == NON_GROUND), LEVEL, labels).astype(np.uint8)
+            vdrop = drop_off_flags(virtual, measured, seg, h_T=p["h_T"],
+                                   resolution=grid.resolution, potential=False) & DROP_OFF
+            if self.free_space_edges and free_space is not None:
+                vdrop |= free_space_flags(virtual, measured, free_space, h_T=p["h_T"],
+                                          min_frames=self.free_min_frames,
+                                          depth=self.free_depth, reach=self.free_reach,
+                                          potential=False,
+                                          safe_neighbours=self.free_safe_neighbours) & DROP_OFF
+            sd = steep_edge_drop_offs((labels == LEVEL) | (labels == INCLINED), measured,
+                                      steep & (labels == NON_GROUND), vdrop > 0,
+                                      h_T=p["h_T"])
+            flags[sd] = (flags[sd] & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF
         labels = labels | flags
 
         planes = []

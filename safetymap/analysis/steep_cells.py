@@ -49,10 +49,11 @@ from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
+from scipy import ndimage
 
 from safetygrid import GridSpec
 
-__all__ = ["LocalPlanes", "local_planes", "steep_cells"]
+__all__ = ["LocalPlanes", "local_planes", "steep_cells", "steep_edge_drop_offs"]
 
 
 @dataclass
@@ -297,3 +298,64 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
                     cy, cx = np.nonzero(on)
                     steep[cy + dy, cx + dx] = True
     return steep, lp
+
+
+def steep_edge_drop_offs(safe: np.ndarray, height: np.ndarray, steep: np.ndarray,
+                         steep_drop: np.ndarray, *, h_T: float) -> np.ndarray:
+    """Safe cells that are the higher side of a drop-off edge reached over steep cells.
+
+    Stereo smears the edge of a drop-off into a slope a few cells wide; the steep rule
+    makes that slope NON_GROUND, and the drop-off rules, which look only at a safe
+    cell's 8-neighbours (criterion 1) or within ``free_reach`` (free space), no longer
+    see the step down beyond it from the safe cells before it. Here the steep cells
+    count as the edge's lower side: a safe cell ``C`` is flagged when an 8-neighbour
+    steep cell lies at most ``h_T`` above ``C`` (a climbable step; stereo noise puts the
+    smear's first cells a cm or two above the surface before it) and its 8-connected
+    steep region holds a cell that lies lower than ``C`` and that the drop-off rules
+    flag when run with the steep cells as safe ground (``steep_drop``). A steep ramp
+    *rising* from ``C`` is not a drop-off of ``C``: no flagged cell of it lies below
+    ``C``.
+
+    Parameters
+    ----------
+    safe : (ny, nx) bool ndarray
+        LEVEL / INCLINED cells.
+    height : (ny, nx) float ndarray, m
+        Measured surface (NaN none).
+    steep : (ny, nx) bool ndarray
+        Steep cells (:func:`steep_cells`).
+    steep_drop : (ny, nx) bool ndarray
+        DROP_OFF of the drop-off rules run with the steep cells as safe ground.
+    h_T : float, m
+        Largest climbable step.
+
+    Returns
+    -------
+    (ny, nx) bool ndarray
+        Safe cells to flag DROP_OFF.
+    """
+    steep = np.asarray(steep, dtype=bool)
+    h = np.asarray(height, dtype=np.float64)
+    out = np.zeros(steep.shape, dtype=bool)
+    seeds = steep & np.asarray(steep_drop, dtype=bool) & np.isfinite(h)
+    if not seeds.any():
+        return out
+    comp, n = ndimage.label(steep, structure=np.ones((3, 3), dtype=bool))
+    low = np.full(n + 1, np.inf)                     # per region: its lowest flagged cell
+    np.minimum.at(low, comp[seeds], h[seeds])
+    low_map = low[comp]
+    low_map[comp == 0] = np.inf
+    hs = np.where(steep & np.isfinite(h), h, np.inf)
+    ny, nx = steep.shape
+    pl = np.pad(low_map, 1, constant_values=np.inf)
+    ph = np.pad(hs, 1, constant_values=np.inf)
+    cand = np.asarray(safe, dtype=bool) & np.isfinite(h)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy == 0 and dx == 0:
+                continue
+            nl = pl[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
+            nh = ph[1 + dy:1 + dy + ny, 1 + dx:1 + dx + nx]
+            with np.errstate(invalid="ignore"):
+                out |= cand & (nh < h + h_T) & (nl < h)
+    return out

@@ -242,10 +242,12 @@ EXTENSIONS += (
 )
 SUBPARAMETERS.update(dict.fromkeys(
     ("steep_window", "steep_margin", "steep_depth", "steep_max_rms", "steep_max_dev",
-     "steep_min_cells", "steep_grow"), ("pf", "steep_cells")))
+     "steep_min_cells", "steep_grow", "steep_step_test", "steep_step_ratio"),
+    ("pf", "steep_cells")))
 AUDIT["pf"].update(dict.fromkeys(
     ("steep_cells", "steep_window", "steep_margin", "steep_depth", "steep_max_rms",
-     "steep_max_dev", "steep_min_cells", "steep_grow"), _X))
+     "steep_max_dev", "steep_min_cells", "steep_grow", "steep_step_test",
+     "steep_step_ratio"), _X))
 # ---- end ramp class
 
 #: The ``realtime`` preset: ``paper`` plus the changes of the dissertation's real-time

@@ -495,13 +495,24 @@ class PlaneAnalysis:
     steep_max_rms : float, m
         Largest RMS residual of a steep window's points about its local plane.
     steep_max_dev : float, m
-        Largest gap between a window column's mean point and the local plane (a step
-        between two levels, such as a ramp's side above the floor, leaves columns half
-        the step off); with ``steep_grow`` also the grown cells' gap.
+        Largest gap of the step test (``steep_step_test``) between the window's
+        profile (or, with ``"columns"``, a column's mean point) and the local plane;
+        with ``steep_grow`` also the grown cells' gap.
     steep_min_cells : int
         Fewest columns with points in the window.
     steep_grow : bool
         Also the window cells on a steep cell's plane (the ramp's ends).
+    steep_step_test : {"profile", "columns"}
+        ``"profile"`` (default): the window's columns binned by their position along
+        the fitted gradient; every bin's mean residual within ``steep_max_dev`` and the
+        profile fitting the plane ``steep_step_ratio`` times better than the best step
+        between two levels (stereo noise per column averages out over a bin, a step's
+        bend does not). ``"columns"``: every column's mean point within
+        ``steep_max_dev`` (h15's test; CS column noise of 5-6 cm failed it on a
+        10.6 deg ramp).
+    steep_step_ratio : float
+        With ``"profile"``: how many times smaller the plane's squared profile
+        residual must be than the best step's.
 
     References
     ----------
@@ -541,7 +552,8 @@ class PlaneAnalysis:
                  steep_margin: float = 0.0, steep_depth: float = 0.05,
                  steep_max_rms: float = 0.03, steep_max_dev: float = 0.02,
                  steep_min_cells: int = 13,
-                 steep_grow: bool = True) -> None:
+                 steep_grow: bool = True, steep_step_test: str = "profile",
+                 steep_step_ratio: float = 2.0) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -607,6 +619,11 @@ class PlaneAnalysis:
                                      f"{(2 * self.steep_window + 1) ** 2} cells, got "
                                      f"{steep_min_cells!r}")
         self.steep_grow = check_bool("steep_grow", steep_grow)
+        if steep_step_test not in ("profile", "columns"):
+            raise AnalysisInputError("steep_step_test: must be 'profile' or 'columns', got "
+                                     f"{steep_step_test!r}")
+        self.steep_step_test = steep_step_test
+        self.steep_step_ratio = check_positive("steep_step_ratio", steep_step_ratio)
 
     @property
     def needs(self) -> frozenset[str]:
@@ -661,7 +678,8 @@ class PlaneAnalysis:
             "steep_margin": self.steep_margin, "steep_depth": self.steep_depth,
             "steep_max_rms": self.steep_max_rms, "steep_max_dev": self.steep_max_dev,
             "steep_min_cells": self.steep_min_cells,
-            "steep_grow": self.steep_grow,
+            "steep_grow": self.steep_grow, "steep_step_test": self.steep_step_test,
+            "steep_step_ratio": self.steep_step_ratio,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -730,7 +748,8 @@ class PlaneAnalysis:
                 vox.points, hm.point_cell, hm.surface_z, grid, candidates=seg >= 0,
                 theta=p["theta_max"] + self.steep_margin, window=self.steep_window,
                 depth=self.steep_depth, max_rms=self.steep_max_rms, max_dev=self.steep_max_dev,
-                min_cells=self.steep_min_cells, grow=self.steep_grow)
+                min_cells=self.steep_min_cells, grow=self.steep_grow,
+                step_test=self.steep_step_test, min_step_ratio=self.steep_step_ratio)
             seg = np.where(steep, -1, seg)
             labels[steep] = NON_GROUND
         flat_seg = seg.ravel()

@@ -30,9 +30,11 @@ traversable segments), to the model's points in the ``(2k+1) x (2k+1)`` cells ar
    most ``max_rms``: a ramp, not a step between two levels (a step of height ``h``
    across the window fits a plane with an RMS residual of about ``h / 4``; steps below
    ``h_T`` give slopes under the limit anyway, with 0.5 m windows);
-4. with ``grow``, the candidate cells inside a steep cell's window whose surface lies
-   within ``max_dev`` of that cell's local plane are steep too: the ramp's first and
-   last ``k`` cells, whose own windows straddle the floor or the platform.
+4. with ``grow``, the candidate cells inside a steep cell's window, within 45 deg of
+   its gradient's axis, whose surface lies within ``max_dev`` of that cell's local
+   plane, and inside the strip across the slope that the cell's steep region spans,
+   are steep too: the ramp's first and last ``k`` cells, whose own windows straddle
+   the floor or the platform (not the floor beside the ramp's sides).
 
 :class:`~safetymap.analysis.planes.PlaneAnalysis` (``steep_cells=True``) removes the
 steep cells from their segments *before* the planes are fitted and Algorithm 2 runs,
@@ -67,12 +69,19 @@ class LocalPlanes:
     rms : float64 ndarray, m
         RMS residual of the window's points about it (NaN where not fitted).
     deviation : float64 ndarray, m
-        Largest gap between a window column's mean point and the plane (NaN where not
-        fitted): a step between two levels leaves its columns half the step off.
+        The step test's gap (NaN where not fitted): with ``step_test="profile"`` the
+        largest mean residual of a row of columns across the fitted gradient, with
+        ``"columns"`` the largest gap between a window column's mean point and the
+        plane. A step of height ``h`` across the window bends the profile by about
+        ``0.4 h`` next to the step.
     gradient : (ny, nx, 2) float64 ndarray
         ``(dz/dx, dz/dy)`` of the local plane (NaN where not fitted).
     n_points, n_cells : int64 ndarrays
         Points and columns with points in the window.
+    step_ratio : float64 ndarray
+        With ``step_test="profile"``: the profile's squared residual about its best
+        two-level (step) fit over that about the plane (NaN where not fitted or with
+        ``"columns"``); below 1 the window looks more like a step than like a slope.
     """
 
     slope: np.ndarray
@@ -81,12 +90,13 @@ class LocalPlanes:
     gradient: np.ndarray
     n_points: np.ndarray
     n_cells: np.ndarray
+    step_ratio: np.ndarray
 
 
 def local_planes(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,
                  grid: GridSpec, *, candidates: np.ndarray, window: int = 2,
                  depth: float = 0.05, min_points: int = 20,
-                 min_cells: int = 13) -> LocalPlanes:
+                 min_cells: int = 13, step_test: str = "profile") -> LocalPlanes:
     """Least-squares plane per candidate cell over its ``(2 window + 1)^2`` cells.
 
     Parameters
@@ -106,11 +116,19 @@ def local_planes(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarr
         Points farther than this from their column's surface do not count.
     min_points, min_cells : int
         Fewest points, and columns holding them, for a fit.
+    step_test : {"profile", "columns"}
+        What :attr:`LocalPlanes.deviation` measures: ``"profile"``, the largest mean
+        residual of the window's columns binned by their position along the fitted
+        gradient (one bin per cell, bins of two or more columns): the slope's profile,
+        which a step bends and stereo noise, averaged over a bin, hardly does;
+        ``"columns"``, the largest single column's gap (h15's test).
 
     Returns
     -------
     LocalPlanes
     """
+    if step_test not in ("profile", "columns"):
+        raise ValueError(f"step_test: 'profile' or 'columns', got {step_test!r}")
     ny, nx = grid.shape
     res = float(grid.resolution)
     cand = np.asarray(candidates, dtype=bool)
@@ -123,12 +141,12 @@ def local_planes(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarr
     n, su, sv, sz_, suu, svv, suv, suz, svz, szz = (m[i].reshape(ny, nx) for i in range(10))
     surf = np.where(n > 0, sz, 0.0)
     fit0 = cand & np.isfinite(sz)
-    slope, rms, dev, ga, gb, N, cells = _window_fits(
+    slope, rms, dev, ga, gb, N, cells, ratio = _window_fits(
         n, su, sv, sz_, suu, svv, suv, suz, svz, szz, surf, fit0, int(window), res,
-        int(min_points), int(min_cells))
+        int(min_points), int(min_cells), step_test == "profile")
     grad = np.stack([ga, gb], axis=-1)
     return LocalPlanes(slope=slope, rms=rms, deviation=dev, gradient=grad, n_points=N,
-                       n_cells=cells)
+                       n_cells=cells, step_ratio=ratio)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -161,7 +179,7 @@ def _column_moments(pts, pc, sz, cand, nx, x0, y0, res, depth):  # pragma: no co
 
 @nb.njit(cache=True, nogil=True)
 def _window_fits(n, su, sv, sz, suu, svv, suv, suz, svz, szz, surf, fit0, k, res,
-                 min_points, min_cells):  # pragma: no cover - compiled
+                 min_points, min_cells, profile):  # pragma: no cover - compiled
     """Per cell with ``fit0``: the window's normal equations from the per-column sums
     (X = ox + du, Y = oy + dv, Z = oz + dz, ``(ox, oy)`` the column's offset from the
     centre, ``oz`` its surface minus the centre's), the 3x3 solve (Cramer), the RMS
@@ -175,6 +193,13 @@ def _window_fits(n, su, sv, sz, suu, svv, suv, suz, svz, szz, surf, fit0, k, res
     gb = np.full((ny, nx), nan)
     N_out = np.zeros((ny, nx), dtype=np.int64)
     C_out = np.zeros((ny, nx), dtype=np.int64)
+    nb_half = int(np.ceil(k * np.sqrt(2.0)))
+    acc = np.zeros(2 * nb_half + 1)
+    accz = np.zeros(2 * nb_half + 1)
+    cnt_b = np.zeros(2 * nb_half + 1)
+    accx = np.zeros(2 * nb_half + 1)
+    cnt_x = np.zeros(2 * nb_half + 1)
+    ratio = np.full((ny, nx), nan)
     for cy in range(ny):
         for cx in range(nx):
             if not fit0[cy, cx]:
@@ -229,6 +254,16 @@ def _window_fits(n, su, sv, sz, suu, svv, suv, suz, svz, szz, surf, fit0, k, res
             rms[cy, cx] = np.sqrt(max(sse, 0.0) / N)
             ga[cy, cx] = a
             gb[cy, cx] = b
+            # the slope's profile: the columns' mean residuals binned by their
+            # position along the fitted gradient (one bin per cell), mean per bin
+            g = np.hypot(a, b)
+            ua = a / g if g > 0 else 1.0
+            ub = b / g if g > 0 else 0.0
+            acc[:] = 0.0
+            accz[:] = 0.0
+            accx[:] = 0.0
+            cnt_x[:] = 0.0
+            cnt_b[:] = 0.0
             worst = 0.0
             for qy in range(max(cy - k, 0), min(cy + k + 1, ny)):
                 for qx in range(max(cx - k, 0), min(cx + k + 1, nx)):
@@ -238,31 +273,90 @@ def _window_fits(n, su, sv, sz, suu, svv, suv, suz, svz, szz, surf, fit0, k, res
                     mx = (qx - cx) * res + su[qy, qx] / m
                     my = (qy - cy) * res + sv[qy, qx] / m
                     mz = surf[qy, qx] - zc + sz[qy, qx] / m
-                    g = abs(mz - (a * mx + b * my + e))
-                    if g > worst:
-                        worst = g
+                    r = mz - (a * mx + b * my + e)
+                    if profile:
+                        t = int(np.floor((mx * ua + my * ub) / res + 0.5)) + nb_half
+                        t = min(max(t, 0), 2 * nb_half)
+                        acc[t] += r
+                        accz[t] += mz
+                        cnt_b[t] += 1.0
+                        t = int(np.floor((my * ua - mx * ub) / res + 0.5)) + nb_half
+                        t = min(max(t, 0), 2 * nb_half)
+                        accx[t] += r
+                        cnt_x[t] += 1.0
+                    elif abs(r) > worst:
+                        worst = abs(r)
+            if profile:
+                # the profile's plane residual and its best two-level (step) fit
+                sse_plane = 0.0
+                tot_w = 0.0
+                tot_z = 0.0
+                for t in range(2 * nb_half + 1):
+                    if cnt_x[t] >= 2.0:       # across the slope (a ramp's side)
+                        gb_ = abs(accx[t] / cnt_x[t])
+                        if gb_ > worst:
+                            worst = gb_
+                    w = cnt_b[t]
+                    if w <= 0.0:
+                        continue
+                    sse_plane += acc[t] * acc[t] / w
+                    tot_w += w
+                    tot_z += accz[t]
+                    if w >= 2.0:
+                        gb_ = abs(acc[t] / w)
+                        if gb_ > worst:
+                            worst = gb_
+                best = np.inf
+                lw = 0.0
+                lz = 0.0
+                lzz = 0.0
+                tot_zz = 0.0
+                for t in range(2 * nb_half + 1):
+                    if cnt_b[t] > 0.0:
+                        tot_zz += accz[t] * accz[t] / cnt_b[t]
+                for t in range(2 * nb_half):
+                    w = cnt_b[t]
+                    if w > 0.0:
+                        lw += w
+                        lz += accz[t]
+                        lzz += accz[t] * accz[t] / w
+                    rw = tot_w - lw
+                    if lw <= 0.0 or rw <= 0.0:
+                        continue
+                    rz = tot_z - lz
+                    # between-bin SSE about the two levels
+                    sse = tot_zz - lz * lz / lw - rz * rz / rw
+                    if sse < best:
+                        best = sse
+                ratio[cy, cx] = best / max(sse_plane, 1e-12)
             dev[cy, cx] = worst
-    return slope, rms, dev, ga, gb, N_out, C_out
+    return slope, rms, dev, ga, gb, N_out, C_out, ratio
 
 
 def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarray,
                 grid: GridSpec, *, candidates: np.ndarray, theta: float, window: int = 2,
                 depth: float = 0.05, max_rms: float = 0.03, max_dev: float = 0.02,
-                min_points: int = 20,
-                min_cells: int = 13, grow: bool = True) -> tuple[np.ndarray, LocalPlanes]:
+                min_points: int = 20, min_cells: int = 13, grow: bool = True,
+                step_test: str = "profile", min_step_ratio: float = 1.0,
+                grow_dev: float | None = None) -> tuple[np.ndarray, LocalPlanes]:
     """Candidate cells on a surface steeper than ``theta`` (module docstring).
 
     Parameters
     ----------
-    points, point_cell, surface_z, grid, candidates, window, depth, min_points, min_cells
+    points, point_cell, surface_z, grid, candidates, window, depth, min_points, min_cells, step_test
         As :func:`local_planes`.
     theta : float, rad
         Slope above which a cell is steep (``theta_max`` plus a margin).
     max_rms : float, metres
         Largest RMS residual of a steep cell's window's points about its plane.
     max_dev : float, metres
-        Largest gap between a window column's mean point and the plane; with ``grow``
-        also the largest gap between a neighbour's surface and that plane.
+        Largest step-test gap (:attr:`LocalPlanes.deviation`).
+    min_step_ratio : float
+        With ``"profile"``: a steep cell's profile must fit a plane this many times
+        better (squared residual) than its best step between two levels.
+    grow_dev : float, metres, optional
+        With ``grow``: largest gap between a neighbour's surface and a steep cell's
+        plane (default ``max_dev``).
     grow : bool
         Also mark the candidates in a steep cell's window that lie on its plane.
 
@@ -273,9 +367,13 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
         The local fits (for the map's ``slope`` layer).
     """
     lp = local_planes(points, point_cell, surface_z, grid, candidates=candidates,
-                      window=window, depth=depth, min_points=min_points, min_cells=min_cells)
+                      window=window, depth=depth, min_points=min_points, min_cells=min_cells,
+                      step_test=step_test)
+    gdev = max_dev if grow_dev is None else grow_dev
     with np.errstate(invalid="ignore"):
         core = (lp.slope > theta) & (lp.rms <= max_rms) & (lp.deviation <= max_dev)
+        if step_test == "profile":
+            core &= lp.step_ratio > min_step_ratio
     steep = core.copy()
     if grow and core.any():
         res = float(grid.resolution)
@@ -283,6 +381,26 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
         a = np.where(core, lp.gradient[..., 0], 0.0)
         b = np.where(core, lp.gradient[..., 1], 0.0)
         zc = np.where(core, sz, np.nan)
+        g = np.hypot(a, b)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ua = np.where(g > 0, a / g, 0.0)
+            ub = np.where(g > 0, b / g, 0.0)
+        # per 8-connected steep region: its mean downhill direction and the strip across
+        # it that its cells span; grown cells stay inside the strip (the ramp's ends,
+        # not the floor beside its sides, where the windows' gradients tilt sideways)
+        comp, nc = ndimage.label(core, structure=np.ones((3, 3), dtype=bool))
+        cy0, cx0 = np.nonzero(core)
+        cid = comp[cy0, cx0]
+        mu = np.bincount(cid, weights=ua[cy0, cx0], minlength=nc + 1)
+        mv = np.bincount(cid, weights=ub[cy0, cx0], minlength=nc + 1)
+        mn = np.hypot(mu, mv)
+        mu = np.where(mn > 0, mu / np.maximum(mn, 1e-12), 1.0)
+        mv = np.where(mn > 0, mv / np.maximum(mn, 1e-12), 0.0)
+        across = cy0 * mu[cid] - cx0 * mv[cid]
+        lo = np.full(nc + 1, np.inf)
+        hi = np.full(nc + 1, -np.inf)
+        np.minimum.at(lo, cid, across)
+        np.maximum.at(hi, cid, across)
         ny, nx = sz.shape
         padded = np.full((ny + 2 * window, nx + 2 * window), np.nan)
         padded[window:window + ny, window:window + nx] = sz
@@ -293,10 +411,15 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
                 # at each steep centre: does the neighbour (dy, dx) lie on its plane?
                 zq = padded[window + dy:window + dy + ny, window + dx:window + dx + nx]
                 with np.errstate(invalid="ignore"):
-                    on = core & (np.abs(zq - (zc + a * dx * res + b * dy * res)) <= max_dev)
+                    on = core & (np.abs(zq - (zc + a * dx * res + b * dy * res)) <= gdev)
+                    # only along the slope (the ramp's ends), not across it (its sides)
+                    on &= np.abs(dx * ua + dy * ub) >= np.abs(dy * ua - dx * ub)
                 if on.any():
                     cy, cx = np.nonzero(on)
-                    steep[cy + dy, cx + dx] = True
+                    c = comp[cy, cx]
+                    q = (cy + dy) * mu[c] - (cx + dx) * mv[c]
+                    keep = (q >= lo[c] - 0.5) & (q <= hi[c] + 0.5)
+                    steep[cy[keep] + dy, cx[keep] + dx] = True
     return steep, lp
 
 

@@ -160,6 +160,135 @@ def test_parameters_paper_preset_and_bad_input():
     assert preset_params("cs+og+pf", "paper")["steep_cells"] is False
     assert PlaneAnalysis(steep_cells="true").resolved(RobotLimits())["steep_cells"] is True
     for bad in ({"steep_window": 0}, {"steep_min_cells": 26}, {"steep_max_rms": -1},
-                {"steep_margin": 2.0}, {"steep_cells": "maybe"}, {"steep_max_dev": 0}):
+                {"steep_margin": 2.0}, {"steep_cells": "maybe"}, {"steep_max_dev": 0},
+                {"steep_step_test": "rows"}, {"steep_step_ratio": 0}):
         with pytest.raises(AnalysisInputError):
             PlaneAnalysis(**bad)
+
+
+# ------------------------------------------------- the profile step test and drop-offs
+def column_noise(points, sigma, rng):
+    """CS-like noise: one Gaussian height offset per 10 cm column (stereo readings of a
+    column are biased together), on top of the points' own noise."""
+    off = np.random.default_rng(rng).normal(0.0, sigma, GRID.shape)
+    iy, ix = GRID.world_to_cell(points[:, :2])
+    ok = (iy >= 0) & (iy < GRID.ny) & (ix >= 0) & (ix < GRID.nx)
+    out = points.copy()
+    out[ok, 2] += off[iy[ok], ix[ok]]
+    return out
+
+
+def _steep(points, **kw):
+    vox = voxelize(points)
+    hm = height_map(vox, GRID, max_z=2.0)
+    return steep_cells(vox.points, hm.point_cell, hm.surface_z, GRID, candidates=hm.has_data,
+                       theta=math.radians(10.0), **kw)[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cs_like_noisy_steep_ramp_is_found_by_the_profile_test(seed):
+    """The 1.231 m, 10.6 deg ramp with 1 cm point noise and 2 cm per-column offsets:
+    single columns sit several cm off the local plane, so the column test misses most of
+    the ramp; the profile test (columns averaged along the slope) finds it."""
+    pts, x1 = ramp_scene(10.6, 1.231, noise=0.01, rng=seed)
+    pts = column_noise(pts, 0.02, seed + 10)
+    ramp = box(X0 + 0.2, x1 - 0.2, -0.3, 0.3)
+    assert _steep(pts, step_test="columns")[ramp].mean() < 0.5
+    found = _steep(pts)
+    assert found[ramp].mean() > 0.8
+    assert not (found & ~box(X0 - 0.3, x1 + 0.3, -0.6, 0.6)).any()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_cs_like_noisy_gentle_ramp_and_steps_are_not_steep(seed):
+    """A 6 deg incline (the floor's full width) with 1 cm per-column offsets is never
+    steep (with 2 cm offsets a 0.5 m window's slope scatters by about 1.6 deg and some
+    windows of it pass 10 deg: the rule's FP on gentle slopes, docs/analysis.md); a
+    4 cm step with 2 cm offsets is not, nor 6, 8 or 12 cm steps with 1 cm offsets (they
+    fit two levels better than a plane)."""
+    t = math.tan(math.radians(6.0))
+    pts = np.concatenate([
+        plane_points((-3.0, 1.0), (-3.0, 3.0), (0.0, 0.0, 0.0), noise=0.01, rng=seed),
+        plane_points((1.0, 4.0), (-3.0, 3.0), (t, 0.0, -t), noise=0.01, rng=seed + 1)])
+    assert not _steep(column_noise(pts, 0.01, seed)).any()
+    for h, sigma in ((0.04, 0.02), (0.06, 0.01), (0.08, 0.01), (0.12, 0.01)):
+        step = np.concatenate([
+            plane_points((-1.5, 0.0), (-1.5, 1.5), (0.0, 0.0, 0.0), noise=0.01, rng=seed),
+            plane_points((0.0, 1.5), (-1.5, 1.5), (0.0, 0.0, h), noise=0.01, rng=seed + 5)])
+        assert not _steep(column_noise(step, sigma, seed + 20)).any(), h
+
+
+def test_profile_step_ratio_separates_ramp_from_step():
+    """The profile's step ratio: well above 2 on a clean steep ramp's cells, below 1
+    next to a clean 15 cm step."""
+    pts, x1 = ramp_scene(10.6, 1.231)
+    lp, _ = _local(pts)
+    assert np.nanmin(lp.step_ratio[box(X0 + 0.3, x1 - 0.3, -0.2, 0.2)]) > 2.0
+    step = np.concatenate([plane_points((-1.0, 0.0), (-1.0, 1.0), (0.0, 0.0, 0.0)),
+                           plane_points((0.0, 1.0), (-1.0, 1.0), (0.0, 0.0, 0.15))])
+    lp, _ = _local(step, depth=0.05)
+    near = np.isfinite(lp.slope) & (np.abs(X) < 0.15) & (np.abs(Y) < 0.5)
+    assert np.nanmax(lp.step_ratio[near]) < 1.0
+
+
+def smeared_edge_scene(noise=0.0, rng=0):
+    """A landing (z = 0, x < 2 m) whose edge stereo smears into a 0.6 m slope down to
+    -0.12 m (11.3 deg), then the lower floor 0.6 m down (measured)."""
+    rng = np.random.default_rng(rng)
+    return np.concatenate([
+        plane_points((-3.0, 2.0), (-3.0, 3.0), (0.0, 0.0, 0.0), noise=noise, rng=rng),
+        ramp_points((2.0, 0.0), 0.6, 6.0, -0.12, noise=noise, rng=rng),
+        plane_points((2.6, 3.5), (-3.0, 3.0), (0.0, 0.0, -0.6), noise=noise, rng=rng)])
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_smeared_drop_off_edge_keeps_drop_off_with_the_rule(noise):
+    """With the rule the smear is NON_GROUND, and the landing's last safe cell in every
+    row carries DROP_OFF (the steep region, run through the drop-off rules as safe
+    ground, reaches the step down; the smear's first cells lie less than ``h_T`` below
+    the landing, so criterion 1 alone flags nothing there); nothing else is flagged."""
+    from safetygrid import DROP_OFF
+
+    pts = smeared_edge_scene(noise)
+    base, smap = labels(pts, steep_cells=True)
+    smear = (X > 2.25) & (X < 2.35) & (np.abs(Y) < 2.5)
+    assert (base[smear] == NON_GROUND).all()
+    drop = (smap.labels & DROP_OFF) > 0
+    safe = np.isin(base, (LEVEL, INCLINED))
+    rows = range(int(GRID.world_to_cell(np.array([0.0, -2.5]))[0]),
+                 int(GRID.world_to_cell(np.array([0.0, 2.5]))[0]))
+    for r in rows:
+        last = np.flatnonzero(safe[r] & (X[r] < 2.6))[-1]
+        assert drop[r, last], r
+    assert not (drop & (X < 1.5)).any()
+
+
+def test_steep_ramp_rising_from_the_floor_gives_no_drop_off():
+    """The floor at a steep ramp's foot is no drop-off edge: the steep region lies
+    higher than it."""
+    from safetygrid import DROP_OFF
+
+    pts, x1 = ramp_scene(10.6, 1.231, noise=0.01)
+    _, smap = labels(pts, steep_cells=True)
+    foot = (X > X0 - 0.35) & (X < X0) & (np.abs(Y) < 0.4)
+    assert np.isin(base_label(smap.labels)[foot], (LEVEL, INCLINED)).all()
+    assert not (smap.labels[foot] & DROP_OFF).any()
+
+
+def test_steep_edge_drop_offs_flags_only_the_higher_side():
+    """steep_edge_drop_offs on a hand-made row: a safe cell next to a steep region
+    holding a flagged cell below it is flagged; one next to a region rising from it, or
+    one whose flagged cells all lie higher, is not."""
+    from safetymap.analysis.steep_cells import steep_edge_drop_offs
+
+    h = np.array([[0.0, 0.0, -0.01, -0.04, -0.08, -0.6, -0.6]])
+    steep = np.array([[False, False, True, True, True, False, False]])
+    safe = np.array([[True, True, False, False, False, False, False]])
+    flagged = np.array([[False, False, False, False, True, False, False]])
+    out = steep_edge_drop_offs(safe, h, steep, flagged, h_T=0.05)
+    assert out.tolist() == [[False, True, False, False, False, False, False]]
+    # no flagged steep cell: nothing
+    assert not steep_edge_drop_offs(safe, h, steep, np.zeros_like(flagged), h_T=0.05).any()
+    # a region rising from the safe cell, its flagged cell higher: nothing
+    up = np.array([[0.0, 0.0, 0.02, 0.05, 0.09, 0.6, 0.6]])
+    assert not steep_edge_drop_offs(safe, up, steep, flagged, h_T=0.05).any()

@@ -338,6 +338,7 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
                 depth: float = 0.05, max_rms: float = 0.03, max_dev: float = 0.02,
                 min_points: int = 20, min_cells: int = 13, grow: bool = True,
                 step_test: str = "profile", min_step_ratio: float = 1.0,
+                min_region: int = 4,
                 grow_dev: float | None = None) -> tuple[np.ndarray, LocalPlanes]:
     """Candidate cells on a surface steeper than ``theta`` (module docstring).
 
@@ -354,6 +355,10 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
     min_step_ratio : float
         With ``"profile"``: a steep cell's profile must fit a plane this many times
         better (squared residual) than its best step between two levels.
+    min_region : int
+        Fewest cells of an 8-connected region of steep cells (before ``grow``);
+        smaller regions are dropped (single windows that column noise tipped over
+        ``theta``).
     grow_dev : float, metres, optional
         With ``grow``: largest gap between a neighbour's surface and a steep cell's
         plane (default ``max_dev``).
@@ -374,6 +379,12 @@ def steep_cells(points: np.ndarray, point_cell: np.ndarray, surface_z: np.ndarra
         core = (lp.slope > theta) & (lp.rms <= max_rms) & (lp.deviation <= max_dev)
         if step_test == "profile":
             core &= lp.step_ratio > min_step_ratio
+    if min_region > 1 and core.any():
+        # isolated windows that noise tipped over the limit; a ramp gives a region
+        comp0, n0 = ndimage.label(core, structure=np.ones((3, 3), dtype=bool))
+        size = np.bincount(comp0.ravel(), minlength=n0 + 1)
+        size[0] = 0
+        core &= size[comp0] >= min_region
     steep = core.copy()
     if grow and core.any():
         res = float(grid.resolution)

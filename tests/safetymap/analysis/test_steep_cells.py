@@ -201,16 +201,17 @@ def test_cs_like_noisy_steep_ramp_is_found_by_the_profile_test(seed):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_cs_like_noisy_gentle_ramp_and_steps_are_not_steep(seed):
-    """A 6 deg incline (the floor's full width) with 1 cm per-column offsets is never
+    """A 6 deg incline (the floor's full width) with 1.5 cm per-column offsets is never
     steep (with 2 cm offsets a 0.5 m window's slope scatters by about 1.6 deg and some
-    windows of it pass 10 deg: the rule's FP on gentle slopes, docs/analysis.md); a
+    regions of it pass 10 deg: the rule's FP on gentle slopes, docs/analysis.md); a
     4 cm step with 2 cm offsets is not, nor 6, 8 or 12 cm steps with 1 cm offsets (they
-    fit two levels better than a plane)."""
+    fit two levels better than a plane; single noisy windows are dropped by the
+    region size)."""
     t = math.tan(math.radians(6.0))
     pts = np.concatenate([
         plane_points((-3.0, 1.0), (-3.0, 3.0), (0.0, 0.0, 0.0), noise=0.01, rng=seed),
         plane_points((1.0, 4.0), (-3.0, 3.0), (t, 0.0, -t), noise=0.01, rng=seed + 1)])
-    assert not _steep(column_noise(pts, 0.01, seed)).any()
+    assert not _steep(column_noise(pts, 0.015, seed)).any()
     for h, sigma in ((0.04, 0.02), (0.06, 0.01), (0.08, 0.01), (0.12, 0.01)):
         step = np.concatenate([
             plane_points((-1.5, 0.0), (-1.5, 1.5), (0.0, 0.0, 0.0), noise=0.01, rng=seed),

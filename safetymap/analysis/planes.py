@@ -478,14 +478,20 @@ class PlaneAnalysis:
         ``theta_max + steep_margin`` with an RMS residual of at most ``steep_max_rms``
         (and, with ``steep_grow``, the cells of their window on that plane) leave their
         segments before the planes are fitted and are NON_GROUND, so a platform reached
-        only over such a ramp becomes unreachable in Algorithm 2. Against §6.2's bands
-        cutting a ramp so that no segment's plane sees its slope (docs/analysis.md
+        only over such a ramp becomes unreachable in Algorithm 2; safe cells above a
+        steep region that reaches a drop-off keep ``DROP_OFF``
+        (:func:`~safetymap.analysis.steep_cells.steep_edge_drop_offs`). Against §6.2's
+        bands cutting a ramp so that no segment's plane sees its slope (docs/analysis.md
         "Steep cells"). Off by default: on ``urban-hazards-v1`` / ``mini-tune``,
-        320x240, exact poses, default preset, commits 15a70cb / 9d1ec8f, cs+og+pf
-        misses 19 (±1 cell 10) -> 17 (8) of 52, hazard FN 22.5 -> 8.1 %, FP 18.6 ->
-        21.4 %; exact+og+pf 16 (7) -> 14 (5), ramp FN 60.2 -> 4.3 %, FP 11.8 -> 12.1 %;
-        but on by default it fails the CI baseline (nano-ramp cell FP, sidewalk-cars
-        boundary FP) and the landing-edge drop-off flag test with CS.
+        320x240, stride 1, exact poses, default preset plus the rule, commit 55cfa1d,
+        cs+og+pf misses 19 (±1 cell 10) -> 18 (9) of 52, hazard FN 22.5 -> 6.7 %, FP
+        18.6 -> 19.2 % with ``steep_margin`` 1 deg (18 (9), FN 4.0 %, FP 23.2 % with
+        the default 0 at commit da373c5, before the region-size test; exact+og+pf
+        with 1 deg, 55cfa1d: 16 (7) -> 16 (6), FN 8.4 -> 8.2 %, FP 11.8 -> 11.9 %,
+        ramp FN 60.2 -> 57.4 %: a 10.6 deg ramp is under the 11 deg test with exact
+        depth), yet on it
+        still fails the CI baseline (nano-ramp cell FP 9.12 -> 10.61 %, sidewalk-cars
+        boundary FP 0.661 -> 0.699 with the 1 deg margin).
     steep_window : int, cells
         ``k``: half-width of the window (2: 0.5 m at 10 cm cells).
     steep_margin : float, rad

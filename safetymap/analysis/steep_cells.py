@@ -27,10 +27,15 @@ traversable segments), to the model's points in the ``(2k+1) x (2k+1)`` cells ar
    ``min_cells`` columns (more than half of the window by default, so the fit spans
    both directions), the fitted slope ``atan(hypot(a, b))`` exceeds ``theta``
    (``theta_max`` plus a margin) and the points' RMS residual about the plane is at
-   most ``max_rms``: a ramp, not a step between two levels (a step of height ``h``
-   across the window fits a plane with an RMS residual of about ``h / 4``; steps below
-   ``h_T`` give slopes under the limit anyway, with 0.5 m windows);
-4. with ``grow``, the candidate cells inside a steep cell's window, within 45 deg of
+   most ``max_rms``, and it passes the step test (``step_test``): with ``"profile"``
+   the window's columns are binned by their position along the fitted gradient and
+   across it, every bin's mean residual must lie within ``max_dev``, and the profile
+   along the gradient must fit the plane ``min_step_ratio`` times better than the best
+   step between two levels (a step of height ``h`` bends the profile by about
+   ``0.4 h`` and fits two levels exactly; stereo noise per column averages out over a
+   bin); with ``"columns"`` every column's mean point must lie within ``max_dev``;
+4. steep regions (8-connected) of fewer than ``min_region`` cells are dropped;
+5. with ``grow``, the candidate cells inside a steep cell's window, within 45 deg of
    its gradient's axis, whose surface lies within ``max_dev`` of that cell's local
    plane, and inside the strip across the slope that the cell's steep region spans,
    are steep too: the ramp's first and last ``k`` cells, whose own windows straddle
@@ -42,7 +47,11 @@ and labels them NON_GROUND: the platform's plane is then fitted to the platform 
 and a platform reached only over the ramp has no boundary with the floor's segments left
 and becomes NON_GROUND through Algorithm 2's reachability (step 27).
 
-Cost: one compiled pass over the points and one over the candidate cells, ``2 (2k+1)^2`` columns each (docs/analysis.md "Steep cells").
+:func:`steep_edge_drop_offs` gives the safe cells above a steep region that reaches a
+drop-off their ``DROP_OFF`` flag (a drop-off edge that stereo smeared into a slope).
+
+Cost: one compiled pass over the points and one over the candidate cells, ``2 (2k+1)^2``
+columns each (docs/analysis.md "Steep cells").
 """
 
 from __future__ import annotations

@@ -59,6 +59,7 @@ from safetymap.analysis.overhangs import overhang_cells
 from safetymap.analysis.plane_fit import PlaneFits, fit_planes
 from safetymap.analysis.segments import traversable_segments
 from safetymap.analysis.steep_cells import steep_cells as _steep_cells
+from safetymap.analysis.steep_cells import steep_edge_drop_offs
 from safetymap.analysis.traversability import traversability_labels
 from safetymap.model.base import OccupiedVoxels
 
@@ -477,14 +478,20 @@ class PlaneAnalysis:
         ``theta_max + steep_margin`` with an RMS residual of at most ``steep_max_rms``
         (and, with ``steep_grow``, the cells of their window on that plane) leave their
         segments before the planes are fitted and are NON_GROUND, so a platform reached
-        only over such a ramp becomes unreachable in Algorithm 2. Against §6.2's bands
-        cutting a ramp so that no segment's plane sees its slope (docs/analysis.md
+        only over such a ramp becomes unreachable in Algorithm 2; safe cells above a
+        steep region that reaches a drop-off keep ``DROP_OFF``
+        (:func:`~safetymap.analysis.steep_cells.steep_edge_drop_offs`). Against §6.2's
+        bands cutting a ramp so that no segment's plane sees its slope (docs/analysis.md
         "Steep cells"). Off by default: on ``urban-hazards-v1`` / ``mini-tune``,
-        320x240, exact poses, default preset, commits 15a70cb / 9d1ec8f, cs+og+pf
-        misses 19 (±1 cell 10) -> 17 (8) of 52, hazard FN 22.5 -> 8.1 %, FP 18.6 ->
-        21.4 %; exact+og+pf 16 (7) -> 14 (5), ramp FN 60.2 -> 4.3 %, FP 11.8 -> 12.1 %;
-        but on by default it fails the CI baseline (nano-ramp cell FP, sidewalk-cars
-        boundary FP) and the landing-edge drop-off flag test with CS.
+        320x240, stride 1, exact poses, default preset plus the rule, commit 55cfa1d,
+        cs+og+pf misses 19 (±1 cell 10) -> 18 (9) of 52, hazard FN 22.5 -> 6.7 %, FP
+        18.6 -> 19.2 % with ``steep_margin`` 1 deg (18 (9), FN 4.0 %, FP 23.2 % with
+        the default 0 at commit da373c5, before the region-size test; exact+og+pf
+        with 1 deg, 55cfa1d: 16 (7) -> 16 (6), FN 8.4 -> 8.2 %, FP 11.8 -> 11.9 %,
+        ramp FN 60.2 -> 57.4 %: a 10.6 deg ramp is under the 11 deg test with exact
+        depth), yet on it
+        still fails the CI baseline (nano-ramp cell FP 9.12 -> 10.61 %, sidewalk-cars
+        boundary FP 0.661 -> 0.699 with the 1 deg margin).
     steep_window : int, cells
         ``k``: half-width of the window (2: 0.5 m at 10 cm cells).
     steep_margin : float, rad
@@ -494,13 +501,24 @@ class PlaneAnalysis:
     steep_max_rms : float, m
         Largest RMS residual of a steep window's points about its local plane.
     steep_max_dev : float, m
-        Largest gap between a window column's mean point and the local plane (a step
-        between two levels, such as a ramp's side above the floor, leaves columns half
-        the step off); with ``steep_grow`` also the grown cells' gap.
+        Largest gap of the step test (``steep_step_test``) between the window's
+        profile (or, with ``"columns"``, a column's mean point) and the local plane;
+        with ``steep_grow`` also the grown cells' gap.
     steep_min_cells : int
         Fewest columns with points in the window.
     steep_grow : bool
         Also the window cells on a steep cell's plane (the ramp's ends).
+    steep_step_test : {"profile", "columns"}
+        ``"profile"`` (default): the window's columns binned by their position along
+        the fitted gradient; every bin's mean residual within ``steep_max_dev`` and the
+        profile fitting the plane ``steep_step_ratio`` times better than the best step
+        between two levels (stereo noise per column averages out over a bin, a step's
+        bend does not). ``"columns"``: every column's mean point within
+        ``steep_max_dev`` (h15's test; CS column noise of 5-6 cm failed it on a
+        10.6 deg ramp).
+    steep_step_ratio : float
+        With ``"profile"``: how many times smaller the plane's squared profile
+        residual must be than the best step's.
 
     References
     ----------
@@ -540,7 +558,8 @@ class PlaneAnalysis:
                  steep_margin: float = 0.0, steep_depth: float = 0.05,
                  steep_max_rms: float = 0.03, steep_max_dev: float = 0.02,
                  steep_min_cells: int = 13,
-                 steep_grow: bool = True) -> None:
+                 steep_grow: bool = True, steep_step_test: str = "profile",
+                 steep_step_ratio: float = 2.0) -> None:
         self.planning_radius = check_positive("planning_radius", planning_radius)
         self.w_T = check_count("w_T", w_T)
         self.theta_max = None if theta_max is None else check_angle("theta_max", theta_max)
@@ -606,6 +625,11 @@ class PlaneAnalysis:
                                      f"{(2 * self.steep_window + 1) ** 2} cells, got "
                                      f"{steep_min_cells!r}")
         self.steep_grow = check_bool("steep_grow", steep_grow)
+        if steep_step_test not in ("profile", "columns"):
+            raise AnalysisInputError("steep_step_test: must be 'profile' or 'columns', got "
+                                     f"{steep_step_test!r}")
+        self.steep_step_test = steep_step_test
+        self.steep_step_ratio = check_positive("steep_step_ratio", steep_step_ratio)
 
     @property
     def needs(self) -> frozenset[str]:
@@ -660,7 +684,8 @@ class PlaneAnalysis:
             "steep_margin": self.steep_margin, "steep_depth": self.steep_depth,
             "steep_max_rms": self.steep_max_rms, "steep_max_dev": self.steep_max_dev,
             "steep_min_cells": self.steep_min_cells,
-            "steep_grow": self.steep_grow,
+            "steep_grow": self.steep_grow, "steep_step_test": self.steep_step_test,
+            "steep_step_ratio": self.steep_step_ratio,
         })
 
     def __call__(self, voxels: OccupiedVoxels, pose, grid: GridSpec,
@@ -729,7 +754,8 @@ class PlaneAnalysis:
                 vox.points, hm.point_cell, hm.surface_z, grid, candidates=seg >= 0,
                 theta=p["theta_max"] + self.steep_margin, window=self.steep_window,
                 depth=self.steep_depth, max_rms=self.steep_max_rms, max_dev=self.steep_max_dev,
-                min_cells=self.steep_min_cells, grow=self.steep_grow)
+                min_cells=self.steep_min_cells, grow=self.steep_grow,
+                step_test=self.steep_step_test, min_step_ratio=self.steep_step_ratio)
             seg = np.where(steep, -1, seg)
             labels[steep] = NON_GROUND
         flat_seg = seg.ravel()
@@ -831,6 +857,23 @@ class PlaneAnalysis:
                              np.where(flags == 0, ff, flags)).astype(np.uint8)
         if edge_drop is not None:
             flags[edge_drop] = (flags[edge_drop] & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF
+        if steep is not None and steep.any():
+            # a drop-off edge smeared into a slope: the drop-off rules run once more with
+            # the steep cells as safe ground; a safe cell above a flagged steep region
+            # is the edge's higher side
+            virtual = np.where(steep & (labels == NON_GROUND), LEVEL, labels).astype(np.uint8)
+            vdrop = drop_off_flags(virtual, measured, seg, h_T=p["h_T"],
+                                   resolution=grid.resolution, potential=False) & DROP_OFF
+            if self.free_space_edges and free_space is not None:
+                vdrop |= free_space_flags(virtual, measured, free_space, h_T=p["h_T"],
+                                          min_frames=self.free_min_frames,
+                                          depth=self.free_depth, reach=self.free_reach,
+                                          potential=False,
+                                          safe_neighbours=self.free_safe_neighbours) & DROP_OFF
+            sd = steep_edge_drop_offs((labels == LEVEL) | (labels == INCLINED), measured,
+                                      steep & (labels == NON_GROUND), vdrop > 0,
+                                      h_T=p["h_T"])
+            flags[sd] = (flags[sd] & np.uint8(0xFF ^ POTENTIAL_DROP_OFF)) | DROP_OFF
         labels = labels | flags
 
         planes = []

@@ -678,6 +678,23 @@ def match_difference(left, right, r, c, x):  # pragma: no cover - numba
     return diff
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def flat_match_difference(L, R, i, j, t, u, nch):  # pragma: no cover - numba
+    """:func:`match_difference` on flattened rows: ``L[j:j+nch]`` against ``R``
+    interpolated between ``R[i:i+nch]`` (weight ``u = 1 - t``) and ``R[i+nch:i+2nch]``
+    (weight ``t``); three channels written out (the same sum: adding to 0.0 first
+    changes nothing). Shared by the support count and the data-term kernels."""
+    if nch == 3:
+        diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
+                + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
+        diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+        return diff
+    diff = 0.0
+    for ch in range(nch):
+        diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+    return diff
+
+
 @numba.njit(cache=True, nogil=True)
 def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover - numba
     """Eq. 4.10-4.11 per plane on the ``stride`` grid; ``left``/``right`` (H, W, C)
@@ -713,14 +730,7 @@ def _support_kernel(planes, left, right, threshold, stride):  # pragma: no cover
                     u = 1.0 - t
                     i = rowoff + x0 * nch
                     j = rowoff + c * nch
-                    if nch == 3:
-                        diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
-                                + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
-                        diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
-                    else:
-                        diff = 0.0
-                        for ch in range(nch):
-                            diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+                    diff = flat_match_difference(L, R, i, j, t, u, nch)
                     cnt += diff < threshold
             out[p] += cnt
     return out

@@ -29,7 +29,7 @@ import maxflow
 import numba
 import numpy as np
 
-from safetymap.stereo.disparity_planes import grey_sum
+from safetymap.stereo.disparity_planes import flat_match_difference, grey_sum
 
 
 # --------------------------------------------------------------------- adjacency
@@ -354,9 +354,7 @@ def _in_view_cost(L, R, rowoff, a1, a2, a3, r, c, trunc):  # pragma: no cover - 
     u = 1.0 - t
     i = rowoff + x0 * 3
     j = rowoff + c * 3
-    diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
-            + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
-    diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
+    diff = flat_match_difference(L, R, i, j, t, u, 3)
     return diff if diff < trunc else trunc
 
 
@@ -424,14 +422,7 @@ def _cost_kernel(seg, left, right, planes, indptr, labels, trunc, oov):  # pragm
                         t = x - x0
                         u = 1.0 - t
                         i = rowoff + x0 * nch
-                        if nch == 3:
-                            diff = (abs(L[j] - (u * R[i] + t * R[i + 3]))
-                                    + abs(L[j + 1] - (u * R[i + 1] + t * R[i + 4])))
-                            diff += abs(L[j + 2] - (u * R[i + 2] + t * R[i + 5]))
-                        else:
-                            diff = 0.0
-                            for ch in range(nch):
-                                diff += abs(L[j + ch] - (u * R[i + ch] + t * R[i + nch + ch]))
+                        diff = flat_match_difference(L, R, i, j, t, u, nch)
                         acc += diff if diff < trunc else trunc
                         j += nch
                     out[k] = acc

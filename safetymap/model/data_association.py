@@ -341,6 +341,20 @@ def _count_finite(pts):  # pragma: no cover - compiled
     return c
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _usable_reading(cov, i, x, y, z, lo, hi):  # pragma: no cover - compiled
+    """Reading ``i`` at finite ``(x, y, z)``: finite covariance with a non-negative
+    diagonal, and inside the window ``[lo, hi)`` (the tests of both selections)."""
+    for a in range(3):
+        for b in range(3):
+            if not np.isfinite(cov[i, a, b]):
+                return False
+    if not (cov[i, 0, 0] >= 0 and cov[i, 1, 1] >= 0 and cov[i, 2, 2] >= 0):
+        return False
+    return (x >= lo[0] and y >= lo[1] and z >= lo[2] and x < hi[0] and y < hi[1]
+            and z < hi[2])
+
+
 @numba.njit(cache=True, nogil=True)
 def _select_readings(pts, cov, px, has_px, stride, lo, hi):  # pragma: no cover - compiled
     """Indices of the readings DA uses: finite point, on the pixel stride (every
@@ -362,15 +376,7 @@ def _select_readings(pts, cov, px, has_px, stride, lo, hi):  # pragma: no cover 
                     continue
             elif i % ss != 0:
                 continue
-        ok = True
-        for a in range(3):
-            for b in range(3):
-                if not np.isfinite(cov[i, a, b]):
-                    ok = False
-        if not ok or not (cov[i, 0, 0] >= 0 and cov[i, 1, 1] >= 0 and cov[i, 2, 2] >= 0):
-            continue
-        if not (x >= lo[0] and y >= lo[1] and z >= lo[2] and x < hi[0] and y < hi[1]
-                and z < hi[2]):
+        if not _usable_reading(cov, i, x, y, z, lo, hi):
             continue
         out[m] = i
         m += 1
@@ -433,15 +439,7 @@ def _select_readings_pow2(pts, cov, px, has_px, stride, lo, hi):  # pragma: no c
         z = pts[i, 2]
         if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
             continue
-        ok = True
-        for a in range(3):
-            for b in range(3):
-                if not np.isfinite(cov[i, a, b]):
-                    ok = False
-        if not ok or not (cov[i, 0, 0] >= 0 and cov[i, 1, 1] >= 0 and cov[i, 2, 2] >= 0):
-            continue
-        if not (x >= lo[0] and y >= lo[1] and z >= lo[2] and x < hi[0] and y < hi[1]
-                and z < hi[2]):
+        if not _usable_reading(cov, i, x, y, z, lo, hi):
             continue
         out[m] = i
         m += 1

@@ -111,6 +111,25 @@ def _offer(dd, p, k, nb, bd, bi):  # pragma: no cover - numba
     return nb + 1 if nb < k else nb
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _offer_run(q0, q1, q2, spts, sidx, t0, t1, bound, r2, k, nb, bd, bi):  # pragma: no cover
+    """Offer the sorted points ``t0 <= t < t1`` within ``bound`` (squared; the k-th
+    best once ``k`` are held) and ``r2`` of the query; returns the new length of the
+    best list and the new bound."""
+    for t in range(t0, t1):
+        d0 = q0 - spts[t, 0]
+        d1 = q1 - spts[t, 1]
+        d2 = q2 - spts[t, 2]
+        dd = d0 * d0
+        dd += d1 * d1
+        dd += d2 * d2
+        if dd <= bound and dd < r2:
+            nb = _offer(dd, sidx[t], k, nb, bd, bi)
+            if nb == k:
+                bound = bd[k - 1]
+    return nb, bound
+
+
 @numba.njit(cache=True, nogil=True)
 def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz, k, r2,
                 radius, margin, bd, bi, half, bound):  # pragma: no cover - numba
@@ -147,17 +166,10 @@ def _search_one(q0, q1, q2, start, spts, sidx, coarse, origin, cell, nx, ny, nz,
                         for ix in range(x0, x1 + 1):
                             for iy in range(y0, y1 + 1):
                                 base = (ix * ny + iy) * nz
-                                for t in range(start[base + z0], start[base + z1 + 1]):
-                                    d0 = q0 - spts[t, 0]
-                                    d1 = q1 - spts[t, 1]
-                                    d2 = q2 - spts[t, 2]
-                                    dd = d0 * d0
-                                    dd += d1 * d1
-                                    dd += d2 * d2
-                                    if dd <= bound and dd < r2:
-                                        nb = _offer(dd, sidx[t], k, nb, bd, bi)
-                                        if nb == k:
-                                            bound = bd[k - 1]
+                                nb, bound = _offer_run(q0, q1, q2, spts, sidx,
+                                                       start[base + z0],
+                                                       start[base + z1 + 1], bound, r2,
+                                                       k, nb, bd, bi)
         # done when the scanned cube holds every point up to the k-th distance
         if full or (nb == k and math.sqrt(bd[k - 1]) * (1.0 + 1e-9) + margin <= half):
             return nb
@@ -278,17 +290,8 @@ def _query_grid(start, spts, sidx, coarse, origin, cell, nx, ny, nz, queries, k,
                 while z1 < nz - 1 and z1 - iz < blk and dxy + ez[blk + (z1 - iz + 1)] <= thr:
                     z1 += 1
                 base = (gx * ny + gy) * nz
-                for t in range(start[base + z0], start[base + z1 + 1]):
-                    d0 = q0 - spts[t, 0]
-                    d1 = q1 - spts[t, 1]
-                    d2 = q2 - spts[t, 2]
-                    dd = d0 * d0
-                    dd += d1 * d1
-                    dd += d2 * d2
-                    if dd <= thr and dd < r2:
-                        nb = _offer(dd, sidx[t], k, nb, bd, bi)
-                        if nb == k:
-                            thr = bd[k - 1]
+                nb, thr = _offer_run(q0, q1, q2, spts, sidx, start[base + z0],
+                                     start[base + z1 + 1], thr, r2, k, nb, bd, bi)
             # faces of the block (a clipped side has no points beyond it)
             lo0 = origin[0] + (ix - blk) * cell if ix - blk > 0 else -np.inf
             hi0 = origin[0] + (ix + blk + 1) * cell if ix + blk < nx - 1 else np.inf
